@@ -1,0 +1,16 @@
+# One sample of the ground's action on the stance foot during single support.
+# The wrench is the force and moment the ground exerts ON the stance foot, reduced at the
+# origin of the stance sole frame (`stance_frame_id`, e.g. r_sole: on the sole plane at the toe
+# tip, REP 103 axes: x forward, y left, z up).
+
+# Time of this sample from the start of the half step [s].
+builtin_interfaces/Duration time_from_start
+
+# Name of the stance sole frame the wrench and centre of pressure are expressed in.
+string stance_frame_id
+
+# Ground reaction force [N] and moment [N m] at the sole-frame origin, in sole-frame axes.
+geometry_msgs/Wrench wrench
+
+# Centre of pressure on the sole plane, in the sole frame [m] (z is always 0).
+geometry_msgs/Point center_of_pressure

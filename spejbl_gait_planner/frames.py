@@ -1,0 +1,80 @@
+"""Frame conventions: the paper's frames versus ROS REP 103, and the sagittal mirror.
+
+The paper (Table 1, Khalil-Kleinfinger MDH) roots the robot at frame R0 on the right sole
+with x0 up, y0 to the robot's right and z0 forward. Everything this package exports uses
+REP 103 axes (x forward, y left, z up). The world frame of the core is the stance sole frame
+``r_sole``: origin at R0 (toe tip, on the sole plane), REP 103 axes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Rotation of the paper's R0 axes expressed in REP 103 axes (columns: x0, y0, z0).
+#: x0 = up, y0 = right, z0 = forward. Symmetric and an involution.
+R_REP_FROM_PAPER: np.ndarray = np.array([[0.0, 0.0, 1.0],
+                                         [0.0, -1.0, 0.0],
+                                         [1.0, 0.0, 0.0]])
+
+#: Reflection about the sagittal (x-z) plane, in REP 103 axes.
+SAGITTAL_MIRROR: np.ndarray = np.diag([1.0, -1.0, 1.0])
+
+
+def paper_to_rep(vector_paper: np.ndarray) -> np.ndarray:
+    """Convert vectors (..., 3) from the paper's R0 axes to REP 103 axes."""
+    return np.asarray(vector_paper) @ R_REP_FROM_PAPER.T
+
+
+def rep_to_paper(vector_rep: np.ndarray) -> np.ndarray:
+    """Convert vectors (..., 3) from REP 103 axes to the paper's R0 axes."""
+    return np.asarray(vector_rep) @ R_REP_FROM_PAPER
+
+
+def rot_x(angle: float) -> np.ndarray:
+    """Rotation matrix about x by ``angle`` [rad]."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(angle: float) -> np.ndarray:
+    """Rotation matrix about y by ``angle`` [rad]."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(angle: float) -> np.ndarray:
+    """Rotation matrix about z by ``angle`` [rad]."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def homogeneous(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """Build a 4x4 homogeneous transform from a rotation (3, 3) and a translation (3,)."""
+    transform = np.eye(4)
+    transform[:3, :3] = rotation
+    transform[:3, 3] = translation
+    return transform
+
+
+def invert(transform: np.ndarray) -> np.ndarray:
+    """Invert a 4x4 rigid transform."""
+    rotation = transform[:3, :3]
+    return homogeneous(rotation.T, -rotation.T @ transform[:3, 3])
+
+
+def mirror_transform(transform: np.ndarray) -> np.ndarray:
+    """Mirror a rigid transform between two mirror-symmetric REP 103 frames.
+
+    If ``transform`` is the pose of frame B in frame A, the result is the pose of mirror(B)
+    in mirror(A), where the mirror reflects about the sagittal plane (y -> -y) and both
+    frames have REP 103 axes (so their mirror images are proper frames again).
+    """
+    mirrored = np.eye(4)
+    mirrored[:3, :3] = SAGITTAL_MIRROR @ transform[:3, :3] @ SAGITTAL_MIRROR
+    mirrored[:3, 3] = SAGITTAL_MIRROR @ transform[:3, 3]
+    return mirrored
+
+
+def yaw_of(rotation: np.ndarray) -> float:
+    """Yaw angle [rad] (about z) of a rotation whose z axis is vertical."""
+    return float(np.arctan2(rotation[1, 0], rotation[0, 0]))
