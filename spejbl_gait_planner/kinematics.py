@@ -121,29 +121,32 @@ def _rot_x(angle: float) -> np.ndarray:
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
-def double_support_configuration(robot: RobotModel, pose: DoubleSupportPose,
-                                 check: bool = True) -> np.ndarray:
-    """Joint values q (12,) [rad] of the double-support configuration ``pose``.
+def whole_body_configuration(robot: RobotModel, pelvis: np.ndarray, left_sole: np.ndarray,
+                             check: bool = True) -> np.ndarray:
+    """Joint values q (12,) [rad] placing the pelvis and the left sole at the given poses.
 
-    The right leg is solved directly; the left leg is solved as the mirror image of a right
-    leg (pelvis seen from the left sole, reflected about the sagittal plane), then mapped
-    back with the leg-exchange signs.
+    The right sole is the world frame. The right leg is solved directly; the left leg is
+    solved as the mirror image of a right leg (pelvis seen from the left sole, reflected
+    about the sagittal plane), then mapped back with the leg-exchange signs.
+
+    Args:
+        pelvis: 4x4 pose of the pelvis frame in r_sole.
+        left_sole: 4x4 pose of the left sole frame in r_sole (on the ground or in the air).
+        check: verify the solution by forward kinematics.
 
     Raises:
         InverseKinematicsError: when either leg cannot reach, or (with ``check``) the
             forward kinematics of the solution misses the target by more than 1e-9.
     """
-    pelvis = pose.pelvis_pose()
-    left_sole = pose.swing_foot_pose()
     q = np.zeros(12)
     try:
         q[:6] = _right_leg_angles(robot, pelvis)
     except InverseKinematicsError as error:
-        raise InverseKinematicsError(f"right (stance) leg: {error}; pose {pose}") from None
+        raise InverseKinematicsError(f"right (stance) leg: {error}") from None
     try:
         mirrored = _right_leg_angles(robot, mirror_transform(invert(left_sole) @ pelvis))
     except InverseKinematicsError as error:
-        raise InverseKinematicsError(f"left (swing) leg: {error}; pose {pose}") from None
+        raise InverseKinematicsError(f"left (swing) leg: {error}") from None
     q[6:] = (EXCHANGE_SIGNS[:6] * mirrored)[::-1]
     q = (q + np.pi) % (2.0 * np.pi) - np.pi
     if check:
@@ -151,8 +154,22 @@ def double_support_configuration(robot: RobotModel, pose: DoubleSupportPose,
         error = max(np.abs(placements["pelvis"] - pelvis).max(),
                     np.abs(placements["l_sole"] - left_sole).max())
         if error > 1e-9:
-            raise InverseKinematicsError(f"IK residual {error:.3e} for pose {pose}")
+            raise InverseKinematicsError(f"IK residual {error:.3e} m")
     return q
+
+
+def double_support_configuration(robot: RobotModel, pose: DoubleSupportPose,
+                                 check: bool = True) -> np.ndarray:
+    """Joint values q (12,) [rad] of the double-support configuration ``pose``.
+
+    Raises:
+        InverseKinematicsError: when a leg cannot reach; the message holds the pose.
+    """
+    try:
+        return whole_body_configuration(robot, pose.pelvis_pose(), pose.swing_foot_pose(),
+                                        check)
+    except InverseKinematicsError as error:
+        raise InverseKinematicsError(f"{error}; pose {pose}") from None
 
 
 def step_transform(robot: RobotModel, q_final: np.ndarray) -> np.ndarray:
