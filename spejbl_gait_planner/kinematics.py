@@ -77,11 +77,15 @@ def frame_placements(robot: RobotModel, q: np.ndarray, names: list[str],
     return {name: data.oMf[robot.model.getFrameId(name)].homogeneous.copy() for name in names}
 
 
-def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray) -> np.ndarray:
+def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray,
+                      clamp: bool = False) -> np.ndarray:
     """Analytic IK of the right leg: q1..q6 [rad] placing the pelvis at the given pose.
 
     Args:
         pelvis_in_sole: pose of the pelvis frame in the right sole frame (4x4).
+        clamp: for an out-of-reach hip, return the nearest stretched (or folded) leg instead
+            of raising (the optimiser's line search may probe such poses; the hip-ankle
+            distance constraint keeps solutions reachable).
 
     Raises:
         InverseKinematicsError: when the hip is out of the leg's reach.
@@ -101,6 +105,8 @@ def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray) -> np.ndarr
     w = ankle_to_hip[2]
     reach_sq = u * u + w * w
     cos_knee = (reach_sq - config.d3 ** 2 - config.d4 ** 2) / (2.0 * config.d3 * config.d4)
+    if clamp:
+        cos_knee = min(1.0, max(-1.0, cos_knee))
     if not -1.0 <= cos_knee <= 1.0:
         raise InverseKinematicsError(
             f"hip out of reach: ankle-hip distance {np.sqrt(reach_sq):.4f} m outside "
@@ -122,7 +128,7 @@ def _rot_x(angle: float) -> np.ndarray:
 
 
 def whole_body_configuration(robot: RobotModel, pelvis: np.ndarray, left_sole: np.ndarray,
-                             check: bool = True) -> np.ndarray:
+                             check: bool = True, clamp: bool = False) -> np.ndarray:
     """Joint values q (12,) [rad] placing the pelvis and the left sole at the given poses.
 
     The right sole is the world frame. The right leg is solved directly; the left leg is
@@ -133,6 +139,7 @@ def whole_body_configuration(robot: RobotModel, pelvis: np.ndarray, left_sole: n
         pelvis: 4x4 pose of the pelvis frame in r_sole.
         left_sole: 4x4 pose of the left sole frame in r_sole (on the ground or in the air).
         check: verify the solution by forward kinematics.
+        clamp: return a stretched leg instead of raising when a hip is out of reach.
 
     Raises:
         InverseKinematicsError: when either leg cannot reach, or (with ``check``) the
@@ -140,11 +147,12 @@ def whole_body_configuration(robot: RobotModel, pelvis: np.ndarray, left_sole: n
     """
     q = np.zeros(12)
     try:
-        q[:6] = _right_leg_angles(robot, pelvis)
+        q[:6] = _right_leg_angles(robot, pelvis, clamp)
     except InverseKinematicsError as error:
         raise InverseKinematicsError(f"right (stance) leg: {error}") from None
     try:
-        mirrored = _right_leg_angles(robot, mirror_transform(invert(left_sole) @ pelvis))
+        mirrored = _right_leg_angles(robot, mirror_transform(invert(left_sole) @ pelvis),
+                                     clamp)
     except InverseKinematicsError as error:
         raise InverseKinematicsError(f"left (swing) leg: {error}") from None
     q[6:] = (EXCHANGE_SIGNS[:6] * mirrored)[::-1]
@@ -159,7 +167,7 @@ def whole_body_configuration(robot: RobotModel, pelvis: np.ndarray, left_sole: n
 
 
 def double_support_configuration(robot: RobotModel, pose: DoubleSupportPose,
-                                 check: bool = True) -> np.ndarray:
+                                 check: bool = True, clamp: bool = False) -> np.ndarray:
     """Joint values q (12,) [rad] of the double-support configuration ``pose``.
 
     Raises:
@@ -167,9 +175,25 @@ def double_support_configuration(robot: RobotModel, pose: DoubleSupportPose,
     """
     try:
         return whole_body_configuration(robot, pose.pelvis_pose(), pose.swing_foot_pose(),
-                                        check)
+                                        check, clamp)
     except InverseKinematicsError as error:
         raise InverseKinematicsError(f"{error}; pose {pose}") from None
+
+
+def hip_ankle_distances(robot: RobotModel, pose: DoubleSupportPose) -> np.ndarray:
+    """Target distances [m] hip centre to ankle centre of the right and left leg (eq. 19).
+
+    Computed from the pose itself (not from the IK), so it is defined and smooth even where
+    the pose is out of reach.
+    """
+    zero = robot.zero_pose_world
+    pelvis = pose.pelvis_pose()
+    left_sole = pose.swing_foot_pose()
+    hips_in_pelvis = [invert(zero["pelvis"]) @ zero[name] for name in ("r_hip", "l_hip")]
+    ankles_in_sole = [zero["r_ankle"], invert(zero["l_sole"]) @ zero["l_ankle"]]
+    right = (pelvis @ hips_in_pelvis[0])[:3, 3] - ankles_in_sole[0][:3, 3]
+    left = (pelvis @ hips_in_pelvis[1])[:3, 3] - (left_sole @ ankles_in_sole[1])[:3, 3]
+    return np.array([np.linalg.norm(right), np.linalg.norm(left)])
 
 
 def step_transform(robot: RobotModel, q_final: np.ndarray) -> np.ndarray:

@@ -1,0 +1,30 @@
+# Options of the gait optimisation (paper sections 3-4). SI units.
+step_duration: 0.58          # Ts, duration of the half step [s] (paper section 5)
+grid_intervals: 40           # optimiser time grid: intervals per half step
+verification_rate: 1000.0    # dense re-verification grid [Hz] (independent of the above)
+
+constraints:
+  cop_margin: 0.005          # CoP kept this far inside the sole edges [m] (eq. 25)
+  clearance_height: 0.010    # swing-sole corners above h sin^2(pi t / Ts) [m]
+  double_support_foot_gap: 0.060  # "a" of eq. (20): inner edge of the left sole at y >= a [m]
+  swing_foot_gap: 0.060      # the same for the swing sole during single support [m]
+  leg_gap: 0.050             # lateral distance between the knees and between the ankles [m]
+  max_hip_ankle_distance: 0.232   # l_hip of eq. (19), hip centre to ankle centre [m]
+  min_normal_force: 0.5      # unilateral contact (23) with a small margin [N]
+  min_normal_impulse: 0.0    # unilateral impact (24) [N s]
+  min_forward_step: 0.02     # the new stance foot lands at least this far ahead [m]
+  lift_off_velocity: 0.0     # after impact the old stance sole corners rise at >= this [m/s]
+
+solver:
+  method: SLSQP
+  max_iterations: 400
+  tolerance: 1.0e-8          # SLSQP ftol on the scaled cost
+  max_solve_time: 120.0      # wall-clock limit [s]
+  gradient: exact            # exact | finite-difference
+  feasibility_tolerance: 1.0e-6   # scaled constraint violation accepted as feasible
+
+initial_guess:
+  step_length: 0.16          # distance between the two ankles along the walk [m]
+  pelvis_height: 0.215       # middle of the hips above the ground [m]
+  foot_lift: 0.035           # swing-sole lift at the intermediate knots [m]
+  pelvis_pitch: 0.05         # [rad]

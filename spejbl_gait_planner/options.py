@@ -1,0 +1,174 @@
+"""Options of the gait optimisation, loaded from ``config/gait.yaml`` and validated."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import math
+from pathlib import Path
+from typing import Any, Mapping
+
+from .config import load_yaml_file
+from .errors import ConfigError
+from .resources import config_file
+
+DEFAULT_GAIT_CONFIG_NAME = "gait.yaml"
+GRADIENT_MODES = ("exact", "finite-difference")
+
+
+@dataclass(frozen=True)
+class ConstraintOptions:
+    """Margins and geometric bounds of the constraints (see config/gait.yaml) [SI]."""
+
+    cop_margin: float = 0.005
+    clearance_height: float = 0.010
+    double_support_foot_gap: float = 0.060
+    swing_foot_gap: float = 0.060
+    leg_gap: float = 0.050
+    max_hip_ankle_distance: float = 0.232
+    min_normal_force: float = 0.5
+    min_normal_impulse: float = 0.0
+    min_forward_step: float = 0.02
+    lift_off_velocity: float = 0.0
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """SQP settings: method, iteration and time limits, gradient mode, tolerances."""
+
+    method: str = "SLSQP"
+    max_iterations: int = 400
+    tolerance: float = 1e-8
+    max_solve_time: float = 120.0
+    gradient: str = "exact"
+    feasibility_tolerance: float = 1e-6
+
+
+@dataclass(frozen=True)
+class InitialGuessOptions:
+    """Shape of the deterministic initial walk [m, rad]."""
+
+    step_length: float = 0.16
+    pelvis_height: float = 0.215
+    foot_lift: float = 0.035
+    pelvis_pitch: float = 0.05
+
+
+@dataclass(frozen=True)
+class GaitOptions:
+    """Everything the planner needs besides the robot.
+
+    Attributes:
+        step_duration: Ts [s].
+        grid_intervals: intervals of the optimiser's time grid per half step.
+        verification_rate: sampling rate of the dense verification [Hz].
+        target_velocity: prescribed average velocity [m/s] or None (free).
+        friction_coefficient: mu override, or None to use the robot's value.
+    """
+
+    step_duration: float = 0.58
+    grid_intervals: int = 40
+    verification_rate: float = 1000.0
+    target_velocity: float | None = None
+    friction_coefficient: float | None = None
+    constraints: ConstraintOptions = field(default_factory=ConstraintOptions)
+    solver: SolverOptions = field(default_factory=SolverOptions)
+    initial_guess: InitialGuessOptions = field(default_factory=InitialGuessOptions)
+
+    def with_overrides(self, **changes: Any) -> "GaitOptions":
+        """Copy with top-level fields replaced (validated)."""
+        updated = replace(self, **changes)
+        validate_gait_options(updated)
+        return updated
+
+    def with_solver(self, **changes: Any) -> "GaitOptions":
+        """Copy with solver fields replaced (validated)."""
+        updated = replace(self, solver=replace(self.solver, **changes))
+        validate_gait_options(updated)
+        return updated
+
+
+def _positive(value: Any, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
+            value) or value <= 0:
+        raise ConfigError(key, value, "must be a finite number > 0")
+    return float(value)
+
+
+def _nonnegative(value: Any, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
+            value) or value < 0:
+        raise ConfigError(key, value, "must be a finite number >= 0")
+    return float(value)
+
+
+def validate_gait_options(options: GaitOptions) -> None:
+    """Raise ConfigError naming the first invalid option."""
+    _positive(options.step_duration, "step_duration")
+    if options.step_duration > 5.0:
+        raise ConfigError("step_duration", options.step_duration, "must be <= 5 s")
+    if (isinstance(options.grid_intervals, bool) or not isinstance(options.grid_intervals, int)
+            or not 6 <= options.grid_intervals <= 2000):
+        raise ConfigError("grid_intervals", options.grid_intervals,
+                          "must be an integer in [6, 2000]")
+    _positive(options.verification_rate, "verification_rate")
+    if options.target_velocity is not None:
+        _positive(options.target_velocity, "target_velocity")
+    if options.friction_coefficient is not None:
+        _positive(options.friction_coefficient, "friction_coefficient")
+    for name in ConstraintOptions.__dataclass_fields__:
+        _nonnegative(getattr(options.constraints, name), f"constraints.{name}")
+    solver = options.solver
+    if solver.method not in ("SLSQP", "trust-constr"):
+        raise ConfigError("solver.method", solver.method, "must be SLSQP or trust-constr")
+    if (isinstance(solver.max_iterations, bool) or not isinstance(solver.max_iterations, int)
+            or not 1 <= solver.max_iterations <= 100000):
+        raise ConfigError("solver.max_iterations", solver.max_iterations,
+                          "must be an integer in [1, 100000]")
+    _positive(solver.tolerance, "solver.tolerance")
+    _positive(solver.max_solve_time, "solver.max_solve_time")
+    _positive(solver.feasibility_tolerance, "solver.feasibility_tolerance")
+    if solver.gradient not in GRADIENT_MODES:
+        raise ConfigError("solver.gradient", solver.gradient, f"must be one of {GRADIENT_MODES}")
+    guess = options.initial_guess
+    for name in InitialGuessOptions.__dataclass_fields__:
+        value = getattr(guess, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
+                value):
+            raise ConfigError(f"initial_guess.{name}", value, "must be a finite number")
+
+
+def _section(data: Mapping[str, Any], key: str, cls: type) -> Any:
+    section = data.get(key, {})
+    if not isinstance(section, Mapping):
+        raise ConfigError(key, section, "must be a mapping")
+    known = cls.__dataclass_fields__
+    for name in section:
+        if name not in known:
+            raise ConfigError(f"{key}.{name}", section[name],
+                              f"unknown key; expected one of {sorted(known)}")
+    return cls(**section)
+
+
+def gait_options_from_mapping(data: Any) -> GaitOptions:
+    """Validate a parsed gait YAML mapping and build :class:`GaitOptions`."""
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise ConfigError("<root>", data, "must be a mapping")
+    top = {"step_duration", "grid_intervals", "verification_rate", "target_velocity",
+           "friction_coefficient", "constraints", "solver", "initial_guess"}
+    for name in data:
+        if name not in top:
+            raise ConfigError(str(name), data[name], f"unknown key; expected one of {sorted(top)}")
+    simple = {k: data[k] for k in top - {"constraints", "solver", "initial_guess"} if k in data}
+    options = GaitOptions(**simple, constraints=_section(data, "constraints", ConstraintOptions),
+                          solver=_section(data, "solver", SolverOptions),
+                          initial_guess=_section(data, "initial_guess", InitialGuessOptions))
+    validate_gait_options(options)
+    return options
+
+
+def load_gait_options(path: str | Path | None = None) -> GaitOptions:
+    """Load gait options (default: the packaged config/gait.yaml)."""
+    source = path if path is not None else config_file(DEFAULT_GAIT_CONFIG_NAME)
+    return gait_options_from_mapping(load_yaml_file(source))

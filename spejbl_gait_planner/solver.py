@@ -1,0 +1,177 @@
+"""SQP solution of the gait problem (scipy SLSQP) with a wall-clock guard and re-verification."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import time
+from typing import Callable
+
+import numpy as np
+from scipy.optimize import Bounds, minimize
+
+from .errors import GaitPlannerError, PlanningError
+from .gait import build_half_step, HalfStep
+from .guess import initial_parameters
+from .model import RobotModel
+from .options import GaitOptions
+from .parameters import GaitParameters
+from .problem import build_problem, GaitProblem
+from .verification import verify, VerificationReport
+
+
+@dataclass(frozen=True)
+class Progress:
+    """One solver iteration as shown to the user.
+
+    Attributes:
+        iteration: SQP iteration number (1-based).
+        cost: criterion J [N^2 m s] at the iterate.
+        max_violation: largest scaled constraint violation (0 when feasible).
+        elapsed: wall-clock time since the start [s].
+    """
+
+    iteration: int
+    cost: float
+    max_violation: float
+    elapsed: float
+
+
+@dataclass
+class GaitSolution:
+    """A solved (and verified) cyclic half step.
+
+    Attributes:
+        robot, options: inputs of the solve.
+        friction: mu used [1].
+        x: the 43 optimal parameters.
+        half_step: the half step they define.
+        report: the dense verification of the half step.
+        iterations: SQP iterations.
+        solve_time: wall-clock time of the optimisation [s].
+        converged: the SQP reported success.
+        solver_message: the SQP's own message.
+    """
+
+    robot: RobotModel
+    options: GaitOptions
+    friction: float
+    x: np.ndarray
+    half_step: HalfStep
+    report: VerificationReport
+    iterations: int
+    solve_time: float
+    converged: bool
+    solver_message: str
+
+    @property
+    def success(self) -> bool:
+        """Converged and verified feasible on the dense grid."""
+        return self.converged and self.report.feasible
+
+
+class _Timeout(Exception):
+    pass
+
+
+def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
+          progress: Callable[[Progress], None] | None = None,
+          raise_on_failure: bool = True) -> GaitSolution:
+    """Optimise the half step and verify the result on the dense grid.
+
+    Args:
+        robot: the biped.
+        options: step duration, grid, margins, solver settings, optional target velocity.
+        x0: initial parameters (43,); default: the deterministic initial walk.
+        progress: called once per SQP iteration.
+        raise_on_failure: raise PlanningError unless the verified solution is feasible.
+
+    Raises:
+        PlanningError: the solver failed or the verified solution violates a constraint;
+            carries the solver result and the violations (worst first, scaled amounts).
+    """
+    problem = build_problem(robot, options)
+    if x0 is None:
+        x0 = initial_parameters(robot, options).to_vector()
+    x0 = np.clip(np.asarray(x0, dtype=float), problem.lower, problem.upper)
+    try:
+        first = problem.evaluate(x0)
+    except GaitPlannerError as error:
+        raise PlanningError(f"initial guess is invalid: {error}") from error
+    from .criterion import criterion
+    problem.cost_scale = max(criterion(first), 1e-9) if np.isfinite(criterion(first)) else 1.0
+    problem._cache.x = None  # re-evaluate with the new scale
+    result, iterations, elapsed, message, converged, x = _run_slsqp(problem, x0, progress)
+    half_step = build_half_step(robot, GaitParameters.from_vector(x), options.step_duration)
+    report = verify(robot, half_step, options, problem.friction)
+    solution = GaitSolution(robot=robot, options=options, friction=problem.friction, x=x,
+                            half_step=half_step, report=report, iterations=iterations,
+                            solve_time=elapsed, converged=converged, solver_message=message)
+    if raise_on_failure and not solution.success:
+        violations = report.violations or problem.violations(x, 0.0)
+        details = ", ".join(f"{name} by {amount:.3g}" for name, amount in violations[:5])
+        raise PlanningError(
+            f"no verified feasible gait: {message}"
+            + (f"; violated (scaled): {details}" if details else "")
+            + (f"; cyclic residual {report.cyclic_residual:.2e}"
+               if report.cyclic_residual > 1e-8 else ""),
+            result=result, violations=violations)
+    return solution
+
+
+def _run_slsqp(problem: GaitProblem, x0: np.ndarray,
+               progress: Callable[[Progress], None] | None):
+    options = problem.options.solver
+    start = time.monotonic()
+    deadline = start + options.max_solve_time
+    state = {"iteration": 0, "x": x0.copy()}
+
+    def check_time():
+        if time.monotonic() > deadline:
+            raise _Timeout()
+
+    def cost(x):
+        check_time()
+        return problem.cost(x)
+
+    def cost_gradient(x):
+        check_time()
+        return problem.jacobians(x)[0]
+
+    def on_iteration(x):
+        state["iteration"] += 1
+        state["x"] = np.array(x, dtype=float)
+        if progress is not None:
+            values = problem.inequalities(x)
+            violation = max(0.0, -float(values.min()))
+            if problem.has_equalities:
+                violation = max(violation, float(np.abs(problem.equalities(x)).max()))
+            progress(Progress(state["iteration"], problem.cost(x) * problem.cost_scale,
+                              violation, time.monotonic() - start))
+
+    constraints = [{"type": "ineq", "fun": problem.inequalities,
+                    "jac": lambda x: problem.jacobians(x)[1]}]
+    if problem.has_equalities:
+        constraints.append({"type": "eq", "fun": problem.equalities,
+                            "jac": lambda x: problem.jacobians(x)[2]})
+    result = None
+    try:
+        result = minimize(cost, x0, jac=cost_gradient, method="SLSQP",
+                          bounds=Bounds(problem.lower, problem.upper), constraints=constraints,
+                          callback=on_iteration,
+                          options={"maxiter": options.max_iterations, "ftol": options.tolerance})
+        x = np.asarray(result.x, dtype=float)
+        message = str(result.message)
+        converged = bool(result.success)
+        iterations = int(result.nit)
+    except _Timeout:
+        x = state["x"]
+        iterations = state["iteration"]
+        message = f"stopped at the time limit of {options.max_solve_time:g} s"
+        converged = False
+    elapsed = time.monotonic() - start
+    if converged:
+        violations = problem.violations(x, options.feasibility_tolerance)
+        if violations:
+            converged = False
+            message += f"; but the solver's iterate violates {violations[0][0]}"
+    return result, iterations, elapsed, message, converged, x
