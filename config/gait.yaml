@@ -20,7 +20,7 @@ solver:
   max_iterations: 400
   tolerance: 1.0e-8          # SLSQP ftol on the scaled cost
   max_solve_time: 120.0      # wall-clock limit [s]
-  gradient: exact            # exact | finite-difference
+  gradient: finite-difference   # exact | finite-difference
   feasibility_tolerance: 1.0e-6   # scaled constraint violation accepted as feasible
 
 initial_guess:
@@ -28,3 +28,4 @@ initial_guess:
   pelvis_height: 0.215       # middle of the hips above the ground [m]
   foot_lift: 0.035           # swing-sole lift at the intermediate knots [m]
   pelvis_pitch: 0.05         # [rad]
+  pelvis_sway: 0.5           # fraction of the lateral offset removed at the knots (lean over the stance foot)

@@ -46,9 +46,18 @@ class GridEvaluation:
     half_step: HalfStep
 
 
-def uniform_grid(duration: float, intervals: int) -> np.ndarray:
-    """Times 0, Ts/n, ..., Ts (n + 1 samples) [s]."""
-    return np.linspace(0.0, duration, intervals + 1)
+def uniform_grid(duration: float, intervals: int, end_refinement: int = 0) -> np.ndarray:
+    """Times 0, Ts/n, ..., Ts (n + 1 samples) [s], plus extra samples near both ends.
+
+    Args:
+        end_refinement: extra equally spaced samples inside the first and the last interval,
+            where the swing sole is close to the ground.
+    """
+    times = np.linspace(0.0, duration, intervals + 1)
+    if end_refinement > 0:
+        inner = np.linspace(0.0, duration / intervals, end_refinement + 2)[1:-1]
+        times = np.unique(np.concatenate([times, inner, duration - inner]))
+    return times
 
 
 def dense_grid(duration: float, rate: float) -> np.ndarray:

@@ -25,7 +25,7 @@ def initial_parameters(robot: RobotModel, options: GaitOptions) -> GaitParameter
     """The 43 parameters of a plausible walk.
 
     The pelvis moves forward uniformly from its initial to its final double-support pose;
-    at the intermediate knots the swing sole is interpolated between its start (behind) and
+    at the intermediate knots it sways towards the stance foot, the swing sole is interpolated between its start (behind) and
     end (ahead) positions and lifted by ``foot_lift``; q_dot^- is the slope of the last
     spline segment.
     """
@@ -37,8 +37,9 @@ def initial_parameters(robot: RobotModel, options: GaitOptions) -> GaitParameter
     lift = options.initial_guess.foot_lift
     knots = []
     for fraction in (1.0 / 3.0, 2.0 / 3.0):
-        pelvis = homogeneous(rot_y(pose.pelvis_pitch),
-                             (1 - fraction) * pelvis_start[:3, 3] + fraction * pelvis_end[:3, 3])
+        position = (1 - fraction) * pelvis_start[:3, 3] + fraction * pelvis_end[:3, 3]
+        position[1] *= 1.0 - options.initial_guess.pelvis_sway  # lean over the stance foot
+        pelvis = homogeneous(rot_y(pose.pelvis_pitch), position)
         sole_position = (1 - fraction) * sole_start[:3, 3] + fraction * sole_end[:3, 3]
         sole_position[2] += lift
         sole = homogeneous(np.eye(3), sole_position)

@@ -51,6 +51,7 @@ class InitialGuessOptions:
     pelvis_height: float = 0.215
     foot_lift: float = 0.035
     pelvis_pitch: float = 0.05
+    pelvis_sway: float = 0.5
 
 
 @dataclass(frozen=True)

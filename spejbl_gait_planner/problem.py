@@ -22,6 +22,8 @@ from .parameters import GaitParameters, LAYOUT, PARAMETER_COUNT, POSE_NAMES
 #: Tightening applied inside the optimiser so that the dense verification holds between
 #: samples of the coarser optimisation grid.
 LIMIT_SAFETY = 0.99
+#: Extra samples inside the first and last grid interval (lift-off and touch-down).
+END_REFINEMENT = 3
 
 
 def tightened(options: ConstraintOptions) -> ConstraintOptions:
@@ -66,7 +68,7 @@ class GaitProblem:
         self.duration = options.step_duration
         self.friction = (options.friction_coefficient if options.friction_coefficient
                          is not None else robot.config.friction_coefficient)
-        self.times = uniform_grid(self.duration, options.grid_intervals)
+        self.times = uniform_grid(self.duration, options.grid_intervals, END_REFINEMENT)
         self.evaluator = GridEvaluator(robot, self.duration, self.times)
         self.families: list[ConstraintFamily] = default_families()
         self.context = ConstraintContext(robot, tightened(options.constraints), self.friction,
@@ -200,7 +202,8 @@ def parameter_bounds(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
     config = robot.config
     leg = config.d1 + config.d3 + config.d4
     pose_bounds = {
-        "swing_foot_x": (-2.0 * leg, -0.01), "swing_foot_y": (0.5 * config.foot_width, 3 * config.d7),
+        "swing_foot_x": (-2.0 * leg, -0.01),
+        "swing_foot_y": (0.5 * config.foot_width, 3 * config.d7),
         "swing_foot_yaw": (-0.6, 0.6), "pelvis_x": (-2.0 * leg, leg),
         "pelvis_y": (-config.d7, 2.0 * config.d7), "pelvis_z": (0.3 * leg, leg),
         "pelvis_pitch": (-0.6, 0.6)}

@@ -95,12 +95,12 @@ class _UrdfJoint:
 
     @property
     def name(self) -> str:
-        """The joint name (the model's ``JOINT_NAMES[k - 1]``)."""
+        """Joint name in the URDF: ``JOINT_NAMES[index - 1]``."""
         return JOINT_NAMES[self.index - 1]
 
 
 def _urdf_joints() -> list[_UrdfJoint]:
-    """The 12 revolute joints from the pelvis down: left chain, then right chain."""
+    """List the 12 revolute joints from the pelvis down: left chain, then right chain."""
     left = [_UrdfJoint(k, LINK_NAMES[k - 1], LINK_NAMES[k], 1.0) for k in range(7, 13)]
     right = [_UrdfJoint(k, LINK_NAMES[k], LINK_NAMES[k - 1], -1.0) for k in range(6, 0, -1)]
     return left + right
@@ -166,7 +166,7 @@ def _rpy(rotation: np.ndarray) -> np.ndarray:
 
 
 def _rotation_z_to(direction: np.ndarray) -> np.ndarray:
-    """A rotation that maps +z onto ``direction`` (unit vector, any sign is fine)."""
+    """Return a rotation that maps +z onto ``direction`` (any length, either sense)."""
     direction = direction / np.linalg.norm(direction)
     if direction[2] < 0.0:  # a cylinder has no sense: keep the rotation small
         direction = -direction
@@ -268,7 +268,7 @@ def _equivalent_box(mass: float, inertia: np.ndarray) -> tuple[np.ndarray, np.nd
 
 def _add_visuals(robot: RobotModel, link: ET.Element, name: str,
                  frames: dict[str, np.ndarray]) -> None:
-    """Simple RViz visuals: sole plates, shin/thigh cylinders, servo cubes, pelvis, torso."""
+    """Add RViz visuals: sole plates, shin/thigh cylinders, servo cubes, pelvis, torso."""
     body = _body_of_link()[name]
     segment = LINK_SEGMENTS[body]
     zero = robot.zero_pose_world

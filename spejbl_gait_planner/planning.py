@@ -1,0 +1,131 @@
+"""One planning request, ROS-free: validate the request, solve, and report the outcome.
+
+The CLI and the ROS node both go through :func:`plan`, so they accept and reject the same
+requests with the same messages and produce the same solutions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Callable
+
+from .errors import GaitPlannerError, PlanningError, RequestError
+from .model import RobotModel
+from .options import GaitOptions
+from .solver import GaitSolution, Progress, solve
+
+#: Accepted ranges of the request fields (a zero always means "default").
+STEP_DURATION_RANGE = (0.1, 3.0)        # [s]
+TARGET_VELOCITY_RANGE = (0.01, 3.0)     # [m/s]
+FRICTION_RANGE = (0.01, 5.0)            # [1]
+MAX_ITERATIONS_RANGE = (1, 100000)
+MAX_SOLVE_TIME_RANGE = (0.05, 3600.0)   # [s]
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """The fields of a PlanGait request (0 = default), in SI units."""
+
+    step_duration: float = 0.0
+    constrain_velocity: bool = False
+    target_velocity: float = 0.0
+    friction_coefficient: float = 0.0
+    max_iterations: int = 0
+    max_solve_time: float = 0.0
+    publish: bool = True
+    record: bool = True
+
+
+@dataclass
+class PlanOutcome:
+    """Result of a request: a solution (possibly infeasible) or an error message.
+
+    Attributes:
+        success: a verified feasible gait was found.
+        message: what happened, naming the offending field or constraints on failure.
+        solution: the solution when the solver ran to an end, else None.
+        options: the options the request resolved to (None for a rejected request).
+    """
+
+    success: bool
+    message: str
+    solution: GaitSolution | None
+    options: GaitOptions | None
+
+
+def _number(name: str, value: float, bounds: tuple[float, float]) -> float | None:
+    if isinstance(value, bool):
+        raise RequestError(name, value, "must be a number")
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise RequestError(name, value, "must be a number") from None
+    if not math.isfinite(number):
+        raise RequestError(name, value, "must be finite")
+    if number == 0.0:
+        return None
+    if not bounds[0] <= number <= bounds[1]:
+        raise RequestError(name, value, f"must be 0 (default) or in [{bounds[0]:g}, "
+                                        f"{bounds[1]:g}]")
+    return number
+
+
+def resolve_options(request: PlanRequest, defaults: GaitOptions) -> GaitOptions:
+    """Combine a request with the default options.
+
+    Raises:
+        RequestError: naming the first invalid field.
+    """
+    duration = _number("step_duration", request.step_duration, STEP_DURATION_RANGE)
+    friction = _number("friction_coefficient", request.friction_coefficient, FRICTION_RANGE)
+    target = None
+    if request.constrain_velocity:
+        target = _number("target_velocity", request.target_velocity, TARGET_VELOCITY_RANGE)
+        if target is None:
+            raise RequestError("target_velocity", request.target_velocity,
+                               "must be > 0 when constrain_velocity is true")
+    elif request.target_velocity not in (0, 0.0):
+        _number("target_velocity", request.target_velocity, TARGET_VELOCITY_RANGE)
+    iterations = _number("max_iterations", request.max_iterations, MAX_ITERATIONS_RANGE)
+    if iterations is not None and iterations != int(iterations):
+        raise RequestError("max_iterations", request.max_iterations, "must be an integer")
+    solve_time = _number("max_solve_time", request.max_solve_time, MAX_SOLVE_TIME_RANGE)
+    options = defaults.with_overrides(
+        step_duration=duration if duration is not None else defaults.step_duration,
+        target_velocity=target,
+        friction_coefficient=(friction if friction is not None
+                              else defaults.friction_coefficient))
+    return options.with_solver(
+        max_iterations=int(iterations) if iterations is not None
+        else defaults.solver.max_iterations,
+        max_solve_time=solve_time if solve_time is not None else defaults.solver.max_solve_time)
+
+
+def plan(robot: RobotModel, request: PlanRequest, defaults: GaitOptions,
+         progress: Callable[[Progress], None] | None = None) -> PlanOutcome:
+    """Validate and run one request; never raises for bad input or an infeasible target."""
+    try:
+        options = resolve_options(request, defaults)
+    except GaitPlannerError as error:
+        return PlanOutcome(False, f"invalid request: {error}", None, None)
+    try:
+        solution = solve(robot, options, progress=progress, raise_on_failure=False)
+    except PlanningError as error:
+        return PlanOutcome(False, f"planning failed: {error}", None, options)
+    except GaitPlannerError as error:
+        return PlanOutcome(False, f"planning failed: {error}", None, options)
+    if solution.success:
+        step = solution.half_step
+        return PlanOutcome(True, f"verified feasible gait: step {step.step_length:.4f} m, "
+                                 f"{step.velocity:.4f} m/s, J = {solution.report.cost:.4g}, "
+                                 f"{solution.iterations} iterations in "
+                                 f"{solution.solve_time:.2f} s", solution, options)
+    violations = solution.report.violations
+    details = ", ".join(f"{name} by {amount:.3g}" for name, amount in violations[:5])
+    message = f"no verified feasible gait ({solution.solver_message})"
+    if details:
+        message += f"; most violated constraints (scaled): {details}"
+    if solution.report.cyclic_residual > 1e-8:
+        message += f"; cyclic residual {solution.report.cyclic_residual:.2e}"
+    return PlanOutcome(False, message, solution, options)
