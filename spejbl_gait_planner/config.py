@@ -106,7 +106,8 @@ def _check_keys(mapping: Mapping[str, Any], key: str, required: tuple[str, ...],
                 optional: tuple[str, ...] = ()) -> None:
     for name in mapping:
         if not isinstance(name, str):
-            raise ConfigError(f"{key}.{name}", name, "keys must be strings")
+            raise ConfigError(f"{key}.{name}" if key else str(name), name,
+                              "keys must be strings")
         if name not in required and name not in optional:
             raise ConfigError(f"{key}.{name}" if key else name, mapping[name],
                               f"unknown key; expected one of {sorted(required + optional)}")
@@ -118,7 +119,10 @@ def _check_keys(mapping: Mapping[str, Any], key: str, required: tuple[str, ...],
 def _number(value: Any, key: str, *, positive: bool = False, nonnegative: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(key, value, "must be a number")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:
+        raise ConfigError(key, value, "too large for a float") from None
     if not math.isfinite(number):
         raise ConfigError(key, value, "must be finite")
     if positive and number <= 0.0:
@@ -219,11 +223,11 @@ def load_yaml_file(path: str | Path) -> Any:
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
+    except (OSError, UnicodeDecodeError, ValueError) as error:
         raise ConfigError("<file>", str(path), f"cannot be read: {error}") from error
     try:
         return yaml.safe_load(text)
-    except yaml.YAMLError as error:
+    except (yaml.YAMLError, ValueError, RecursionError) as error:
         raise ConfigError("<file>", str(path), f"is not valid YAML: {error}") from error
 
 

@@ -2,7 +2,21 @@
 
 from __future__ import annotations
 
+import reprlib
 from typing import Any
+
+_REPR = reprlib.Repr()
+_REPR.maxstring = 120
+_REPR.maxother = 120
+_REPR.maxlevel = 4
+
+
+def show_value(value: Any) -> str:
+    """A short, always-printable representation of an offending value."""
+    try:
+        return _REPR.repr(value)
+    except (ValueError, RecursionError):  # e.g. a > 4300-digit integer
+        return f"<{type(value).__name__}>"
 
 
 class GaitPlannerError(Exception):
@@ -16,7 +30,7 @@ class ConfigError(GaitPlannerError, ValueError):
         self.key = key
         self.value = value
         self.reason = reason
-        super().__init__(f"config key '{key}': {reason} (got {value!r})")
+        super().__init__(f"config key '{key}': {reason} (got {show_value(value)})")
 
 
 class InverseKinematicsError(GaitPlannerError, ValueError):
@@ -30,7 +44,7 @@ class RequestError(GaitPlannerError, ValueError):
         self.field = field
         self.value = value
         self.reason = reason
-        super().__init__(f"request field '{field}': {reason} (got {value!r})")
+        super().__init__(f"request field '{field}': {reason} (got {show_value(value)})")
 
 
 class PlanningError(GaitPlannerError):
