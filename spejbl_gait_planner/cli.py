@@ -98,10 +98,16 @@ def _load(args: argparse.Namespace):
 
 
 def _progress_printer(stream):
+    """Progress display: one rewritten line on a terminal, a line every 10 iterations else."""
+    interactive = hasattr(stream, "isatty") and stream.isatty()
+
     def show(progress) -> None:
-        stream.write(f"\r  iteration {progress.iteration:4d}  J = {progress.cost:10.5g}  "
-                     f"max violation = {progress.max_violation:9.2e}  "
-                     f"{progress.elapsed:6.1f} s")
+        text = (f"  iteration {progress.iteration:4d}  J = {progress.cost:10.5g}  "
+                f"max violation = {progress.max_violation:9.2e}  {progress.elapsed:6.1f} s")
+        if interactive:
+            stream.write("\r" + text)
+        elif progress.iteration % 10 == 1:
+            stream.write(text + "\n")
         stream.flush()
     return show
 
@@ -206,6 +212,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return handlers[args.command](args)
     except GaitPlannerError as error:
         print(f"spejbl-gait: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as error:
+        print(f"spejbl-gait: error: cannot write output: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("spejbl-gait: interrupted", file=sys.stderr)

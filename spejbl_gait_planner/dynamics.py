@@ -117,10 +117,11 @@ def nonlinear_terms_newton_euler(robot: RobotModel, q: np.ndarray, dq: np.ndarra
 
 
 def center_of_pressure(force: np.ndarray, moment: np.ndarray) -> np.ndarray:
-    """Centre of pressure (..., 2) [m] on the sole plane z = 0 from wrenches at its origin.
+    """Compute the centre of pressure (..., 2) [m] on the sole plane z = 0.
 
     Args:
-        force, moment: (..., 3) ground reaction at the sole-frame origin, sole axes.
+        force: (..., 3) ground reaction force [N], sole axes.
+        moment: (..., 3) ground reaction moment at the sole-frame origin [N m], sole axes.
     """
     force = np.asarray(force)
     moment = np.asarray(moment)

@@ -12,7 +12,7 @@ _REPR.maxlevel = 4
 
 
 def show_value(value: Any) -> str:
-    """A short, always-printable representation of an offending value."""
+    """Return a short, always-printable representation of an offending value."""
     try:
         return _REPR.repr(value)
     except (ValueError, RecursionError):  # e.g. a > 4300-digit integer

@@ -22,12 +22,12 @@ def initial_pose(robot: RobotModel, options: GaitOptions) -> DoubleSupportPose:
 
 
 def initial_parameters(robot: RobotModel, options: GaitOptions) -> GaitParameters:
-    """The 43 parameters of a plausible walk.
+    """Build the 43 parameters of a plausible walk.
 
-    The pelvis moves forward uniformly from its initial to its final double-support pose;
-    at the intermediate knots it sways towards the stance foot, the swing sole is interpolated between its start (behind) and
-    end (ahead) positions and lifted by ``foot_lift``; q_dot^- is the slope of the last
-    spline segment.
+    The pelvis moves forward uniformly from its initial to its final double-support pose
+    and, at the intermediate knots, sways towards the stance foot; the swing sole is
+    interpolated between its start (behind) and end (ahead) positions and lifted by
+    ``foot_lift``; q_dot^- is the slope of the last spline segment.
     """
     pose = initial_pose(robot, options)
     pelvis_start = pose.pelvis_pose()

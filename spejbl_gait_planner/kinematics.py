@@ -47,7 +47,7 @@ class DoubleSupportPose:
     pelvis_pitch: float
 
     def as_array(self) -> np.ndarray:
-        """The seven values as an array in declaration order."""
+        """Return the seven values as an array in declaration order."""
         return np.array(astuple(self), dtype=float)
 
     @classmethod

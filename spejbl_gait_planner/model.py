@@ -51,7 +51,7 @@ CORNER_NAMES: tuple[str, ...] = ("toe_left", "toe_right", "heel_right", "heel_le
 
 
 def leg_exchange_matrix() -> np.ndarray:
-    """The leg exchange E of eq. (14): reverses the joint order and flips pitch joints.
+    """Build the leg exchange E of eq. (14): reverse the joint order, flip pitch joints.
 
     Returns:
         E (12, 12) with E @ E = I. Applied to a configuration seen from the right foot it
@@ -138,7 +138,7 @@ class RobotModel:
         return configuration
 
     def new_data(self) -> pin.Data:
-        """A fresh Pinocchio data object (for another thread or process)."""
+        """Create a fresh Pinocchio data object (for another thread or process)."""
         return self.model.createData()
 
 

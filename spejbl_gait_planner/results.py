@@ -99,7 +99,7 @@ def trajectory_columns() -> list[str]:
 
 
 def trajectory_table(solution: GaitSolution) -> np.ndarray:
-    """The dense (1 kHz) samples as a (N, 59) array in ``trajectory_columns`` order."""
+    """Stack the dense (1 kHz) samples into a (N, 59) array in ``trajectory_columns`` order."""
     ev = solution.report.evaluation
     cop = center_of_pressure(ev.wrench[:, :3], ev.wrench[:, 3:])
     return np.column_stack([ev.times, ev.q, ev.dq, ev.ddq, ev.torque, ev.wrench, cop])

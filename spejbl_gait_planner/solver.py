@@ -10,6 +10,7 @@ import numpy as np
 from scipy.optimize import Bounds, minimize
 
 from .errors import GaitPlannerError, PlanningError
+from .criterion import criterion
 from .gait import build_half_step, HalfStep
 from .guess import initial_parameters
 from .model import RobotModel
@@ -73,10 +74,19 @@ class _Timeout(Exception):
     pass
 
 
+#: Grid refinements tried when the dense verification finds a violation between samples.
+MAX_GRID_REFINEMENTS = 2
+
+
 def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
           progress: Callable[[Progress], None] | None = None,
           raise_on_failure: bool = True) -> GaitSolution:
     """Optimise the half step and verify the result on the dense grid.
+
+    When the solver converges but the dense verification finds a violation between the
+    optimiser's samples, the grid is refined (x2, at most ``MAX_GRID_REFINEMENTS`` times)
+    and the solve continues from the last solution; the verification itself is never
+    loosened.
 
     Args:
         robot: the biped.
@@ -89,37 +99,64 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
         PlanningError: the solver failed or the verified solution violates a constraint;
             carries the solver result and the violations (worst first, scaled amounts).
     """
+    started = time.monotonic()
+    total_iterations = 0
+    attempt_options = options
+    solution = None
+    for refinement in range(MAX_GRID_REFINEMENTS + 1):
+        remaining = options.solver.max_solve_time - (time.monotonic() - started)
+        if refinement and remaining <= 0:
+            break
+        attempt_options = attempt_options.with_solver(
+            max_solve_time=max(remaining, 1e-3) if refinement else options.solver.max_solve_time)
+        problem, result, iterations, message, converged, x = _solve_once(
+            robot, attempt_options, x0, progress, total_iterations)
+        total_iterations += iterations
+        half_step = build_half_step(robot, GaitParameters.from_vector(x), options.step_duration)
+        report = verify(robot, half_step, options, problem.friction)
+        solution = GaitSolution(robot=robot, options=options, friction=problem.friction, x=x,
+                                half_step=half_step, report=report,
+                                iterations=total_iterations,
+                                solve_time=time.monotonic() - started, converged=converged,
+                                solver_message=message)
+        if solution.success or not converged:
+            break
+        x0 = x  # converged on the coarse grid but violated in between: refine and go on
+        attempt_options = attempt_options.with_overrides(
+            grid_intervals=min(2 * attempt_options.grid_intervals, 2000))
+    assert solution is not None
+    if raise_on_failure and not solution.success:
+        violations = solution.report.violations or problem.violations(solution.x, 0.0)
+        details = ", ".join(f"{name} by {amount:.3g}" for name, amount in violations[:5])
+        raise PlanningError(
+            f"no verified feasible gait: {solution.solver_message}"
+            + (f"; violated (scaled): {details}" if details else "")
+            + (f"; cyclic residual {solution.report.cyclic_residual:.2e}"
+               if solution.report.cyclic_residual > 1e-8 else ""),
+            result=result, violations=violations)
+    return solution
+
+
+def _solve_once(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None,
+                progress: Callable[[Progress], None] | None, iteration_offset: int):
+    """Build the problem, scale it at x0 and run SLSQP once."""
     problem = build_problem(robot, options)
     if x0 is None:
         x0 = initial_parameters(robot, options).to_vector()
     x0 = np.clip(np.asarray(x0, dtype=float), problem.lower, problem.upper)
     try:
-        first = problem.evaluate(x0)
+        first = criterion(problem.evaluate(x0))
     except GaitPlannerError as error:
         raise PlanningError(f"initial guess is invalid: {error}") from error
-    from .criterion import criterion
-    problem.cost_scale = max(criterion(first), 1e-9) if np.isfinite(criterion(first)) else 1.0
+    problem.cost_scale = first if np.isfinite(first) and first > 1e-9 else 1.0
     problem._cache.x = None  # re-evaluate with the new scale
-    result, iterations, elapsed, message, converged, x = _run_slsqp(problem, x0, progress)
-    half_step = build_half_step(robot, GaitParameters.from_vector(x), options.step_duration)
-    report = verify(robot, half_step, options, problem.friction)
-    solution = GaitSolution(robot=robot, options=options, friction=problem.friction, x=x,
-                            half_step=half_step, report=report, iterations=iterations,
-                            solve_time=elapsed, converged=converged, solver_message=message)
-    if raise_on_failure and not solution.success:
-        violations = report.violations or problem.violations(x, 0.0)
-        details = ", ".join(f"{name} by {amount:.3g}" for name, amount in violations[:5])
-        raise PlanningError(
-            f"no verified feasible gait: {message}"
-            + (f"; violated (scaled): {details}" if details else "")
-            + (f"; cyclic residual {report.cyclic_residual:.2e}"
-               if report.cyclic_residual > 1e-8 else ""),
-            result=result, violations=violations)
-    return solution
+    result, iterations, _, message, converged, x = _run_slsqp(problem, x0, progress,
+                                                              iteration_offset)
+    return problem, result, iterations, message, converged, x
 
 
 def _run_slsqp(problem: GaitProblem, x0: np.ndarray,
-               progress: Callable[[Progress], None] | None):
+               progress: Callable[[Progress], None] | None, iteration_offset: int = 0):
     options = problem.options.solver
     start = time.monotonic()
     deadline = start + options.max_solve_time
@@ -145,7 +182,8 @@ def _run_slsqp(problem: GaitProblem, x0: np.ndarray,
             violation = max(0.0, -float(values.min()))
             if problem.has_equalities:
                 violation = max(violation, float(np.abs(problem.equalities(x)).max()))
-            progress(Progress(state["iteration"], problem.cost(x) * problem.cost_scale,
+            progress(Progress(iteration_offset + state["iteration"],
+                              problem.cost(x) * problem.cost_scale,
                               violation, time.monotonic() - start))
 
     constraints = [{"type": "ineq", "fun": problem.inequalities,

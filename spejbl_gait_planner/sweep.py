@@ -1,9 +1,11 @@
 """Speed sweep (paper fig. 6): J against prescribed average velocity, in parallel chains.
 
-The velocities are sorted and split into contiguous chains, one per worker process; inside
-a chain each point warm-starts from its neighbour's solution. With several step durations
-given, every velocity is solved for each duration and the best verified point is kept
-("Ts free" mode, a scan over a bounded set); with one duration, Ts is fixed.
+The free optimum (velocity not prescribed) is solved first; the prescribed velocities are
+split into chains that walk away from its velocity (downwards and upwards), one chain per
+worker process, each point warm-starting from its neighbour's solution. A point that fails
+is approached again through intermediate velocities (continuation). With several step
+durations given, every velocity is solved for each duration and the best verified point is
+kept ("Ts free" mode, a scan over a bounded set); with one duration, Ts is fixed.
 """
 
 from __future__ import annotations
@@ -53,44 +55,83 @@ class SweepPoint:
     message: str
 
 
+#: Intermediate velocities tried (bisection depth) before a point is declared infeasible.
+CONTINUATION_DEPTH = 2
+
+
+def _solve_point(robot, options: GaitOptions, velocity: float, duration: float,
+                 warm: tuple[float, np.ndarray] | None, depth: int):
+    """Solve one velocity from a warm start, bisecting towards it when the jump fails."""
+    point_options = options.with_overrides(step_duration=duration, target_velocity=velocity)
+    x0 = warm[1] if warm is not None else None
+    try:
+        solution = solve(robot, point_options, x0=x0, raise_on_failure=False)
+    except GaitPlannerError as error:
+        solution, message = None, str(error)
+    else:
+        message = solution.solver_message
+        if solution.success:
+            return solution, message
+        if solution.report.violations:
+            name, amount = solution.report.violations[0]
+            message += f"; verification: {name} violated by {amount:.3g}"
+    if depth <= 0 or warm is None:
+        return None, message
+    middle = 0.5 * (warm[0] + velocity)
+    bridge, _ = _solve_point(robot, options, middle, duration, warm, depth - 1)
+    if bridge is None:
+        return None, message
+    return _solve_point(robot, options, velocity, duration, (middle, bridge.x), depth - 1)
+
+
 def _solve_chain(config: RobotConfig, options: GaitOptions, velocities: list[float],
-                 durations: list[float]) -> list[tuple[SweepPoint, list[float] | None]]:
+                 durations: list[float], anchor: tuple[float, list[float]] | None
+                 ) -> list[tuple[SweepPoint, list[float] | None]]:
     robot = build_robot_model(config)
-    warm: dict[float, np.ndarray | None] = {duration: None for duration in durations}
+    warm: dict[float, tuple[float, np.ndarray] | None] = {
+        duration: (anchor[0], np.asarray(anchor[1])) if anchor is not None else None
+        for duration in durations}
     points = []
     for velocity in velocities:
         start = time.monotonic()
         best = None
-        iterations = 0
         messages = []
         for duration in durations:
-            point_options = options.with_overrides(step_duration=duration,
-                                                   target_velocity=velocity)
-            try:
-                solution = solve(robot, point_options, x0=warm[duration],
-                                 raise_on_failure=False)
-            except GaitPlannerError as error:
-                messages.append(f"Ts={duration:g}: {error}")
-                continue
-            iterations += solution.iterations
-            messages.append(f"Ts={duration:g}: {solution.solver_message}")
-            if solution.success:
-                warm[duration] = solution.x
+            solution, message = _solve_point(robot, options, velocity, duration,
+                                             warm[duration], CONTINUATION_DEPTH)
+            messages.append(f"Ts={duration:g}: {message}")
+            if solution is not None:
+                warm[duration] = (velocity, solution.x)
                 if best is None or solution.report.cost < best.report.cost:
                     best = solution
         elapsed = time.monotonic() - start
         if best is None:
             points.append((SweepPoint(velocity, durations[0], False, float("nan"),
-                                      float("nan"), float("nan"), float("nan"), iterations,
+                                      float("nan"), float("nan"), float("nan"), 0,
                                       elapsed, "; ".join(messages)), None))
             continue
         step = best.half_step
         max_speed = float(max(np.abs(best.report.evaluation.dq).max(),
                               np.abs(step.impact.dq_after).max()))
         points.append((SweepPoint(velocity, step.duration, True, best.report.cost,
-                                  step.step_length, step.velocity, max_speed, iterations,
+                                  step.step_length, step.velocity, max_speed, best.iterations,
                                   elapsed, best.solver_message), best.x.tolist()))
     return points
+
+
+def _chains(ordered: list[float], pivot: float, workers: int) -> list[list[float]]:
+    """Split the velocities into chains that start near ``pivot`` and walk outwards."""
+    below = [v for v in reversed(ordered) if v < pivot]
+    above = [v for v in ordered if v >= pivot]
+    chains = [chain for chain in (below, above) if chain]
+    while len(chains) < workers:
+        longest = max(chains, key=len)
+        if len(longest) < 2:
+            break
+        chains.remove(longest)
+        half = (len(longest) + 1) // 2
+        chains.extend([longest[:half], longest[half:]])
+    return chains
 
 
 def run_sweep(config: RobotConfig | None, options: GaitOptions, velocities: Sequence[float],
@@ -110,14 +151,18 @@ def run_sweep(config: RobotConfig | None, options: GaitOptions, velocities: Sequ
     if not ordered or any(not np.isfinite(v) or v <= 0 for v in ordered):
         raise ValueError(f"velocities must be finite and > 0, got {list(velocities)!r}")
     durations = list(durations) if durations else [options.step_duration]
-    workers = max(1, min(workers or os.cpu_count() or 1, len(ordered)))
-    chains = [list(chunk) for chunk in np.array_split(np.array(ordered), workers)]
-    chains = [[float(v) for v in chain] for chain in chains if len(chain)]
+    free = solve(build_robot_model(config),
+                 options.with_overrides(step_duration=durations[0], target_velocity=None),
+                 raise_on_failure=False)
+    anchor = (free.half_step.velocity, free.x.tolist()) if free.success else None
+    pivot = anchor[0] if anchor is not None else ordered[len(ordered) // 2]
+    chains = _chains(ordered, pivot, max(1, workers or os.cpu_count() or 1))
+    workers = len(chains)
     if workers == 1:
-        results = [_solve_chain(config, options, chains[0], durations)]
+        results = [_solve_chain(config, options, chains[0], durations, anchor)]
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(_solve_chain, config, options, chain, durations)
+            futures = [pool.submit(_solve_chain, config, options, chain, durations, anchor)
                        for chain in chains]
             results = [future.result() for future in futures]
     points = [point for chain in results for point, _ in chain]

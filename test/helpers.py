@@ -13,7 +13,7 @@ from spejbl_gait_planner.model import build_robot_model, RobotModel
 
 @functools.lru_cache(maxsize=1)
 def spejbl() -> RobotModel:
-    """The packaged SPEJBL model (built once per test session)."""
+    """Return the packaged SPEJBL model (built once per test session)."""
     return build_robot_model(load_robot_config())
 
 
