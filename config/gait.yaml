@@ -5,7 +5,7 @@ verification_rate: 1000.0    # dense re-verification grid [Hz] (independent of t
 
 constraints:
   cop_margin: 0.005          # CoP kept this far inside the sole edges [m] (eq. 25)
-  clearance_height: 0.010    # swing-sole corners above h sin^2(pi t / Ts) [m]
+  clearance_height: 0.010    # swing-sole corners above h sin^3(pi t / Ts) [m]
   double_support_foot_gap: 0.060  # "a" of eq. (20): inner edge of the left sole at y >= a [m]
   swing_foot_gap: 0.060      # the same for the swing sole during single support [m]
   leg_gap: 0.050             # lateral distance between the knees and between the ankles [m]

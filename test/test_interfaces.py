@@ -1,0 +1,114 @@
+"""The spejbl_gait_msgs interfaces import and survive a CDR round trip unchanged."""
+
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Point, Vector3, Wrench
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from spejbl_gait_msgs.msg import GaitMetrics, GroundReaction, GroundReactionProfile
+from spejbl_gait_msgs.srv import PlanGait
+from std_msgs.msg import Header
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+JOINTS = ['r_ankle_roll', 'r_ankle_pitch', 'r_knee', 'l_knee', 'l_ankle_pitch', 'l_ankle_roll']
+
+
+def _header(frame_id='r_sole'):
+    header = Header(frame_id=frame_id)
+    header.stamp.sec = 1_700_000_000
+    header.stamp.nanosec = 123_456_789
+    return header
+
+
+def _ground_reaction(i):
+    return GroundReaction(
+        time_from_start=Duration(sec=0, nanosec=10_000_000 * (i + 1)),
+        stance_frame_id='r_sole',
+        wrench=Wrench(force=Vector3(x=0.5 + i, y=-0.25, z=20.9 - i),
+                      torque=Vector3(x=0.01, y=-0.02 * i, z=0.003)),
+        center_of_pressure=Point(x=0.04 + 0.001 * i, y=-0.01, z=0.0),
+    )
+
+
+def _profile():
+    return GroundReactionProfile(header=_header(),
+                                 samples=[_ground_reaction(i) for i in range(5)])
+
+
+def _metrics():
+    return GaitMetrics(
+        header=_header('odom'), feasible=True, step_duration=0.58, step_length=0.081,
+        velocity=0.14, cost=12.5, mean_normal_force=20.98, max_abs_torque=0.95,
+        max_abs_joint_velocity=3.2, min_torque_margin=0.05, min_velocity_margin=0.3,
+        min_joint_limit_margin=0.2, min_cop_margin=0.004, min_friction_margin=1.5,
+        min_impact_friction_margin=0.01, min_clearance=0.002, cyclic_residual=1e-9,
+        iterations=42, solve_time_s=3.25)
+
+
+def _trajectory():
+    trajectory = JointTrajectory(header=_header('base_link'), joint_names=list(JOINTS))
+    for k in range(3):
+        point = JointTrajectoryPoint(
+            positions=[0.1 * k + 0.01 * j for j in range(len(JOINTS))],
+            velocities=[-0.2 * k] * len(JOINTS),
+            accelerations=[1.5] * len(JOINTS),
+            effort=[0.3 * j for j in range(len(JOINTS))],
+        )
+        point.time_from_start.nanosec = 100_000_000 * k
+        trajectory.points.append(point)
+    return trajectory
+
+
+def _request():
+    return PlanGait.Request(step_duration=0.58, constrain_velocity=True, target_velocity=0.2,
+                            friction_coefficient=0.7, max_iterations=200, max_solve_time=60.0,
+                            publish=True, record=True)
+
+
+def _response():
+    return PlanGait.Response(success=True, message='converged: 42 iterations',
+                             trajectory=_trajectory(), ground_reaction=_profile(),
+                             metrics=_metrics(), bag_path='out/plan/bag')
+
+
+CASES = {
+    'GroundReaction': (GroundReaction, lambda: _ground_reaction(3)),
+    'GroundReactionProfile': (GroundReactionProfile, _profile),
+    'GaitMetrics': (GaitMetrics, _metrics),
+    'PlanGait.Request': (PlanGait.Request, _request),
+    'PlanGait.Response': (PlanGait.Response, _response),
+}
+
+
+@pytest.mark.parametrize('name', sorted(CASES))
+def test_round_trip_through_cdr(name):
+    msg_type, make = CASES[name]
+    original = make()
+    assert original != msg_type(), 'the test message must differ from the default'
+    data = serialize_message(original)
+    assert isinstance(data, bytes) and len(data) > 0
+    restored = deserialize_message(data, msg_type)
+    assert restored == original
+    # No byte comparison of re-serialised data: the rmw's CDR alignment padding is not
+    # zeroed, so serialising the same message twice can differ in the padding bytes.
+    assert deserialize_message(serialize_message(restored), msg_type) == original
+
+
+def test_nested_arrays_survive():
+    restored = deserialize_message(serialize_message(_response()), PlanGait.Response)
+    assert list(restored.trajectory.joint_names) == JOINTS
+    assert len(restored.trajectory.points) == 3
+    assert list(restored.trajectory.points[2].positions) == pytest.approx(
+        [0.2 + 0.01 * j for j in range(len(JOINTS))])
+    assert [s.wrench.force.x for s in restored.ground_reaction.samples] == pytest.approx(
+        [0.5, 1.5, 2.5, 3.5, 4.5])
+    assert restored.metrics.iterations == 42
+
+
+def test_service_type_names():
+    assert PlanGait.Request.__module__.startswith('spejbl_gait_msgs.srv')
+    assert GaitMetrics.__module__.startswith('spejbl_gait_msgs.msg')
+    assert {'step_duration', 'constrain_velocity', 'target_velocity', 'friction_coefficient',
+            'max_iterations', 'max_solve_time', 'publish', 'record'} <= set(
+                PlanGait.Request.get_fields_and_field_types())
+    assert set(PlanGait.Response.get_fields_and_field_types()) == {
+        'success', 'message', 'trajectory', 'ground_reaction', 'metrics', 'bag_path'}
