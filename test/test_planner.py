@@ -15,7 +15,7 @@ from helpers import spejbl
 
 @pytest.fixture(scope="module")
 def default_solution():
-    """The nominal plan (Ts = 0.58 s) with the packaged options."""
+    """Solve the nominal plan (Ts = 0.58 s) with the packaged options."""
     return solve(spejbl(), load_gait_options())
 
 
@@ -36,7 +36,7 @@ def test_default_plan_is_verified_feasible(default_solution):
 
 @pytest.mark.slow
 def test_vertical_momentum_is_conserved_over_a_cycle(default_solution):
-    """integral (F_z - m g) dt + I_z = 0: the vertical CoM velocity repeats every step."""
+    """Check that the integral of (F_z - m g) dt + I_z = 0 (the CoM vertical speed repeats)."""
     solution = default_solution
     ev = solution.report.evaluation
     robot = solution.robot
