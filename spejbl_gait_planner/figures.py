@@ -28,6 +28,24 @@ def _save(figure, path: Path) -> None:
     temporary.replace(path)
 
 
+def _joint_grid(plt, times: np.ndarray, values: np.ndarray, lower: np.ndarray,
+                upper: np.ndarray, title: str, path: Path, limit_colour: str) -> Path:
+    """Draw one panel per joint with its two limit lines and save the figure."""
+    figure, axes = plt.subplots(3, 4, figsize=(14, 8), sharex=True)
+    for index, axis in enumerate(axes.ravel()):
+        axis.plot(times, values[:, index])
+        for limit in (lower[index], upper[index]):
+            axis.axhline(limit, color=limit_colour, lw=0.8, ls="--")
+        axis.set_title(JOINT_NAMES[index], fontsize=9)
+    for axis in axes[-1]:
+        axis.set_xlabel("t [s]")
+    figure.suptitle(title)
+    figure.tight_layout()
+    _save(figure, path)
+    plt.close(figure)
+    return path
+
+
 def plot_solution(solution: GaitSolution, directory: Path) -> list[Path]:
     """Write joint positions, normal force, CoP path and torque figures; return the paths."""
     plt = _pyplot()
@@ -35,20 +53,9 @@ def plot_solution(solution: GaitSolution, directory: Path) -> list[Path]:
     robot = solution.robot
     directory = Path(directory)
     written = []
-
-    figure, axes = plt.subplots(3, 4, figsize=(14, 8), sharex=True)
-    for index, axis in enumerate(axes.ravel()):
-        axis.plot(ev.times, ev.q[:, index])
-        axis.axhline(robot.limits.lower[index], color="0.6", lw=0.8, ls="--")
-        axis.axhline(robot.limits.upper[index], color="0.6", lw=0.8, ls="--")
-        axis.set_title(JOINT_NAMES[index], fontsize=9)
-    for axis in axes[-1]:
-        axis.set_xlabel("t [s]")
-    figure.suptitle("Joint positions q(t) [rad] over the half step (paper fig. 4)")
-    figure.tight_layout()
-    written.append(directory / "joint_positions.png")
-    _save(figure, written[-1])
-    plt.close(figure)
+    written.append(_joint_grid(plt, ev.times, ev.q, robot.limits.lower, robot.limits.upper,
+                               "Joint positions q(t) [rad] over the half step (paper fig. 4)",
+                               directory / "joint_positions.png", "0.6"))
 
     figure, axis = plt.subplots(figsize=(7, 4))
     axis.plot(ev.times, ev.wrench[:, 2], label="normal force F_z")
@@ -82,20 +89,9 @@ def plot_solution(solution: GaitSolution, directory: Path) -> list[Path]:
     _save(figure, written[-1])
     plt.close(figure)
 
-    figure, axes = plt.subplots(3, 4, figsize=(14, 8), sharex=True)
-    for index, axis in enumerate(axes.ravel()):
-        axis.plot(ev.times, ev.torque[:, index])
-        limit = robot.limits.torque[index]
-        axis.axhline(limit, color="r", lw=0.8, ls="--")
-        axis.axhline(-limit, color="r", lw=0.8, ls="--")
-        axis.set_title(JOINT_NAMES[index], fontsize=9)
-    for axis in axes[-1]:
-        axis.set_xlabel("t [s]")
-    figure.suptitle("Joint torques [N m] and their limits")
-    figure.tight_layout()
-    written.append(directory / "torques.png")
-    _save(figure, written[-1])
-    plt.close(figure)
+    written.append(_joint_grid(plt, ev.times, ev.torque, -robot.limits.torque,
+                               robot.limits.torque, "Joint torques [N m] and their limits",
+                               directory / "torques.png", "r"))
     return written
 
 

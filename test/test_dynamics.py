@@ -7,9 +7,17 @@ import pytest
 from spejbl_gait_planner.dynamics import (
     center_of_pressure, impact, inverse_dynamics, inverse_dynamics_batch,
     mass_matrix_newton_euler, nonlinear_terms_newton_euler, point_velocities)
+from spejbl_gait_planner.frames import R_REP_FROM_PAPER
 from spejbl_gait_planner.kinematics import double_support_configuration, frame_placements
 
 from helpers import random_configurations, random_double_support_poses, spejbl
+
+
+def _velocity_after(result):
+    """Whole-body velocity (18,) after impact: free-flyer velocity in its local frame."""
+    foot = result.stance_foot_velocity_after
+    return np.concatenate([R_REP_FROM_PAPER.T @ foot[:3], R_REP_FROM_PAPER.T @ foot[3:],
+                           result.dq_after])
 
 
 def _fixed_base_mass_matrix(robot, q):
@@ -149,11 +157,7 @@ def test_impact_stops_the_swing_sole(impact_cases):
     for q, dq in cases:
         result = impact(robot, q, dq)
         configuration = robot.pin_configuration(q)
-        foot = result.stance_foot_velocity_after
-        # free-flyer velocity is expressed in the stance-foot joint frame (paper axes)
-        from spejbl_gait_planner.frames import R_REP_FROM_PAPER
-        velocity = np.concatenate([R_REP_FROM_PAPER.T @ foot[:3], R_REP_FROM_PAPER.T @ foot[3:],
-                                   result.dq_after])
+        velocity = _velocity_after(result)
         pin.forwardKinematics(robot.model, data, configuration, velocity)
         pin.updateFramePlacements(robot.model, data)
         sole_velocity = pin.getFrameVelocity(robot.model, data, robot.frame_ids["l_sole"],
@@ -171,15 +175,12 @@ def test_impact_does_not_create_energy(impact_cases):
 def test_impulse_balances_momentum_jump(impact_cases):
     """The change of linear and angular momentum equals the impulse on the left sole."""
     robot, cases = impact_cases
-    from spejbl_gait_planner.frames import R_REP_FROM_PAPER
     data = robot.model.createData()
     for q, dq in cases:
         result = impact(robot, q, dq)
         configuration = robot.pin_configuration(q)
         before = np.concatenate([np.zeros(6), dq])
-        foot = result.stance_foot_velocity_after
-        after = np.concatenate([R_REP_FROM_PAPER.T @ foot[:3], R_REP_FROM_PAPER.T @ foot[3:],
-                                result.dq_after])
+        after = _velocity_after(result)
         h_before = pin.computeCentroidalMomentum(robot.model, data, configuration, before)
         h_before = (h_before.linear.copy(), h_before.angular.copy())
         h_after = pin.computeCentroidalMomentum(robot.model, data, configuration, after)
