@@ -1,0 +1,121 @@
+"""Building blocks of the ROS-layer tests: quick solutions, a bag reader, message comparison."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import get_typestore, get_types_from_msg, Stores
+from spejbl_gait_planner.gait import build_half_step
+from spejbl_gait_planner.guess import initial_parameters
+from spejbl_gait_planner.model import RobotModel
+from spejbl_gait_planner.options import GaitOptions, load_gait_options
+from spejbl_gait_planner.solver import GaitSolution
+from spejbl_gait_planner.verification import verify
+
+REPO = Path(__file__).resolve().parent.parent
+MSG_DEFS = REPO / 'msg_defs'
+
+#: A coarse, short solve (a few seconds; it ends without a verified feasible gait, but with a
+#: solution). The gradient mode is explicit so that the test does not depend on the default.
+FAST_GAIT_YAML = """\
+grid_intervals: 12
+solver:
+  max_iterations: 40
+  gradient: finite-difference
+"""
+
+
+def guess_solution(robot: RobotModel, options: GaitOptions | None = None) -> GaitSolution:
+    """Make a GaitSolution of the deterministic initial walk, verified, without solving.
+
+    It is a complete half step (splines, impact, dense evaluation) in a few milliseconds; it
+    is not feasible, which does not matter for conversion and recording tests.
+    """
+    options = options if options is not None else load_gait_options()
+    parameters = initial_parameters(robot, options)
+    half_step = build_half_step(robot, parameters, options.step_duration)
+    friction = robot.config.friction_coefficient
+    report = verify(robot, half_step, options, friction)
+    return GaitSolution(robot=robot, options=options, friction=friction,
+                        x=parameters.to_vector(), half_step=half_step, report=report,
+                        iterations=0, solve_time=0.0, converged=False,
+                        solver_message='initial guess, not solved')
+
+
+def typestore() -> Any:
+    """Build a rosbags Jazzy typestore with spejbl_gait_msgs parsed from msg_defs/."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types: dict[str, Any] = {}
+    for name in ('GroundReaction', 'GroundReactionProfile', 'GaitMetrics'):
+        text = (MSG_DEFS / 'msg' / f'{name}.msg').read_text()
+        types.update(get_types_from_msg(text, f'spejbl_gait_msgs/msg/{name}'))
+    request = (MSG_DEFS / 'srv' / 'PlanGait.srv').read_text().split('\n---\n')[0]
+    # rosbags files a name with 'srv/' under 'pkg/srv/msg/Type'; register it under its own name.
+    (fields,) = get_types_from_msg(request, 'spejbl_gait_msgs/srv/PlanGait_Request').values()
+    types['spejbl_gait_msgs/srv/PlanGait_Request'] = fields
+    store.register(types)
+    return store
+
+
+def read_bag(bag_dir: Path, store: Any) -> dict[str, list[tuple[int, Any]]]:
+    """Every message of a bag, deserialised by rosbags: topic -> [(log time [ns], message)]."""
+    messages: dict[str, list[tuple[int, Any]]] = {}
+    with Reader(bag_dir) as reader:
+        for connection in reader.connections:
+            messages.setdefault(connection.topic, [])
+        for connection, stamp, raw in reader.messages():
+            messages[connection.topic].append(
+                (stamp, store.deserialize_cdr(raw, connection.msgtype)))
+    return messages
+
+
+def bag_connections(bag_dir: Path) -> dict[str, Any]:
+    """Return the rosbags connections of a bag by topic (type, message count, QoS)."""
+    with Reader(bag_dir) as reader:
+        return {c.topic: c for c in reader.connections}
+
+
+def assert_same(written: Any, read: Any, where: str = 'msg') -> None:
+    """Assert that an rclpy message (or a dict) equals a message read back, field by field.
+
+    Floats compare exactly (NaN equals NaN): a bag must hold the very values published.
+    """
+    if isinstance(written, dict):
+        items = written.items()
+    elif hasattr(written, 'get_fields_and_field_types'):
+        items = ((name, getattr(written, name)) for name in written.get_fields_and_field_types())
+    else:
+        raise TypeError(f'{where}: cannot compare {written!r}')
+    for name, value in items:
+        other = read[name] if isinstance(read, dict) else getattr(read, name)
+        path = f'{where}.{name}'
+        if isinstance(value, dict) or hasattr(value, 'get_fields_and_field_types'):
+            assert_same(value, other, path)
+        elif (isinstance(value, (list, tuple)) and value
+              and (isinstance(value[0], dict) or hasattr(value[0], 'get_fields_and_field_types'))):
+            assert len(value) == len(other), path
+            for index, (a, b) in enumerate(zip(value, other)):
+                assert_same(a, b, f'{path}[{index}]')
+        elif isinstance(value, float):
+            assert (value == other) or (math.isnan(value) and math.isnan(other)), (
+                f'{path}: wrote {value!r}, read {other!r}')
+        elif isinstance(value, (str, bool, int)):
+            assert value == other, f'{path}: wrote {value!r}, read {other!r}'
+        else:
+            np.testing.assert_array_equal(np.asarray(value), np.asarray(other), err_msg=path)
+
+
+def ros_subprocess_env(domain_id: int) -> dict[str, str]:
+    """Environment of a child ROS process: this one's (library path etc.), own domain id."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env['PYTHONUNBUFFERED'] = '1'
+    pythonpath = [str(REPO)] + [p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p]
+    env['PYTHONPATH'] = os.pathsep.join(pythonpath)
+    return env
