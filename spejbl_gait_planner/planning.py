@@ -122,7 +122,8 @@ def plan(robot: RobotModel, request: PlanRequest, defaults: GaitOptions,
                                  f"{solution.iterations} iterations in "
                                  f"{solution.solve_time:.2f} s", solution, options)
     violations = solution.report.violations
-    details = ", ".join(f"{name} by {amount:.3g}" for name, amount in violations[:5])
+    shown = violations[:5] + [item for item in violations[5:] if item[0] == "target_velocity"]
+    details = ", ".join(f"{name} by {amount:.3g}" for name, amount in shown)
     message = f"no verified feasible gait ({solution.solver_message})"
     if details:
         message += f"; most violated constraints (scaled): {details}"
