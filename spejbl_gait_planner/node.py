@@ -5,7 +5,7 @@ Service ``~/plan_gait`` (``spejbl_gait_msgs/srv/PlanGait``) runs
 mutually exclusive callback group on a multi-threaded executor, so requests are served one
 at a time in arrival order: a request that arrives during a solve waits in the service queue
 and is served afterwards (the publishers, the playback timer and the parameter services keep
-running meanwhile).
+running meanwhile). The queue keeps every waiting request (:data:`SERVICE_QOS`).
 
 Latched topics (reliable, transient local, depth 1) hold the last successful published plan:
 ``~/joint_trajectory`` (``trajectory_msgs/JointTrajectory``), ``~/ground_reaction``
@@ -27,7 +27,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-import os
 from pathlib import Path
 import sys
 import threading
@@ -52,9 +51,11 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from .config import load_robot_config
-from .errors import GaitPlannerError
+from .errors import GaitPlannerError, RecordingError
 from .model import build_robot_model, RobotModel
 from .options import GaitOptions, GRADIENT_MODES, load_gait_options
+from .plan_recording import (bag_path_in, plan_bag_name, record_plan, remove_stale_partials,
+                             resolve_bag_directory)
 from .planning import (FRICTION_RANGE, MAX_ITERATIONS_RANGE, MAX_SOLVE_TIME_RANGE, plan,
                        PlanOutcome, STEP_DURATION_RANGE)
 from .ros_messages import (gait_metrics, ground_reaction_profile, joint_states_for_playback,
@@ -75,11 +76,22 @@ SHUTDOWN_TIMEOUT = 20.0
 #: Pause after the last service callback returned, so that its response is sent before the
 #: node is destroyed [s].
 RESPONSE_GRACE = 0.2
+#: Hidden partial bag directories older than this are removed at start-up [s].
+STALE_PARTIAL_AGE = 600.0
+#: Depth hint of the service queue; with KEEP_ALL history only the middleware's resource
+#: limits bound it, and a reliable client waits rather than loses a request.
+SERVICE_QUEUE_DEPTH = 1000
 
 LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """QoS of the plan topics: the last plan is delivered to late subscribers."""
+
+SERVICE_QOS = QoSProfile(depth=SERVICE_QUEUE_DEPTH, history=HistoryPolicy.KEEP_ALL,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+"""QoS of the plan_gait service: keep every waiting request (rclpy's default keeps the last
+10, so that the 11th request waiting behind a solve would silently drop the oldest one)."""
 
 
 class PlanCancelled(Exception):
@@ -176,6 +188,8 @@ def validate_parameter(name: str, value: Any) -> str | None:
     if name in ('stance_frame_id', 'odom_frame_id', 'base_frame_id', 'bag_directory') and (
             not isinstance(value, str) or not value.strip()):
         return f'{name} must be a non-empty string, got {value!r}'
+    if name == 'bag_directory' and '\0' in value:
+        return f'{name} must not contain NUL characters, got {value!r}'
     if isinstance(value, float) and not math.isfinite(value):
         return f'{name} must be finite, got {value!r}'
     return None
@@ -209,6 +223,7 @@ class GaitPlannerNode(Node):
         self._idle.set()
         self._bag_lock = threading.Lock()
         self._bag_sequence = 0
+        self._remove_stale_partials()
 
         self._trajectory_pub = self.create_publisher(JointTrajectory, '~/joint_trajectory',
                                                      LATCHED_QOS)
@@ -235,6 +250,7 @@ class GaitPlannerNode(Node):
 
         self._service_group = MutuallyExclusiveCallbackGroup()
         self._service = self.create_service(PlanGait, '~/plan_gait', self._on_plan_gait,
+                                            qos_profile=SERVICE_QOS,
                                             callback_group=self._service_group)
         service_name = self.resolve_service_name(self._service.srv_name)
         self.get_logger().info(
@@ -349,20 +365,33 @@ class GaitPlannerNode(Node):
 
     # -- recording ----------------------------------------------------------------------------
 
+    def _remove_stale_partials(self) -> None:
+        """Remove partial bags that an interrupted recording left (older than 10 min)."""
+        try:
+            removed = remove_stale_partials(self._param('bag_directory'), STALE_PARTIAL_AGE)
+        except RecordingError as error:
+            self.get_logger().warning(f'cannot clean up the bag directory: {error}')
+            return
+        for path in removed:
+            self.get_logger().info(f'removed {path}, left by an interrupted recording')
+
     def _next_bag_dir(self) -> Path:
-        directory = Path(os.path.expanduser(self._param('bag_directory')))
-        stamp = time.strftime('%Y%m%d_%H%M%S', time.gmtime())
+        """Return a new bag path: a generated name directly inside the resolved directory.
+
+        Raises:
+            RecordingError: the directory parameter is invalid or the counter overflowed.
+        """
+        directory = resolve_bag_directory(self._param('bag_directory'))
+        when = time.time()
         with self._bag_lock:
             while True:
                 self._bag_sequence += 1
-                candidate = directory / f'plan_{stamp}_{self._bag_sequence:04d}'
+                candidate = bag_path_in(directory, plan_bag_name(self._bag_sequence, when))
                 if not (candidate.exists() or candidate.is_symlink()):
                     return candidate
 
     def _record(self, request: Any, outcome: PlanOutcome, stamp_ns: int) -> tuple[str, str]:
         """Record the plan; (bag path, '') or ('', what went wrong)."""
-        from .plan_recording import record_plan
-
         try:
             bag_dir = self._next_bag_dir()
             path = record_plan(
@@ -376,7 +405,7 @@ class GaitPlannerNode(Node):
         except Exception as error:  # noqa: BLE001 - recording never fails the plan
             self.get_logger().error(f'recording failed: {error}')
             return '', f'recording failed: {error}'
-        return str(path.resolve()), ''
+        return str(path), ''
 
     # -- playback -----------------------------------------------------------------------------
 

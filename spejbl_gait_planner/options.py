@@ -88,16 +88,28 @@ class GaitOptions:
         return updated
 
 
+def _is_finite_number(value: Any) -> bool:
+    """Whether ``value`` is an int or float (not a bool) that is finite as a float.
+
+    An int too large for a float (YAML reads ``1`` followed by 400 zeros as one) is not: it
+    would raise OverflowError in ``math.isfinite``.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def _positive(value: Any, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
-            value) or value <= 0:
+    if not _is_finite_number(value) or value <= 0:
         raise ConfigError(key, value, "must be a finite number > 0")
     return float(value)
 
 
 def _nonnegative(value: Any, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
-            value) or value < 0:
+    if not _is_finite_number(value) or value < 0:
         raise ConfigError(key, value, "must be a finite number >= 0")
     return float(value)
 
@@ -133,8 +145,7 @@ def validate_gait_options(options: GaitOptions) -> None:
     guess = options.initial_guess
     for name in InitialGuessOptions.__dataclass_fields__:
         value = getattr(guess, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
-                value):
+        if not _is_finite_number(value):
             raise ConfigError(f"initial_guess.{name}", value, "must be a finite number")
 
 

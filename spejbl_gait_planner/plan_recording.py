@@ -21,6 +21,16 @@ stamped with the plan's stamp; the ground-reaction samples at ``stamp + time_fro
 along the half step; the joint states and the pelvis transforms along ``playback_steps``
 consecutive half steps (right, left, right, ... stance) from the plan's stamp on, so that
 ``ros2 bag play`` with a robot_state_publisher shows the robot walking.
+
+The node names its bags with :func:`plan_bag_name` and places them with
+:func:`bag_path_in`, which accept only generated names directly inside the resolved bag
+directory; :func:`remove_stale_partials` removes the hidden partial directories that a
+killed process left behind.
+
+Test hook: when the environment variable ``SPEJBL_GAIT_TEST_RECORD_DELAY`` holds a positive
+number of seconds, :func:`record_plan` sleeps that long after each message it writes (at
+most :data:`MAX_TEST_RECORD_DELAY` s). It exists only so that tests can kill a process in
+the middle of a recording; leave it unset in normal use.
 """
 
 from __future__ import annotations
@@ -30,6 +40,7 @@ import errno
 import os
 from pathlib import Path
 import secrets
+import re
 import shutil
 import time
 
@@ -62,6 +73,141 @@ VOLATILE = 'reliable_volatile'
 
 _NS_PER_S = 1_000_000_000
 _RENAME_EXCHANGE = 2  # linux/fs.h
+
+#: Names of the bags the node writes: ``plan_<YYYYmmdd>_<HHMMSS>_<seq>`` (UTC, seq >= 1).
+BAG_NAME_RE = re.compile(r'plan_\d{8}_\d{6}_\d{4,9}')
+#: Hidden partial directories of such bags (see :class:`~.recorder.BagWriter`).
+PARTIAL_NAME_RE = re.compile(r'\.plan_\d{8}_\d{6}_\d{4,9}\.[0-9a-f]{8}\.partial')
+#: Largest bag sequence number (nine digits).
+MAX_BAG_SEQUENCE = 999_999_999
+#: Environment variable of the recording test hook (see the module docstring).
+TEST_RECORD_DELAY_ENV = 'SPEJBL_GAIT_TEST_RECORD_DELAY'
+#: Longest accepted delay of the test hook [s].
+MAX_TEST_RECORD_DELAY = 60.0
+
+
+def plan_bag_name(sequence: int, when: float | None = None) -> str:
+    """Generate the name of a node bag: ``plan_<YYYYmmdd>_<HHMMSS>_<seq>`` (UTC).
+
+    Args:
+        sequence: the node's bag counter, in [1, :data:`MAX_BAG_SEQUENCE`].
+        when: time of the plan [s since the epoch]; now if None.
+
+    Returns:
+        A name matching :data:`BAG_NAME_RE` (one path component, no separator).
+
+    Raises:
+        RecordingError: ``sequence`` is not an int in range or ``when`` is not a finite time.
+    """
+    if (isinstance(sequence, bool) or not isinstance(sequence, int)
+            or not 1 <= sequence <= MAX_BAG_SEQUENCE):
+        raise RecordingError(
+            f'bag sequence must be an int in [1, {MAX_BAG_SEQUENCE}] (got {sequence!r})')
+    try:
+        stamp = time.strftime('%Y%m%d_%H%M%S',
+                              time.gmtime(time.time() if when is None else when))
+    except (TypeError, ValueError, OverflowError, OSError) as error:
+        raise RecordingError(f'bag time must be a time since the epoch (got {when!r})') from error
+    name = f'plan_{stamp}_{sequence:04d}'
+    if not BAG_NAME_RE.fullmatch(name):  # e.g. a year beyond 9999
+        raise RecordingError(f'bag time out of range (got {when!r})')
+    return name
+
+
+def resolve_bag_directory(directory: str | os.PathLike) -> Path:
+    """Return the bag directory as an absolute, normalised path (``~`` and ``..`` resolved).
+
+    Symbolic links are resolved too, so that every later check compares real paths.
+
+    Raises:
+        RecordingError: the value is not a non-empty path or holds a NUL character.
+    """
+    try:
+        text = os.fspath(directory)
+    except TypeError:
+        raise RecordingError(f'bag directory must be a path (got {directory!r})') from None
+    if not isinstance(text, str) or not text.strip() or '\0' in text:
+        raise RecordingError(
+            f'bag directory must be a non-empty path without NUL characters (got {text!r})')
+    try:
+        return Path(os.path.expanduser(text)).resolve()
+    except (OSError, RuntimeError, ValueError) as error:
+        raise RecordingError(f'cannot resolve the bag directory {text!r}: {error}') from error
+
+
+def bag_path_in(directory: str | os.PathLike, name: str) -> Path:
+    """Place the bag ``name`` directly inside the resolved ``directory``.
+
+    Only generated names are accepted (:data:`BAG_NAME_RE`): nothing given here can point
+    outside the directory (no separators, ``..``, NUL, absolute or hidden names).
+
+    Returns:
+        ``resolve_bag_directory(directory) / name``.
+
+    Raises:
+        RecordingError: ``name`` is not a generated bag name, or ``directory`` is invalid.
+    """
+    if not isinstance(name, str) or not BAG_NAME_RE.fullmatch(name):
+        raise RecordingError(f'not a generated bag name: {name!r:.300}')
+    root = resolve_bag_directory(directory)
+    path = root / name
+    if path.parent != root:  # cannot happen for a matching name; kept as a guard
+        raise RecordingError(f'bag {name!r} would not be inside {root}')
+    return path
+
+
+def remove_stale_partials(directory: str | os.PathLike, max_age: float,
+                          now: float | None = None) -> list[Path]:
+    """Remove the hidden partial bag directories older than ``max_age`` seconds.
+
+    Only real directories directly inside ``directory`` whose names match
+    :data:`PARTIAL_NAME_RE` are removed (what a process killed while recording leaves);
+    complete bags, younger partials (maybe still being written), symbolic links and
+    everything else are left alone. A missing directory is not an error.
+
+    Args:
+        directory: the bag directory.
+        max_age: minimum age (time since the last modification) [s].
+        now: the current time [s since the epoch]; now if None.
+
+    Returns:
+        The directories removed.
+
+    Raises:
+        RecordingError: ``directory`` exists but cannot be listed.
+    """
+    root = resolve_bag_directory(directory)
+    now = time.time() if now is None else now
+    try:
+        entries = list(os.scandir(root))
+    except FileNotFoundError:
+        return []
+    except OSError as error:
+        raise RecordingError(f'cannot list the bag directory {root}: {error}') from error
+    removed = []
+    for entry in entries:
+        if not PARTIAL_NAME_RE.fullmatch(entry.name):
+            continue
+        try:
+            if not entry.is_dir(follow_symlinks=False):
+                continue
+            if now - entry.stat(follow_symlinks=False).st_mtime < max_age:
+                continue
+        except OSError:
+            continue
+        shutil.rmtree(entry.path, ignore_errors=True)
+        if not os.path.lexists(entry.path):
+            removed.append(Path(entry.path))
+    return removed
+
+
+def _test_record_delay() -> float:
+    """Delay of the test hook [s]: the variable's value, 0 when unset or invalid."""
+    try:
+        delay = float(os.environ.get(TEST_RECORD_DELAY_ENV, '') or 0.0)
+    except ValueError:
+        return 0.0
+    return min(delay, MAX_TEST_RECORD_DELAY) if delay > 0 else 0.0
 
 
 def record_plan(bag_dir: Path, request: PlanRequest, outcome: PlanOutcome, robot: RobotModel,
@@ -172,9 +318,12 @@ def _messages(request: PlanRequest, outcome: PlanOutcome, robot: RobotModel, sta
 
 def _write(bag_dir: Path, messages: list, custom: dict[str, str]) -> Path:
     """Write the records to a new bag (atomic: BagWriter renames a complete bag into place)."""
+    delay = _test_record_delay()
     with BagWriter(bag_dir, custom_data=custom) as bag:
         for stamp, _, topic, type_name, message, qos in messages:
             bag.write(topic, type_name, message, stamp, qos=qos)
+            if delay:
+                time.sleep(delay)
     return bag_dir
 
 
@@ -228,6 +377,8 @@ def _swap(fresh: Path, bag_dir: Path, staging: Path) -> None:
         raise RecordingError(f'cannot replace the bag {bag_dir}: {error}') from error
 
 
-__all__ = ['TOPIC_GROUND_REACTION', 'TOPIC_GROUND_REACTION_SAMPLES', 'TOPIC_JOINT_STATES',
-           'TOPIC_METRICS', 'TOPIC_REQUEST', 'TOPIC_ROBOT_DESCRIPTION', 'TOPIC_STATUS',
-           'TOPIC_TF', 'TOPIC_TRAJECTORY', 'record_plan']
+__all__ = ['BAG_NAME_RE', 'PARTIAL_NAME_RE', 'TOPIC_GROUND_REACTION',
+           'TOPIC_GROUND_REACTION_SAMPLES', 'TOPIC_JOINT_STATES', 'TOPIC_METRICS',
+           'TOPIC_REQUEST', 'TOPIC_ROBOT_DESCRIPTION', 'TOPIC_STATUS', 'TOPIC_TF',
+           'TOPIC_TRAJECTORY', 'bag_path_in', 'plan_bag_name', 'record_plan',
+           'remove_stale_partials', 'resolve_bag_directory']

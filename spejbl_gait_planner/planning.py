@@ -59,6 +59,9 @@ def _number(name: str, value: float, bounds: tuple[float, float]) -> float | Non
         raise RequestError(name, value, "must be a number")
     try:
         number = float(value)
+    except OverflowError:  # an int beyond the float range
+        raise RequestError(name, value, f"must be 0 (default) or in [{bounds[0]:g}, "
+                                        f"{bounds[1]:g}]") from None
     except (TypeError, ValueError):
         raise RequestError(name, value, "must be a number") from None
     if not math.isfinite(number):
