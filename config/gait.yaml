@@ -20,7 +20,7 @@ solver:
   max_iterations: 400
   tolerance: 1.0e-8          # SLSQP ftol on the scaled cost
   max_solve_time: 120.0      # wall-clock limit [s]
-  gradient: finite-difference   # exact | finite-difference
+  gradient: exact              # exact | finite-difference
   feasibility_tolerance: 1.0e-6   # scaled constraint violation accepted as feasible
 
 initial_guess:

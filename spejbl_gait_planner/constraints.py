@@ -3,12 +3,17 @@
 Every family maps a :class:`~spejbl_gait_planner.evaluation.GridEvaluation` to a vector of
 scaled values that are >= 0 when the constraint holds (scipy's inequality convention); the
 scale makes each row O(1) (torques / limit, distances in cm, forces / weight, ...). Each also
-reports its smallest margin in physical units for the summary.
+reports its smallest margin in physical units for the summary, and gives the exact Jacobian
+(rows, 43) of its values, in the same row order, from the derivatives of the candidate's
+samples (:class:`~spejbl_gait_planner.derivatives.CandidateDerivatives`, whose last axis is
+the 43 parameters).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,6 +21,10 @@ from .evaluation import GridEvaluation
 from .kinematics import hip_ankle_distances
 from .model import RobotModel
 from .options import ConstraintOptions
+from .parameters import PARAMETER_COUNT
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from .derivatives import CandidateDerivatives
 
 CENTIMETRE = 0.01
 #: Smoothing of the tangential-force norm in the friction cones [N^2] / [N^2 s^2].
@@ -40,6 +49,34 @@ class ConstraintContext:
     friction: float
     limit_scale: float = 1.0
 
+    @cached_property
+    def weight(self) -> float:
+        """Weight of the robot [N] (cached: the model's masses are summed once)."""
+        return self.robot.weight
+
+    @cached_property
+    def impulse_scale(self) -> float:
+        """Scale of the impact impulse rows [N s]: a tenth of the robot's mass in kg."""
+        return self.robot.total_mass * 0.1
+
+    @cached_property
+    def torque_limit(self) -> np.ndarray:
+        """Tightened torque limits (12,) [N m]."""
+        return self.robot.limits.torque * self.limit_scale
+
+    @cached_property
+    def velocity_limit(self) -> np.ndarray:
+        """Tightened velocity limits (12,) [rad/s]."""
+        return self.robot.limits.velocity * self.limit_scale
+
+    @cached_property
+    def position_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint position bounds (12,) [rad] shrunk about their centres by limit_scale."""
+        limits = self.robot.limits
+        centre = 0.5 * (limits.lower + limits.upper)
+        half = 0.5 * (limits.upper - limits.lower) * self.limit_scale
+        return centre - half, centre + half
+
 
 class ConstraintFamily:
     """Base class: a named group of inequality rows g(x) >= 0."""
@@ -48,16 +85,74 @@ class ConstraintFamily:
     unit: str = ""
 
     def values(self, ev: GridEvaluation, ctx: ConstraintContext) -> np.ndarray:
-        """Scaled values (>= 0 when satisfied), flattened."""
+        """Return the scaled rows, flattened (each one >= 0 when satisfied)."""
         raise NotImplementedError
 
     def margin(self, ev: GridEvaluation, ctx: ConstraintContext) -> float:
-        """Smallest margin in physical units (``unit``); negative when violated."""
+        """Return the smallest margin in physical units (``unit``); negative when violated."""
         raise NotImplementedError
+
+    def jacobian(self, ev: GridEvaluation, ctx: ConstraintContext, d: CandidateDerivatives,
+                 out: np.ndarray | None = None) -> np.ndarray:
+        """Return the Jacobian (rows, 43) of ``values`` w.r.t. the 43 parameters.
+
+        Args:
+            ev: the samples of the candidate.
+            ctx: the context ``values`` is evaluated with.
+            d: derivatives of the same candidate's samples.
+            out: optional C-contiguous (rows, 43) array to write into (returned).
+        """
+        raise NotImplementedError
+
+
+def _output(out: np.ndarray | None, rows: int) -> np.ndarray:
+    """Return ``out`` (shape-checked) or a new (rows, 43) array."""
+    if out is None:
+        return np.empty((rows, PARAMETER_COUNT))
+    if out.shape != (rows, PARAMETER_COUNT):
+        raise ValueError(f"{out.shape=} but the family has {rows} rows")
+    return out
 
 
 def _symmetric_limit_rows(value: np.ndarray, limit: np.ndarray) -> np.ndarray:
     return np.concatenate([((limit - value) / limit).ravel(), ((limit + value) / limit).ravel()])
+
+
+def _symmetric_limit_jacobian(blocks: list[np.ndarray], limit: np.ndarray,
+                              out: np.ndarray | None) -> np.ndarray:
+    """Jacobian of ``_symmetric_limit_rows`` of the stacked blocks (R_b, 12, 43)."""
+    rows = sum(block.shape[0] for block in blocks) * 12
+    out = _output(out, 2 * rows)
+    scale = (-1.0 / limit)[:, None]
+    start = 0
+    for block in blocks:
+        stop = start + block.shape[0] * 12
+        np.multiply(block, scale, out=out[start:stop].reshape(block.shape))
+        start = stop
+    np.negative(out[:rows], out=out[rows:])
+    return out
+
+
+def _cone_jacobian(force: np.ndarray, tangential: np.ndarray, d_x: np.ndarray,
+                   d_y: np.ndarray, d_z: np.ndarray, friction: float, scale: float,
+                   out: np.ndarray) -> np.ndarray:
+    """Jacobian of the cone rows (mu f_z - sqrt(f_x^2 + f_y^2 + eps)) / scale.
+
+    Args:
+        force: (3, R) force (or impulse) components of each row [N] or [N s].
+        tangential: (R,) smoothed tangential norms.
+        d_x: (R, 43) derivatives of the x components.
+        d_y: (R, 43) derivatives of the y components.
+        d_z: (R, 43) derivatives of the z (normal) components.
+        friction: mu [1].
+        scale: row scale [N] or [N s].
+        out: (R, 43) output.
+    """
+    np.multiply(d_z, friction, out=out)
+    out -= (force[0] / tangential)[:, None] * d_x
+    out -= (force[1] / tangential)[:, None] * d_y
+    out *= 1.0 / scale
+    return out
 
 
 class TorqueLimits(ConstraintFamily):
@@ -66,10 +161,13 @@ class TorqueLimits(ConstraintFamily):
     name, unit = "torque", "N m"
 
     def values(self, ev, ctx):
-        return _symmetric_limit_rows(ev.torque, ctx.robot.limits.torque * ctx.limit_scale)
+        return _symmetric_limit_rows(ev.torque, ctx.torque_limit)
 
     def margin(self, ev, ctx):
         return float((ctx.robot.limits.torque - np.abs(ev.torque)).min())
+
+    def jacobian(self, ev, ctx, d, out=None):
+        return _symmetric_limit_jacobian([d.torque], ctx.torque_limit, out)
 
 
 class VelocityLimits(ConstraintFamily):
@@ -82,11 +180,13 @@ class VelocityLimits(ConstraintFamily):
         return np.vstack([ev.dq, step.impact.dq_after[None, :]])
 
     def values(self, ev, ctx):
-        return _symmetric_limit_rows(self._velocities(ev),
-                                     ctx.robot.limits.velocity * ctx.limit_scale)
+        return _symmetric_limit_rows(self._velocities(ev), ctx.velocity_limit)
 
     def margin(self, ev, ctx):
         return float((ctx.robot.limits.velocity - np.abs(self._velocities(ev))).min())
+
+    def jacobian(self, ev, ctx, d, out=None):
+        return _symmetric_limit_jacobian([d.dq, d.dq_after[None]], ctx.velocity_limit, out)
 
 
 class JointPositionLimits(ConstraintFamily):
@@ -94,19 +194,20 @@ class JointPositionLimits(ConstraintFamily):
 
     name, unit = "joint_limits", "rad"
 
-    def _bounds(self, ctx):
-        limits = ctx.robot.limits
-        centre = 0.5 * (limits.lower + limits.upper)
-        half = 0.5 * (limits.upper - limits.lower) * ctx.limit_scale
-        return centre - half, centre + half
-
     def values(self, ev, ctx):
-        lower, upper = self._bounds(ctx)
+        lower, upper = ctx.position_bounds
         return np.concatenate([(ev.q - lower).ravel(), (upper - ev.q).ravel()])
 
     def margin(self, ev, ctx):
         limits = ctx.robot.limits
         return float(np.minimum(ev.q - limits.lower, limits.upper - ev.q).min())
+
+    def jacobian(self, ev, ctx, d, out=None):
+        rows = d.q.shape[0] * 12
+        out = _output(out, 2 * rows)
+        out[:rows] = d.q.reshape(rows, PARAMETER_COUNT)
+        np.negative(out[:rows], out=out[rows:])
+        return out
 
 
 class HipAnkleDistance(ConstraintFamily):
@@ -124,6 +225,11 @@ class HipAnkleDistance(ConstraintFamily):
     def margin(self, ev, ctx):
         return float(self._margins(ev, ctx).min())
 
+    def jacobian(self, ev, ctx, d, out=None):
+        out = _output(out, 2)
+        np.multiply(d.hip_ankle_distances, -1.0 / CENTIMETRE, out=out)
+        return out
+
 
 class DoubleSupportFootGap(ConstraintFamily):
     """(20) the inner heel and toe of the left sole stay at y >= a in double support."""
@@ -139,6 +245,11 @@ class DoubleSupportFootGap(ConstraintFamily):
 
     def margin(self, ev, ctx):
         return float(self._margins(ev, ctx).min())
+
+    def jacobian(self, ev, ctx, d, out=None):
+        out = _output(out, 2)
+        np.multiply(d.swing_corners[0, [1, 2], 1], 1.0 / CENTIMETRE, out=out)
+        return out
 
 
 class LegCollision(ConstraintFamily):
@@ -159,16 +270,37 @@ class LegCollision(ConstraintFamily):
     def margin(self, ev, ctx):
         return float(self._margins(ev, ctx).min())
 
+    def jacobian(self, ev, ctx, d, out=None):
+        count = ev.times.size
+        out = _output(out, 4 * count)
+        scale = 1.0 / CENTIMETRE
+        np.multiply(d.swing_corners[:, [1, 2], 1], scale,
+                    out=out[:2 * count].reshape(count, 2, PARAMETER_COUNT))
+        for block, (left, right) in enumerate((("l_knee", "r_knee"), ("l_ankle", "r_ankle"))):
+            rows = out[(2 + block) * count:(3 + block) * count]
+            np.subtract(d.points[left][:, 1], d.points[right][:, 1], out=rows)
+            rows *= scale
+        return out
+
 
 class SwingClearance(ConstraintFamily):
-    """Single support: the four swing-sole corners stay above h sin^2(pi t / Ts)."""
+    """Single support: the four swing-sole corners stay above h sin^3(pi t / Ts).
+
+    The cubic start and end let a sole that lifts off (or lands) with zero normal velocity
+    satisfy the profile for any positive normal acceleration.
+    """
 
     name, unit = "clearance", "m"
 
+    @staticmethod
+    def _inside(ev):
+        duration = ev.half_step.duration
+        return (ev.times > 1e-12) & (ev.times < duration - 1e-12)
+
     def _margins(self, ev, ctx):
         duration = ev.half_step.duration
-        inside = (ev.times > 1e-12) & (ev.times < duration - 1e-12)
-        profile = ctx.options.clearance_height * np.sin(np.pi * ev.times[inside] / duration)**2
+        inside = self._inside(ev)
+        profile = ctx.options.clearance_height * np.sin(np.pi * ev.times[inside] / duration)**3
         return (ev.swing_corners[inside, :, 2] - profile[:, None]).ravel()
 
     def values(self, ev, ctx):
@@ -178,22 +310,36 @@ class SwingClearance(ConstraintFamily):
         margins = self._margins(ev, ctx)
         return float(margins.min()) if margins.size else 0.0
 
+    def jacobian(self, ev, ctx, d, out=None):
+        corners = d.swing_corners[self._inside(ev), :, 2]
+        out = _output(out, corners.shape[0] * corners.shape[1])
+        np.multiply(corners, 1.0 / CENTIMETRE, out=out.reshape(corners.shape))
+        return out
+
 
 class StanceFriction(ConstraintFamily):
     """(21) friction cone on the stance foot: |F_t| <= mu F_n."""
 
     name, unit = "friction", "N"
 
-    def _margins(self, ev, ctx):
+    @staticmethod
+    def _tangential(ev):
         force = ev.wrench[:, :3]
-        tangential = np.sqrt(force[:, 0]**2 + force[:, 1]**2 + _NORM_SMOOTHING)
-        return ctx.friction * force[:, 2] - tangential
+        return np.sqrt(force[:, 0]**2 + force[:, 1]**2 + _NORM_SMOOTHING)
+
+    def _margins(self, ev, ctx):
+        return ctx.friction * ev.wrench[:, 2] - self._tangential(ev)
 
     def values(self, ev, ctx):
-        return self._margins(ev, ctx) / ctx.robot.weight
+        return self._margins(ev, ctx) / ctx.weight
 
     def margin(self, ev, ctx):
         return float(self._margins(ev, ctx).min())
+
+    def jacobian(self, ev, ctx, d, out=None):
+        out = _output(out, ev.times.size)
+        return _cone_jacobian(ev.wrench[:, :3].T, self._tangential(ev), d.wrench[:, 0],
+                              d.wrench[:, 1], d.wrench[:, 2], ctx.friction, ctx.weight, out)
 
 
 class StanceUnilateral(ConstraintFamily):
@@ -205,10 +351,15 @@ class StanceUnilateral(ConstraintFamily):
         return ev.wrench[:, 2] - ctx.options.min_normal_force
 
     def values(self, ev, ctx):
-        return self._margins(ev, ctx) / ctx.robot.weight
+        return self._margins(ev, ctx) / ctx.weight
 
     def margin(self, ev, ctx):
         return float(self._margins(ev, ctx).min())
+
+    def jacobian(self, ev, ctx, d, out=None):
+        out = _output(out, ev.times.size)
+        np.multiply(d.wrench[:, 2], 1.0 / ctx.weight, out=out)
+        return out
 
 
 class CenterOfPressure(ConstraintFamily):
@@ -226,7 +377,7 @@ class CenterOfPressure(ConstraintFamily):
         fz, mx, my = ev.wrench[:, 2], ev.wrench[:, 3], ev.wrench[:, 4]
         rows = np.concatenate([-my - x_min * fz, x_max * fz + my, mx - y_min * fz,
                                y_max * fz - mx])
-        return rows / (ctx.robot.weight * CENTIMETRE)
+        return rows / (ctx.weight * CENTIMETRE)
 
     def margin(self, ev, ctx):
         """Smallest distance [m] of the CoP inside the sole edges (margin not included)."""
@@ -240,22 +391,51 @@ class CenterOfPressure(ConstraintFamily):
         distances = np.where(fz > 0, distances, -np.inf)
         return float(distances.min())
 
+    def jacobian(self, ev, ctx, d, out=None):
+        x_min, x_max, y_min, y_max = self._polygon(ctx)
+        count = ev.times.size
+        out = _output(out, 4 * count)
+        blocks = out.reshape(4, count, PARAMETER_COUNT)
+        fz, mx, my = d.wrench[:, 2], d.wrench[:, 3], d.wrench[:, 4]
+        # rows: -my - x_min fz, x_max fz + my, mx - y_min fz, y_max fz - mx
+        np.multiply(fz, -x_min, out=blocks[0])
+        blocks[0] -= my
+        np.multiply(fz, x_max, out=blocks[1])
+        blocks[1] += my
+        np.multiply(fz, -y_min, out=blocks[2])
+        blocks[2] += mx
+        np.multiply(fz, y_max, out=blocks[3])
+        blocks[3] -= mx
+        out *= 1.0 / (ctx.weight * CENTIMETRE)
+        return out
+
 
 class ImpactFriction(ConstraintFamily):
     """(22) the impact impulse on the left sole lies in the friction cone."""
 
     name, unit = "impact_friction", "N s"
 
+    @staticmethod
+    def _tangential(ev):
+        impulse = ev.half_step.impact.impulse
+        return np.sqrt(impulse[0]**2 + impulse[1]**2 + _NORM_SMOOTHING)
+
     def _margins(self, ev, ctx):
         impulse = ev.half_step.impact.impulse
-        tangential = np.sqrt(impulse[0]**2 + impulse[1]**2 + _NORM_SMOOTHING)
-        return np.array([ctx.friction * impulse[2] - tangential])
+        return np.array([ctx.friction * impulse[2] - self._tangential(ev)])
 
     def values(self, ev, ctx):
-        return self._margins(ev, ctx) / (ctx.robot.total_mass * 0.1)
+        return self._margins(ev, ctx) / ctx.impulse_scale
 
     def margin(self, ev, ctx):
         return float(self._margins(ev, ctx).min())
+
+    def jacobian(self, ev, ctx, d, out=None):
+        out = _output(out, 1)
+        impulse = ev.half_step.impact.impulse
+        return _cone_jacobian(impulse[:3, None], np.array([self._tangential(ev)]),
+                              d.impulse[None, 0], d.impulse[None, 1], d.impulse[None, 2],
+                              ctx.friction, ctx.impulse_scale, out)
 
 
 class ImpactUnilateral(ConstraintFamily):
@@ -267,10 +447,15 @@ class ImpactUnilateral(ConstraintFamily):
         return np.array([ev.half_step.impact.impulse[2] - ctx.options.min_normal_impulse])
 
     def values(self, ev, ctx):
-        return self._margins(ev, ctx) / (ctx.robot.total_mass * 0.1)
+        return self._margins(ev, ctx) / ctx.impulse_scale
 
     def margin(self, ev, ctx):
         return float(self._margins(ev, ctx).min())
+
+    def jacobian(self, ev, ctx, d, out=None):
+        out = _output(out, 1)
+        np.multiply(d.impulse[2], 1.0 / ctx.impulse_scale, out=out[0])
+        return out
 
 
 class LiftOff(ConstraintFamily):
@@ -281,7 +466,8 @@ class LiftOff(ConstraintFamily):
     def _margins(self, ev, ctx):
         velocity = ev.half_step.impact.stance_foot_velocity_after
         corners = ctx.robot.sole_corners
-        vertical = velocity[2] + np.cross(velocity[3:], corners)[:, 2]
+        # vertical velocity of each corner: v_z + (w x c)_z
+        vertical = velocity[2] + velocity[3] * corners[:, 1] - velocity[4] * corners[:, 0]
         return vertical - ctx.options.lift_off_velocity
 
     def values(self, ev, ctx):
@@ -289,6 +475,16 @@ class LiftOff(ConstraintFamily):
 
     def margin(self, ev, ctx):
         return float(self._margins(ev, ctx).min())
+
+    def jacobian(self, ev, ctx, d, out=None):
+        corners = ctx.robot.sole_corners
+        out = _output(out, corners.shape[0])
+        velocity = d.stance_foot_velocity_after
+        np.multiply(corners[:, 1, None], velocity[3], out=out)
+        out -= corners[:, 0, None] * velocity[4]
+        out += velocity[2]
+        out *= 1.0 / 0.1
+        return out
 
 
 class ForwardProgress(ConstraintFamily):
@@ -305,9 +501,14 @@ class ForwardProgress(ConstraintFamily):
     def margin(self, ev, ctx):
         return float(self._margins(ev, ctx).min())
 
+    def jacobian(self, ev, ctx, d, out=None):
+        out = _output(out, 1)
+        np.multiply(d.step[0], 1.0 / CENTIMETRE, out=out[0])
+        return out
+
 
 def default_families() -> list[ConstraintFamily]:
-    """All inequality families, in reporting order."""
+    """Return all inequality families, in reporting order."""
     return [TorqueLimits(), VelocityLimits(), JointPositionLimits(), HipAnkleDistance(),
             DoubleSupportFootGap(), LegCollision(), SwingClearance(), StanceFriction(),
             StanceUnilateral(), CenterOfPressure(), ImpactFriction(), ImpactUnilateral(),

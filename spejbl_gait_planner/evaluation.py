@@ -2,7 +2,10 @@
 
 For a half step and a grid of times this computes the joint trajectory, the Newton-Euler
 torques and stance-foot wrench (RNEA), the positions of the swing-sole corners, knees and
-ankles, plus the double-support and impact quantities. Nothing is computed twice.
+ankles, plus the double-support and impact quantities. Nothing is computed twice: the three
+spline samples come from one matrix product, there is one ``pin.rnea`` call per sample, and
+the joint placements, tracked points and sole corners are computed for the whole grid at
+once (:class:`ChainKinematics`); the derivative pass reuses those placements and points.
 """
 
 from __future__ import annotations
@@ -33,6 +36,10 @@ class GridEvaluation:
         swing_corners: (N, 4, 3) world positions of the left-sole corners [m].
         points: world positions (N, 3) of the TRACKED_POINTS frames [m], by name.
         half_step: the half step the samples belong to.
+        joint_placements: (N, 12, 3, 4) world placements [R | t] of the joint frames 1..12
+            (used by the derivatives), or None.
+        all_points: (N, P, 3) the TRACKED_POINTS then the four swing-sole corners [m] (the
+            arrays in ``points`` and ``swing_corners`` are views of it), or None.
     """
 
     times: np.ndarray
@@ -44,12 +51,16 @@ class GridEvaluation:
     swing_corners: np.ndarray
     points: dict[str, np.ndarray]
     half_step: HalfStep
+    joint_placements: np.ndarray | None = None
+    all_points: np.ndarray | None = None
 
 
 def uniform_grid(duration: float, intervals: int, end_refinement: int = 0) -> np.ndarray:
-    """Times 0, Ts/n, ..., Ts (n + 1 samples) [s], plus extra samples near both ends.
+    """Return the times 0, Ts/n, ..., Ts (n + 1 samples) [s], plus samples near both ends.
 
     Args:
+        duration: Ts [s].
+        intervals: number n of equal intervals.
         end_refinement: extra equally spaced samples inside the first and the last interval,
             where the swing sole is close to the ground.
     """
@@ -61,13 +72,120 @@ def uniform_grid(duration: float, intervals: int, end_refinement: int = 0) -> np
 
 
 def dense_grid(duration: float, rate: float) -> np.ndarray:
-    """Grid with spacing <= 1 / rate [s], both ends included."""
+    """Return a grid with spacing <= 1 / rate [s], both ends included."""
     intervals = max(1, int(np.ceil(duration * rate - 1e-9)))
     return np.linspace(0.0, duration, intervals + 1)
 
 
+def trapezoid_weights(times: np.ndarray) -> np.ndarray:
+    """Weights w (N,) [s] with sum(w * y) the trapezoidal integral of samples y over times."""
+    times = np.asarray(times, dtype=float)
+    weights = np.zeros(times.size)
+    if times.size > 1:
+        steps = np.diff(times)
+        weights[:-1] += 0.5 * steps
+        weights[1:] += 0.5 * steps
+    return weights
+
+
+@dataclass(frozen=True)
+class PointSet:
+    """Points attached to joints, placed on the whole grid from the joint placements.
+
+    Attributes:
+        names: one name per point (the TRACKED_POINTS, then ``corner_0`` .. ``corner_3`` of
+            the left sole in CORNER_NAMES order).
+        joints: (P,) index k (0..11, joint q_{k+1}) of the joint frame carrying each point.
+        local: (P, 4) homogeneous coordinates of each point in its joint frame [m].
+        ancestors: (P, 12) 1 where joint k (q_{k+1}) moves the point, else 0.
+    """
+
+    names: tuple[str, ...]
+    joints: np.ndarray
+    local: np.ndarray
+    ancestors: np.ndarray
+
+
+def point_set(robot: RobotModel) -> PointSet:
+    """Build the tracked points and left-sole corners of ``robot`` as a :class:`PointSet`."""
+    model = robot.model
+    frames = [model.frames[robot.frame_ids[name]] for name in TRACKED_POINTS]
+    sole = model.frames[robot.frame_ids["l_sole"]]
+    names = list(TRACKED_POINTS) + [f"corner_{k}" for k in range(len(robot.sole_corners))]
+    parents = [frame.parentJoint for frame in frames] + [sole.parentJoint] * len(
+        robot.sole_corners)
+    local = [frame.placement.translation for frame in frames]
+    local += [sole.placement.rotation @ corner + sole.placement.translation
+              for corner in robot.sole_corners]
+    ancestors = np.zeros((len(names), 12))
+    for row, joint_id in enumerate(parents):
+        for support in model.supports[joint_id]:
+            index = model.joints[support].idx_v - 6
+            if 0 <= index < 12:
+                ancestors[row, index] = 1.0
+    return PointSet(names=tuple(names),
+                    joints=np.array([model.joints[j].idx_v - 6 for j in parents]),
+                    local=np.column_stack([np.array(local), np.ones(len(local))]),
+                    ancestors=ancestors)
+
+
+class ChainKinematics:
+    """Forward kinematics of the 12 joint frames for a whole grid at once.
+
+    The model is a serial chain: the free-flyer stance foot (held at the identity) followed
+    by 12 revolute joints about their local z axes, so the world placement of joint k is
+    T_k = T_(k-1) P_k Rz(q_k) with P_k the constant joint placement. One batched product per
+    joint replaces per-sample ``pin.forwardKinematics`` calls and placement reads (which
+    cost several times the product in Python); the result equals Pinocchio's to round-off.
+
+    Args:
+        robot: the biped (the chain structure is checked).
+        count: number of samples N.
+
+    Raises:
+        ValueError: when the model is not a free-flyer followed by a serial RZ chain.
+    """
+
+    def __init__(self, robot: RobotModel, count: int) -> None:
+        model = robot.model
+        kinds = [model.joints[j].shortname() for j in range(model.njoints)]
+        if kinds[1:] != ["JointModelFreeFlyer"] + ["JointModelRZ"] * 12 or any(
+                model.parents[j] != j - 1 for j in range(2, model.njoints)):
+            raise ValueError(f"expected a free flyer and 12 serial RZ joints, got {kinds=}")
+        self._base = model.jointPlacements[1].homogeneous[:3].copy()
+        self._placements = np.array([model.jointPlacements[j].homogeneous
+                                     for j in range(2, 14)])
+        self._rotations = np.zeros((count, 12, 4, 4))
+        self._rotations[:, :, 2, 2] = 1.0
+        self._rotations[:, :, 3, 3] = 1.0
+
+    def placements(self, q: np.ndarray) -> np.ndarray:
+        """Return [R | t] (N, 12, 3, 4) of the joint frames 1..12 in the world frame.
+
+        Args:
+            q: joint positions (N, 12) [rad].
+        """
+        rotations = self._rotations
+        if q.shape != rotations.shape[:2]:
+            raise ValueError(f"{q.shape=} but the kinematics is for {rotations.shape[:2]}")
+        cosine, sine = np.cos(q), np.sin(q)
+        rotations[:, :, 0, 0] = cosine
+        rotations[:, :, 1, 1] = cosine
+        rotations[:, :, 1, 0] = sine
+        rotations[:, :, 0, 1] = -sine
+        steps = self._placements @ rotations
+        result = np.empty((q.shape[0], 12, 3, 4))
+        np.matmul(self._base, steps[:, 0], out=result[:, 0])
+        for k in range(1, 12):
+            np.matmul(result[:, k - 1], steps[:, k], out=result[:, k])
+        return result
+
+
 class GridEvaluator:
     """Evaluates half steps on one fixed time grid (basis matrices precomputed).
+
+    The returned :class:`GridEvaluation` owns its arrays (a later call never overwrites
+    them); the per-sample Pinocchio inputs are preallocated scratch buffers.
 
     Args:
         robot: the biped.
@@ -80,45 +198,41 @@ class GridEvaluator:
         self.duration = float(duration)
         self.times = np.asarray(times, dtype=float)
         self.basis: SplineBasis = spline_basis(self.duration, self.times)
-        self._data = robot.model.createData()
+        self.stacked_basis = np.vstack([self.basis.position, self.basis.velocity,
+                                        self.basis.acceleration])
+        self.points = point_set(robot)
         count = self.times.size
-        self._torque = np.empty((count, 12))
-        self._wrench_local = np.empty((count, 6))
-        self._frame_ids = {name: robot.frame_ids[name] for name in TRACKED_POINTS}
+        self.kinematics = ChainKinematics(robot, count)
+        self._data = robot.model.createData()
+        self._configuration = np.tile(robot.pin_configuration(np.zeros(12)), (count, 1))
+        self._velocity = np.zeros((count, 18))
+        self._acceleration = np.zeros((count, 18))
 
     def evaluate(self, half_step: HalfStep) -> GridEvaluation:
-        """Sample the half step on the grid (RNEA and forward kinematics per sample)."""
-        robot, model, data = self.robot, self.robot.model, self._data
-        knots = half_step.knots
-        q = self.basis.position @ knots
-        dq = self.basis.velocity @ knots
-        ddq = self.basis.acceleration @ knots
+        """Sample the half step on the grid (one RNEA per sample, batched kinematics)."""
+        model, data = self.robot.model, self._data
         count = self.times.size
-        configuration = robot.pin_configuration(np.zeros(12))
-        velocity = np.zeros(18)
-        acceleration = np.zeros(18)
-        points = {name: np.empty((count, 3)) for name in TRACKED_POINTS}
-        sole_rotation = np.empty((count, 3, 3))
-        torque = np.empty((count, 12))
-        wrench_local = np.empty((count, 6))
-        frame_items = list(self._frame_ids.items())
-        for i in range(count):
-            configuration[7:] = q[i]
-            velocity[6:] = dq[i]
-            acceleration[6:] = ddq[i]
-            generalized = pin.rnea(model, data, configuration, velocity, acceleration)
-            torque[i] = generalized[6:]
-            wrench_local[i] = generalized[:6]
-            pin.forwardKinematics(model, data, configuration)
-            for name, frame_id in frame_items:
-                placement = pin.updateFramePlacement(model, data, frame_id)
-                points[name][i] = placement.translation
-            sole_rotation[i] = data.oMf[self._frame_ids["l_sole"]].rotation
-        wrench = np.empty_like(wrench_local)
-        wrench[:, :3] = wrench_local[:, :3] @ R_REP_FROM_PAPER.T
-        wrench[:, 3:] = wrench_local[:, 3:] @ R_REP_FROM_PAPER.T
-        corners = points["l_sole"][:, None, :] + np.einsum(
-            "nij,cj->nci", sole_rotation, robot.sole_corners)
+        samples = self.stacked_basis @ half_step.knots
+        q, dq, ddq = samples[:count], samples[count:2 * count], samples[2 * count:]
+        configuration, velocity, acceleration = (self._configuration, self._velocity,
+                                                 self._acceleration)
+        configuration[:, 7:] = q
+        velocity[:, 6:] = dq
+        acceleration[:, 6:] = ddq
+        rnea = pin.rnea
+        generalized = np.array([rnea(model, data, c, v, a)
+                                for c, v, a in zip(configuration, velocity, acceleration)])
+        placements = self.kinematics.placements(q)
+        points = np.einsum("npij,pj->npi", placements[:, self.points.joints],
+                           self.points.local)
+        torque = np.ascontiguousarray(generalized[:, 6:])
+        wrench = np.empty((count, 6))
+        wrench[:, :3] = generalized[:, :3] @ R_REP_FROM_PAPER.T
+        wrench[:, 3:] = generalized[:, 3:6] @ R_REP_FROM_PAPER.T
+        tracked = len(TRACKED_POINTS)
         return GridEvaluation(times=self.times, q=q, dq=dq, ddq=ddq, torque=torque,
-                              wrench=wrench, swing_corners=corners, points=points,
-                              half_step=half_step)
+                              wrench=wrench, swing_corners=points[:, tracked:],
+                              points={name: points[:, k]
+                                      for k, name in enumerate(TRACKED_POINTS)},
+                              half_step=half_step, joint_placements=placements,
+                              all_points=points)

@@ -9,6 +9,7 @@ half step, seen from the other foot and mirrored, is the same motion.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -60,9 +61,9 @@ class HalfStep:
         """
         return cycle_displacement(self.step)
 
-    @property
+    @cached_property
     def step_length(self) -> float:
-        """Half-step length d [m]: half the distance travelled in a full cycle."""
+        """Half-step length d [m]: half the distance travelled in a full cycle (cached)."""
         return 0.5 * float(np.linalg.norm(self.cycle_displacement))
 
     @property

@@ -22,6 +22,7 @@ The pelvis roll and yaw are fixed to zero, as in the paper.
 from __future__ import annotations
 
 from dataclasses import astuple, dataclass
+import weakref
 
 import numpy as np
 import pinocchio as pin
@@ -91,14 +92,12 @@ def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray,
         InverseKinematicsError: when the hip is out of the leg's reach.
     """
     config = robot.config
-    pelvis_in_link6 = invert(robot.zero_pose_world["mdh_frame_6"]) @ robot.zero_pose_world[
-        "pelvis"]
-    link6_in_sole = pelvis_in_sole @ invert(pelvis_in_link6)
-    paper_from_rep = homogeneous(R_REP_FROM_PAPER.T, np.zeros(3))
-    link6_in_frame0 = paper_from_rep @ link6_in_sole  # frame 0 has paper axes, same origin
+    constants = _leg_constants(robot)
+    link6_in_sole = pelvis_in_sole @ constants.link6_from_pelvis
+    # frame 0 has paper axes, same origin
+    link6_in_frame0 = constants.paper_from_rep @ link6_in_sole
     hip = link6_in_frame0[:3, 3]
-    ankle = np.array([config.d1, 0.0, config.l1])
-    ankle_to_hip = hip - ankle
+    ankle_to_hip = hip - constants.ankle
     q1 = np.arctan2(ankle_to_hip[1], ankle_to_hip[0])
     c1, s1 = np.cos(q1), np.sin(q1)
     u = c1 * ankle_to_hip[0] + s1 * ankle_to_hip[1]
@@ -114,7 +113,7 @@ def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray,
     q3 = -np.arccos(cos_knee)  # knee bent forward (human-like)
     s3, c3 = np.sin(q3), np.cos(q3)
     q2 = np.arctan2(w, u) - np.arctan2(config.d4 * s3, config.d3 + config.d4 * c3)
-    rotation_03 = (rot_z(q1) @ _rot_x(np.pi / 2) @ rot_z(q2) @ rot_z(q3))
+    rotation_03 = (rot_z(q1) @ constants.rot_x_half_pi @ rot_z(q2) @ rot_z(q3))
     m = rotation_03.T @ link6_in_frame0[:3, :3]
     q4 = np.arctan2(m[1, 2], m[0, 2])
     q5 = np.arctan2(-np.hypot(m[0, 2], m[1, 2]), -m[2, 2]) + np.pi / 2
@@ -125,6 +124,45 @@ def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray,
 def _rot_x(angle: float) -> np.ndarray:
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+@dataclass(frozen=True)
+class _LegConstants:
+    """Constant transforms of the leg IK and of eq. (19), computed once per robot model.
+
+    They are the very products the functions used to recompute on every call, so caching
+    them leaves every result bit-for-bit unchanged.
+    """
+
+    link6_from_pelvis: np.ndarray
+    paper_from_rep: np.ndarray
+    ankle: np.ndarray
+    rot_x_half_pi: np.ndarray
+    hips_in_pelvis: tuple[np.ndarray, np.ndarray]
+    ankles_in_sole: tuple[np.ndarray, np.ndarray]
+
+
+_LEG_CONSTANTS: dict[int, tuple[weakref.ref, _LegConstants]] = {}
+
+
+def _leg_constants(robot: RobotModel) -> _LegConstants:
+    """Return the cached :class:`_LegConstants` of ``robot`` (built on first use)."""
+    key = id(robot)
+    entry = _LEG_CONSTANTS.get(key)
+    if entry is not None and entry[0]() is robot:
+        return entry[1]
+    zero, config = robot.zero_pose_world, robot.config
+    pelvis_in_link6 = invert(zero["mdh_frame_6"]) @ zero["pelvis"]
+    constants = _LegConstants(
+        link6_from_pelvis=invert(pelvis_in_link6),
+        paper_from_rep=homogeneous(R_REP_FROM_PAPER.T, np.zeros(3)),
+        ankle=np.array([config.d1, 0.0, config.l1]), rot_x_half_pi=_rot_x(np.pi / 2),
+        hips_in_pelvis=tuple(invert(zero["pelvis"]) @ zero[name]
+                             for name in ("r_hip", "l_hip")),
+        ankles_in_sole=(zero["r_ankle"], invert(zero["l_sole"]) @ zero["l_ankle"]))
+    _LEG_CONSTANTS[key] = (weakref.ref(robot, lambda _, key=key: _LEG_CONSTANTS.pop(key, None)),
+                           constants)
+    return constants
 
 
 def whole_body_configuration(robot: RobotModel, pelvis: np.ndarray, left_sole: np.ndarray,
@@ -186,11 +224,11 @@ def hip_ankle_distances(robot: RobotModel, pose: DoubleSupportPose) -> np.ndarra
     Computed from the pose itself (not from the IK), so it is defined and smooth even where
     the pose is out of reach.
     """
-    zero = robot.zero_pose_world
+    constants = _leg_constants(robot)
     pelvis = pose.pelvis_pose()
     left_sole = pose.swing_foot_pose()
-    hips_in_pelvis = [invert(zero["pelvis"]) @ zero[name] for name in ("r_hip", "l_hip")]
-    ankles_in_sole = [zero["r_ankle"], invert(zero["l_sole"]) @ zero["l_ankle"]]
+    hips_in_pelvis = constants.hips_in_pelvis
+    ankles_in_sole = constants.ankles_in_sole
     right = (pelvis @ hips_in_pelvis[0])[:3, 3] - ankles_in_sole[0][:3, 3]
     left = (pelvis @ hips_in_pelvis[1])[:3, 3] - (left_sole @ ankles_in_sole[1])[:3, 3]
     return np.array([np.linalg.norm(right), np.linalg.norm(left)])

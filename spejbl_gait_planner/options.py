@@ -39,7 +39,7 @@ class SolverOptions:
     max_iterations: int = 400
     tolerance: float = 1e-8
     max_solve_time: float = 120.0
-    gradient: str = "finite-difference"
+    gradient: str = "exact"
     feasibility_tolerance: float = 1e-6
 
 

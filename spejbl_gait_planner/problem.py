@@ -2,7 +2,9 @@
 
 ``build_problem`` returns an inspectable :class:`GaitProblem`; ``solver.solve`` runs it.
 The problem caches the evaluation of the last parameter vector, so the cost, the
-constraints and their Jacobians for one candidate share a single pass over the grid.
+constraints and their Jacobians for one candidate share a single pass over the grid; the
+exact derivatives (``options.solver.gradient == "exact"``, module ``derivatives``) add one
+derivative pass that reuses that evaluation.
 """
 
 from __future__ import annotations
@@ -12,8 +14,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .constraints import ConstraintContext, ConstraintFamily, default_families
-from .criterion import criterion
-from .evaluation import GridEvaluation, GridEvaluator, uniform_grid
+from .derivatives import DerivativeEvaluator
+from .evaluation import GridEvaluation, GridEvaluator, trapezoid_weights, uniform_grid
 from .gait import build_half_step
 from .model import RobotModel
 from .options import ConstraintOptions, GaitOptions
@@ -59,7 +61,9 @@ class GaitProblem:
         context: the (tightened) context the families are evaluated with.
         cost_scale: J at the initial guess; the optimiser sees J / cost_scale.
         lower, upper: bounds of the 43 parameters.
+        evaluator: the value pass on ``times`` (one per candidate, cached for the last x).
         evaluations: number of grid evaluations so far.
+        derivative_evaluations: number of exact derivative passes so far.
     """
 
     def __init__(self, robot: RobotModel, options: GaitOptions) -> None:
@@ -76,12 +80,15 @@ class GaitProblem:
         self.lower, self.upper = parameter_bounds(robot)
         self.cost_scale = 1.0
         self.evaluations = 0
+        self.derivative_evaluations = 0
+        self._weights = trapezoid_weights(self.times)
+        self._derivatives: DerivativeEvaluator | None = None
         self._cache = _Cache()
         self._sizes: list[int] | None = None
 
     # -- evaluation -------------------------------------------------------------------
     def evaluate(self, x: np.ndarray) -> GridEvaluation:
-        """Grid evaluation of parameter vector x (43,) (cached for the last x)."""
+        """Evaluate parameter vector x (43,) on the grid (cached for the last x)."""
         x = np.asarray(x, dtype=float)
         cache = self._cache
         if cache.x is not None and np.array_equal(cache.x, x):
@@ -90,10 +97,18 @@ class GaitProblem:
         evaluation = self.evaluator.evaluate(half_step)
         self.evaluations += 1
         self._cache = _Cache(x=x.copy(), evaluation=evaluation,
-                             cost=criterion(evaluation) / self.cost_scale,
+                             cost=self._criterion(evaluation) / self.cost_scale,
                              inequalities=self._inequalities(evaluation),
                              equalities=self._equalities(evaluation))
         return evaluation
+
+    def _criterion(self, evaluation: GridEvaluation) -> float:
+        """J (27) [N^2 m s] with precomputed trapezoid weights (= ``criterion.criterion``)."""
+        length = evaluation.half_step.step_length
+        if length <= 0.0:
+            return float("inf")
+        torque = evaluation.torque
+        return float(self._weights @ np.einsum("ij,ij->i", torque, torque)) / length
 
     def _inequalities(self, evaluation: GridEvaluation) -> np.ndarray:
         blocks = [family.values(evaluation, self.context) for family in self.families]
@@ -124,7 +139,7 @@ class GaitProblem:
 
     @property
     def has_equalities(self) -> bool:
-        """True when a target velocity is prescribed."""
+        """Tell whether a target velocity is prescribed (one equality row)."""
         return self.options.target_velocity is not None
 
     # -- derivatives ------------------------------------------------------------------
@@ -146,6 +161,13 @@ class GaitProblem:
         self._cache.jacobian_x = x.copy()
         self._cache.jacobians = result
         return result
+
+    @property
+    def derivative_evaluator(self) -> DerivativeEvaluator:
+        """Return the derivative pass on this problem's grid (created on first use)."""
+        if self._derivatives is None:
+            self._derivatives = DerivativeEvaluator(self.robot, self.evaluator)
+        return self._derivatives
 
     def finite_difference_jacobians(self, x: np.ndarray, step: float = 1e-7
                                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,0 +1,259 @@
+"""Benchmark of the gait planner, every figure measured in one run, side by side.
+
+Run with ``make bench`` (or ``.venv/bin/python bench/benchmark.py``). Prints a table and
+writes ``bench/results.json``. Figures:
+
+* ``rnea_floor_s``: N_grid x the time of one ``pin.rnea`` call on this model (the cost of
+  the Newton-Euler torques alone for one candidate).
+* ``eval_s`` / ``eval_ratio``: cost and all constraint rows of one new candidate (half step:
+  IK, impact, splines; grid pass; families), and its ratio to the RNEA floor.
+* ``grad_exact_s`` / ``grad_fd_s`` / ``grad_speedup``: derivatives of cost, inequalities and
+  equalities for one candidate whose values are already computed: the exact chain rule
+  (``derivatives``) against the forward differences (43 more evaluations).
+* ``plan_s``: the nominal plan (packaged options, Ts = 0.58 s, default initial guess),
+  median of ``--repeats`` solves, with its SQP iterations, J and the dense verification.
+* ``sweep_s``: ``sweep.run_sweep`` over 10 prescribed velocities (0.15 .. 0.6 m/s), and the
+  number of worker processes it used.
+* ``plan_peak_rss_mb``: peak resident memory of ``spejbl-gait plan --quiet`` (figures and bag
+  included) run as a child process (``ru_maxrss`` of the children; measured first, before
+  any other child process exists).
+
+Micro-benchmarks (rnea, eval, gradients) take the best of several batches (robust on a
+shared machine); the plan takes the median. The machine's load is recorded alongside.
+"""
+
+from __future__ import annotations
+
+import argparse
+from datetime import datetime, timezone
+import json
+import os
+from pathlib import Path
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import timeit
+from typing import Any, Callable
+
+import numpy as np
+import pinocchio as pin
+import scipy
+
+from spejbl_gait_planner.config import load_robot_config
+from spejbl_gait_planner.guess import initial_parameters
+from spejbl_gait_planner.model import build_robot_model, RobotModel
+from spejbl_gait_planner.options import GaitOptions, load_gait_options
+from spejbl_gait_planner.parameters import LAYOUT
+from spejbl_gait_planner.problem import build_problem, GaitProblem
+from spejbl_gait_planner.solver import solve
+from spejbl_gait_planner.sweep import run_sweep
+
+BENCH_DIR = Path(__file__).resolve().parent
+SWEEP_VELOCITIES = tuple(float(v) for v in np.linspace(0.15, 0.6, 10))
+#: Targets of issue 6 (reported next to the measurements; no test depends on them).
+TARGETS = {"plan_s": ("<=", 1.0), "eval_ratio": ("<=", 3.0), "grad_speedup": (">=", 10.0),
+           "sweep_s": ("<=", 10.0), "plan_peak_rss_mb": ("<=", 300.0)}
+
+
+def best_time(function: Callable[[], Any], number: int, repeat: int = 7) -> float:
+    """Return the best per-call time [s] over ``repeat`` batches of ``number`` calls."""
+    return min(timeit.repeat(function, number=number, repeat=repeat)) / number
+
+
+def candidates(robot: RobotModel, options: GaitOptions, count: int, seed: int = 6
+               ) -> list[np.ndarray]:
+    """Return distinct parameter vectors near the initial guess (each one a new candidate)."""
+    base = initial_parameters(robot, options).to_vector()
+    rng = np.random.default_rng(seed)
+    result = []
+    for _ in range(count):
+        noise = rng.normal(scale=1e-3, size=base.size)
+        noise[LAYOUT["pose"]] *= 0.1
+        result.append(base + noise)
+    return result
+
+
+def measure_rnea_floor(robot: RobotModel, problem: GaitProblem) -> dict[str, float]:
+    """Return the time of one ``pin.rnea`` call and the floor N_grid x that time."""
+    model, data = robot.model, robot.model.createData()
+    ev = problem.evaluate(initial_parameters(robot, problem.options).to_vector())
+    i = ev.times.size // 2
+    configuration = robot.pin_configuration(ev.q[i])
+    velocity = np.concatenate([np.zeros(6), ev.dq[i]])
+    acceleration = np.concatenate([np.zeros(6), ev.ddq[i]])
+    one = best_time(lambda: pin.rnea(model, data, configuration, velocity, acceleration), 2000)
+    return {"rnea_call_s": one, "grid_samples": int(ev.times.size),
+            "rnea_floor_s": one * ev.times.size}
+
+
+def measure_evaluation(robot: RobotModel, problem: GaitProblem) -> dict[str, float]:
+    """Return the time of cost + all constraints for one new candidate."""
+    pool = candidates(robot, problem.options, 64)
+    state = {"k": 0}
+
+    def one() -> None:
+        state["k"] += 1
+        x = pool[state["k"] % len(pool)]
+        problem.cost(x)
+        problem.inequalities(x)
+        problem.equalities(x)
+
+    return {"eval_s": best_time(one, 50), "rows": int(problem.inequalities(pool[0]).size)}
+
+
+def measure_gradients(robot: RobotModel, problem: GaitProblem) -> dict[str, float]:
+    """Return the exact and the forward-difference derivative times for one candidate."""
+    from spejbl_gait_planner.derivatives import exact_jacobians
+
+    pool = candidates(robot, problem.options, 64, seed=7)
+    for x in pool:  # values computed before each derivative (as in SLSQP)
+        problem.evaluate(x)
+    state = {"k": 0}
+
+    def exact() -> None:
+        state["k"] += 1
+        x = pool[state["k"] % len(pool)]
+        problem.evaluate(x)
+        exact_jacobians(problem, x)
+
+    def forward() -> None:
+        state["k"] += 1
+        x = pool[state["k"] % len(pool)]
+        problem.evaluate(x)
+        problem.finite_difference_jacobians(x)
+
+    def value() -> None:
+        state["k"] += 1
+        problem.evaluate(pool[state["k"] % len(pool)])
+
+    value_time = best_time(value, 20)
+    exact_time = best_time(exact, 20) - value_time
+    forward_time = best_time(forward, 2, repeat=5) - value_time
+    return {"grad_exact_s": exact_time, "grad_fd_s": forward_time,
+            "grad_speedup": forward_time / exact_time}
+
+
+def measure_plan(robot: RobotModel, options: GaitOptions, repeats: int) -> dict[str, Any]:
+    """Return the median wall time of the nominal plan and what it found."""
+    times, runs = [], []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        solution = solve(robot, options, raise_on_failure=False)
+        times.append(time.perf_counter() - started)
+        runs.append(solution)
+    last = runs[-1]
+    return {"plan_s": statistics.median(times), "plan_times_s": times,
+            "plan_iterations": [s.iterations for s in runs],
+            "plan_cost": float(last.report.cost),
+            "plan_step_length_m": float(last.half_step.step_length),
+            "plan_feasible": bool(last.success), "plan_message": last.solver_message,
+            "plan_grid_intervals": int(last.options.grid_intervals)}
+
+
+def measure_sweep(options: GaitOptions) -> dict[str, Any]:
+    """Return the wall time of a 10-velocity sweep and its outcome."""
+    started = time.perf_counter()
+    points, workers = run_sweep(None, options, SWEEP_VELOCITIES)
+    elapsed = time.perf_counter() - started
+    return {"sweep_s": elapsed, "sweep_workers": int(workers),
+            "sweep_velocities": list(SWEEP_VELOCITIES),
+            "sweep_feasible": [bool(p.feasible) for p in points],
+            "sweep_iterations": [int(p.iterations) for p in points],
+            "sweep_point_times_s": [float(p.solve_time_s) for p in points]}
+
+
+def measure_plan_memory() -> dict[str, Any]:
+    """Return the peak RSS of ``spejbl-gait plan`` run as a child process [MB]."""
+    executable = Path(sys.executable).parent / "spejbl-gait"
+    command = [str(executable), "plan", "--quiet"]
+    with tempfile.TemporaryDirectory() as out:
+        started = time.perf_counter()
+        result = subprocess.run(command + ["--out", out], capture_output=True, text=True,
+                                timeout=900)
+        elapsed = time.perf_counter() - started
+    peak_kib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss  # KiB on Linux
+    return {"plan_peak_rss_mb": peak_kib / 1024.0, "cli_plan_s": elapsed,
+            "cli_exit_code": result.returncode}
+
+
+def table(results: dict[str, Any]) -> str:
+    """Format the headline figures as a Markdown table."""
+    rows = [
+        ("grid samples N", f"{results['grid_samples']}", ""),
+        ("inequality rows", f"{results['rows']}", ""),
+        ("one pin.rnea call", f"{results['rnea_call_s'] * 1e6:.2f} us", ""),
+        ("rnea_floor_s (N x rnea)", f"{results['rnea_floor_s'] * 1e3:.3f} ms", ""),
+        ("eval_s (cost + all constraints)", f"{results['eval_s'] * 1e3:.3f} ms", ""),
+        ("eval_ratio", f"{results['eval_ratio']:.2f}", _target("eval_ratio", results)),
+        ("grad_exact_s", f"{results['grad_exact_s'] * 1e3:.2f} ms", ""),
+        ("grad_fd_s (43 forward differences)", f"{results['grad_fd_s'] * 1e3:.2f} ms", ""),
+        ("grad_speedup", f"{results['grad_speedup']:.1f}", _target("grad_speedup", results)),
+        (f"plan_s (median of {len(results['plan_times_s'])}, {results['gradient']} gradient)",
+         f"{results['plan_s']:.2f} s", _target("plan_s", results)),
+        ("plan iterations", ", ".join(map(str, results["plan_iterations"])), ""),
+        ("plan J / step length",
+         f"{results['plan_cost']:.4f} N^2 m s / {results['plan_step_length_m']:.4f} m",
+         "verified feasible" if results["plan_feasible"] else "NOT FEASIBLE"),
+    ]
+    if "sweep_s" in results:
+        rows.append((f"sweep_s (10 velocities, {results['sweep_workers']} workers)",
+                     f"{results['sweep_s']:.1f} s", _target("sweep_s", results)))
+        rows.append(("sweep feasible points", f"{sum(results['sweep_feasible'])} / 10", ""))
+    if "plan_peak_rss_mb" in results:
+        rows.append(("spejbl-gait plan peak RSS", f"{results['plan_peak_rss_mb']:.0f} MB",
+                     _target("plan_peak_rss_mb", results)))
+    width = max(len(name) for name, _, _ in rows)
+    lines = [f"| {'quantity':{width}} | {'value':>28} | target |",
+             f"|{'-' * (width + 2)}|{'-' * 30}|--------|"]
+    lines += [f"| {name:{width}} | {value:>28} | {note} |" for name, value, note in rows]
+    return "\n".join(lines)
+
+
+def _target(key: str, results: dict[str, Any]) -> str:
+    sense, bound = TARGETS[key]
+    value = results[key]
+    met = value <= bound if sense == "<=" else value >= bound
+    return f"{sense} {bound:g} ({'met' if met else 'not met'})"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; returns the exit code."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5, help="plan solves (median)")
+    parser.add_argument("--no-sweep", action="store_true", help="skip the velocity sweep")
+    parser.add_argument("--no-memory", action="store_true", help="skip the CLI memory run")
+    parser.add_argument("--out", type=Path, default=BENCH_DIR / "results.json")
+    args = parser.parse_args(argv)
+
+    results: dict[str, Any] = {"load_average_at_start": os.getloadavg()}
+    if not args.no_memory:  # first: RUSAGE_CHILDREN is a maximum over every child so far
+        results.update(measure_plan_memory())
+    robot = build_robot_model(load_robot_config())
+    options = load_gait_options()
+    results["gradient"] = options.solver.gradient
+    problem = build_problem(robot, options)
+    results.update(measure_rnea_floor(robot, problem))
+    results.update(measure_evaluation(robot, problem))
+    results["eval_ratio"] = results["eval_s"] / results["rnea_floor_s"]
+    results.update(measure_gradients(robot, problem))
+    results.update(measure_plan(robot, options, args.repeats))
+    if not args.no_sweep:
+        results.update(measure_sweep(options))
+    results["machine"] = {
+        "cores": os.cpu_count(), "load_average": os.getloadavg(),
+        "python": platform.python_version(), "numpy": np.__version__,
+        "scipy": scipy.__version__, "pinocchio": pin.__version__,
+        "date": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+    print(table(results))
+    args.out.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
+    shown = args.out.relative_to(Path.cwd()) if args.out.is_relative_to(Path.cwd()) else args.out
+    print(f"wrote {shown}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
