@@ -157,26 +157,32 @@ def _solve_once(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None,
 
 def _run_slsqp(problem: GaitProblem, x0: np.ndarray,
                progress: Callable[[Progress], None] | None, iteration_offset: int = 0):
+    """Run SLSQP on the scaled variables z = x / s, s = half the width of each bound."""
     options = problem.options.solver
     start = time.monotonic()
     deadline = start + options.max_solve_time
+    scale = np.maximum(0.5 * (problem.upper - problem.lower), 1e-6)
     state = {"iteration": 0, "x": x0.copy()}
+
+    def physical(z):
+        return np.asarray(z, dtype=float) * scale
 
     def check_time():
         if time.monotonic() > deadline:
             raise _Timeout()
 
-    def cost(x):
+    def cost(z):
         check_time()
-        return problem.cost(x)
+        return problem.cost(physical(z))
 
-    def cost_gradient(x):
+    def cost_gradient(z):
         check_time()
-        return problem.jacobians(x)[0]
+        return problem.jacobians(physical(z))[0] * scale
 
-    def on_iteration(x):
+    def on_iteration(z):
+        x = physical(z)
         state["iteration"] += 1
-        state["x"] = np.array(x, dtype=float)
+        state["x"] = x
         if progress is not None:
             values = problem.inequalities(x)
             violation = max(0.0, -float(values.min()))
@@ -186,18 +192,18 @@ def _run_slsqp(problem: GaitProblem, x0: np.ndarray,
                               problem.cost(x) * problem.cost_scale,
                               violation, time.monotonic() - start))
 
-    constraints = [{"type": "ineq", "fun": problem.inequalities,
-                    "jac": lambda x: problem.jacobians(x)[1]}]
+    constraints = [{"type": "ineq", "fun": lambda z: problem.inequalities(physical(z)),
+                    "jac": lambda z: problem.jacobians(physical(z))[1] * scale}]
     if problem.has_equalities:
-        constraints.append({"type": "eq", "fun": problem.equalities,
-                            "jac": lambda x: problem.jacobians(x)[2]})
+        constraints.append({"type": "eq", "fun": lambda z: problem.equalities(physical(z)),
+                            "jac": lambda z: problem.jacobians(physical(z))[2] * scale})
     result = None
     try:
-        result = minimize(cost, x0, jac=cost_gradient, method="SLSQP",
-                          bounds=Bounds(problem.lower, problem.upper), constraints=constraints,
-                          callback=on_iteration,
+        result = minimize(cost, x0 / scale, jac=cost_gradient, method="SLSQP",
+                          bounds=Bounds(problem.lower / scale, problem.upper / scale),
+                          constraints=constraints, callback=on_iteration,
                           options={"maxiter": options.max_iterations, "ftol": options.tolerance})
-        x = np.asarray(result.x, dtype=float)
+        x = np.clip(physical(result.x), problem.lower, problem.upper)
         message = str(result.message)
         converged = bool(result.success)
         iterations = int(result.nit)

@@ -57,12 +57,22 @@ class SweepPoint:
 
 #: Intermediate velocities tried (bisection depth) before a point is declared infeasible.
 CONTINUATION_DEPTH = 2
+#: Wall-clock budget of one sweep point, continuation included [s].
+POINT_TIME_BUDGET = 20.0
 
 
 def _solve_point(robot, options: GaitOptions, velocity: float, duration: float,
-                 warm: tuple[float, np.ndarray] | None, depth: int):
+                 warm: tuple[float, np.ndarray] | None, depth: int,
+                 deadline: float | None = None):
     """Solve one velocity from a warm start, bisecting towards it when the jump fails."""
+    if deadline is None:
+        deadline = time.monotonic() + POINT_TIME_BUDGET
+    remaining = deadline - time.monotonic()
+    if remaining <= 0.05:
+        return None, f"point time budget of {POINT_TIME_BUDGET:g} s used up"
     point_options = options.with_overrides(step_duration=duration, target_velocity=velocity)
+    point_options = point_options.with_solver(
+        max_solve_time=min(point_options.solver.max_solve_time, remaining))
     x0 = warm[1] if warm is not None else None
     try:
         solution = solve(robot, point_options, x0=x0, raise_on_failure=False)
@@ -78,10 +88,11 @@ def _solve_point(robot, options: GaitOptions, velocity: float, duration: float,
     if depth <= 0 or warm is None:
         return None, message
     middle = 0.5 * (warm[0] + velocity)
-    bridge, _ = _solve_point(robot, options, middle, duration, warm, depth - 1)
+    bridge, _ = _solve_point(robot, options, middle, duration, warm, depth - 1, deadline)
     if bridge is None:
         return None, message
-    return _solve_point(robot, options, velocity, duration, (middle, bridge.x), depth - 1)
+    return _solve_point(robot, options, velocity, duration, (middle, bridge.x), depth - 1,
+                        deadline)
 
 
 def _solve_chain(config: RobotConfig, options: GaitOptions, velocities: list[float],
