@@ -25,8 +25,12 @@ test: setup
 	ROS_LOG_DIR="$(CURDIR)/build/ros_log" \
 	$(ENV) $(PY) -m pytest $(TESTS) $(PYTEST_ARGS)
 
+# The nominal SPEJBL plan (Ts = 0.58 s), then the speed sweep for the highest feasible speed.
+SWEEP_VELOCITIES ?= 0.15,0.2,0.25,0.3,0.35,0.4,0.45,0.5,0.55,0.6
+
 plan: setup
 	$(ENV) $(VENV)/bin/spejbl-gait plan --out out/plan
+	$(ENV) $(VENV)/bin/spejbl-gait sweep --velocities $(SWEEP_VELOCITIES) --out out/sweep
 
 bench: setup
 	$(ENV) $(PY) bench/benchmark.py
