@@ -106,7 +106,8 @@ class RobotModel:
         exchange: leg exchange matrix E (12, 12).
         sole_corners: (4, 3) corners of a sole in its sole frame [m] (CORNER_NAMES order).
         frame_ids: Pinocchio frame id by name (r_sole, l_sole, r_ankle, l_ankle, r_knee,
-            l_knee, r_hip, l_hip, pelvis, torso_com).
+            l_knee, r_hip, l_hip, pelvis, torso_com, and the sole corners
+            ``<sole>_<corner>`` for corner in CORNER_NAMES).
         zero_pose_world: 4x4 pose in r_sole of every named frame and of the MDH frames
             ``mdh_frame_0`` .. ``mdh_frame_13`` at q = 0.
     """
@@ -235,6 +236,14 @@ def build_robot_model(config: RobotConfig) -> RobotModel:
     half_width, length = 0.5 * config.foot_width, config.foot_length
     corners = np.array([[0.0, half_width, 0.0], [0.0, -half_width, 0.0],
                         [-length, -half_width, 0.0], [-length, half_width, 0.0]])
+    for sole in ("r_sole", "l_sole"):  # the four corners of each sole as named frames
+        sole_frame = model.frames[frame_ids[sole]]
+        for corner_name, corner in zip(CORNER_NAMES, corners):
+            placement = sole_frame.placement * pin.SE3(np.eye(3), corner)
+            name = f"{sole}_{corner_name}"
+            frame_ids[name] = model.addFrame(pin.Frame(
+                name, sole_frame.parentJoint, 0, placement, pin.FrameType.OP_FRAME))
+            named_world[name] = named_world[sole] @ homogeneous(np.eye(3), corner)
     zero_pose = dict(named_world)
     zero_pose.update({mdh_frame_name(k): world_zero[k] for k in range(14)})
     return RobotModel(config=config, model=model, data=model.createData(), limits=limits,

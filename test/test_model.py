@@ -90,3 +90,20 @@ def test_left_limits_are_the_mirror_of_the_right():
     assert limits.lower[2] == -2.0 and limits.upper[2] == 0.0  # right knee bends negative
     assert limits.lower[9] == 0.0 and limits.upper[9] == 2.0  # left knee bends positive
     assert np.all(limits.lower < limits.upper)
+
+
+def test_sole_corner_frames_follow_the_soles():
+    robot = spejbl()
+    data = robot.model.createData()
+    from spejbl_gait_planner.model import CORNER_NAMES
+    for q in random_configurations(robot, 10, seed=7):
+        pin.framesForwardKinematics(robot.model, data, robot.pin_configuration(q))
+        for sole in ("r_sole", "l_sole"):
+            pose = data.oMf[robot.frame_ids[sole]]
+            for name, corner in zip(CORNER_NAMES, robot.sole_corners):
+                frame = data.oMf[robot.frame_ids[f"{sole}_{name}"]]
+                assert np.allclose(frame.translation, pose.act(corner), atol=1e-12)
+    # right sole corners span the Lp x lp rectangle on the ground at the origin
+    corners = np.array([robot.zero_pose_world[f"r_sole_{n}"][:3, 3] for n in CORNER_NAMES])
+    assert np.allclose(np.ptp(corners, axis=0), [robot.config.foot_length,
+                                                 robot.config.foot_width, 0.0])
