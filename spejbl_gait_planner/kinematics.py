@@ -89,9 +89,13 @@ def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray,
             distance constraint keeps solutions reachable).
 
     Raises:
-        InverseKinematicsError: when the hip is out of the leg's reach.
+        InverseKinematicsError: when the hip is out of the leg's reach, or the robot has a
+            lateral knee offset l4 != 0 (the closed-form solution assumes l4 = 0).
     """
     config = robot.config
+    if config.l4 != 0.0:
+        raise InverseKinematicsError(
+            f"the analytic leg IK assumes l4 = 0, got geometry.l4 = {config.l4!r}")
     constants = _leg_constants(robot)
     link6_in_sole = pelvis_in_sole @ constants.link6_from_pelvis
     # frame 0 has paper axes, same origin

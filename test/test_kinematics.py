@@ -92,3 +92,15 @@ def test_exchange_mirrors_arbitrary_configurations():
                 continue
             expected = mirror_transform(base @ frames[name])[:3, 3]
             assert np.allclose(mirrored[other][:3, 3], expected, atol=1e-12), name
+
+
+def test_ik_refuses_a_lateral_knee_offset():
+    from dataclasses import replace
+
+    from spejbl_gait_planner.config import load_robot_config
+    from spejbl_gait_planner.model import build_robot_model
+
+    robot = build_robot_model(replace(load_robot_config(), l4=0.01))
+    pose = random_double_support_poses(1, seed=8)[0]
+    with pytest.raises(InverseKinematicsError, match="l4"):
+        double_support_configuration(robot, pose)
