@@ -105,8 +105,11 @@ def plot_sweep(velocities: Sequence[float], costs: Sequence[float], feasible: Se
     figure, axis = plt.subplots(figsize=(6, 4))
     axis.plot(velocities[ok], costs[ok], "o-", label="verified feasible")
     if (~ok).any():
-        axis.plot(velocities[~ok], np.where(np.isfinite(costs[~ok]), costs[~ok], np.nan), "x",
-                  color="r", label="infeasible")
+        import matplotlib.transforms as transforms
+        # no feasible gait: no cost to plot, so mark the velocity on the bottom edge
+        bottom = transforms.blended_transform_factory(axis.transData, axis.transAxes)
+        axis.plot(velocities[~ok], np.full((~ok).sum(), 0.03), "x", color="r",
+                  transform=bottom, clip_on=False, label="no feasible gait found")
     axis.set_xlabel("average velocity [m/s]")
     axis.set_ylabel("J [N^2 m s]")
     axis.set_title("Criterion against walking speed (paper fig. 6)")

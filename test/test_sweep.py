@@ -1,0 +1,56 @@
+"""Speed sweep: chains walk outwards from the free optimum; points meet their targets."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from spejbl_gait_planner.figures import plot_sweep
+from spejbl_gait_planner.options import load_gait_options
+from spejbl_gait_planner.sweep import (
+    _chains, highest_feasible_velocity, run_sweep, SweepPoint, write_sweep_csv)
+
+
+def test_chains_start_near_the_pivot_and_cover_every_velocity():
+    velocities = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
+    chains = _chains(velocities, 0.35, workers=2)
+    assert chains == [[0.3, 0.2, 0.1], [0.4, 0.5, 0.6]]
+    chains = _chains(velocities, 0.35, workers=4)
+    assert sorted(v for chain in chains for v in chain) == velocities
+    assert len(chains) == 4
+    assert _chains([0.2], 0.35, workers=8) == [[0.2]]
+
+
+@pytest.mark.slow
+def test_sweep_points_meet_their_prescribed_velocity(tmp_path):
+    options = load_gait_options()
+    points, workers = run_sweep(None, options, [0.3, 0.4], workers=2)
+    assert workers == 2
+    assert [p.target_velocity for p in points] == [0.3, 0.4]
+    for point in points:
+        assert point.feasible, point.message
+        assert point.velocity == pytest.approx(point.target_velocity, rel=1e-4)
+        assert point.step_length == pytest.approx(point.velocity * point.step_duration)
+        assert np.isfinite(point.cost) and point.cost > 0
+    assert highest_feasible_velocity(points) == 0.4
+    write_sweep_csv(points, tmp_path / "sweep.csv")
+    with open(tmp_path / "sweep.csv", newline="") as stream:
+        rows = list(csv.DictReader(stream))
+    assert [float(row["target_velocity"]) for row in rows] == [0.3, 0.4]
+    assert all(row["feasible"] == "True" for row in rows)
+    figure = plot_sweep([p.target_velocity for p in points], [p.cost for p in points],
+                        [p.feasible for p in points], tmp_path / "sweep.png")
+    assert figure.stat().st_size > 1000
+
+
+def test_highest_feasible_velocity_ignores_infeasible_points():
+    def point(velocity, feasible):
+        return SweepPoint(velocity, 0.58, feasible, 1.0, 0.1, velocity, 1.0, 1, 0.1, "")
+
+    assert highest_feasible_velocity([point(0.2, True), point(0.5, False)]) == 0.2
+    assert highest_feasible_velocity([point(0.5, False)]) is None
+
+
+def test_sweep_rejects_bad_velocities():
+    with pytest.raises(ValueError, match="velocities"):
+        run_sweep(None, load_gait_options(), [0.3, float("nan")])
