@@ -3,6 +3,11 @@
 import os
 import sys
 
+import pytest
+
+# fuzz_tools holds assertions of the fuzz tests: rewrite them as pytest does in test modules.
+pytest.register_assert_rewrite('fuzz_tools')
+
 # Defaults for running the tests straight from `.venv/bin/python -m pytest` (`make test` sets
 # these already, see scripts/venv-env.sh): the venv is the ament prefix, and DDS discovery
 # stays on this host so that tests do not talk to other ROS participants.

@@ -79,6 +79,22 @@ def write_fast_gait_config(directory: Path, text: str = FAST_GAIT) -> Path:
 # -- the node process -------------------------------------------------------------------------
 
 
+def stop_process(process: subprocess.Popen, sig: int, timeout: float) -> int:
+    """Send ``sig`` to a node process and wait for its exit code.
+
+    A process still running after ``timeout`` seconds is killed and reaped, and the test
+    fails.
+    """
+    if process.poll() is None:
+        process.send_signal(sig)
+    try:
+        return process.wait(timeout)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait(10)
+        pytest.fail(f'node did not exit within {timeout} s of signal {sig}')
+
+
 class NodeProcess:
     """The gait_planner node in a child process; its stdout and stderr go to files.
 
@@ -152,14 +168,7 @@ class NodeProcess:
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 30.0) -> int:
         """Send ``sig`` and wait for the exit code (kill and fail after ``timeout``)."""
-        if self.process.poll() is None:
-            self.process.send_signal(sig)
-        try:
-            return self.process.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait(10)
-            pytest.fail(f'node did not exit within {timeout} s of signal {sig}')
+        return stop_process(self.process, sig, timeout)
 
     def kill(self) -> int:
         """SIGKILL the process and reap it; returns the exit code (-9)."""
@@ -248,12 +257,13 @@ class RosSide:
         self.thread.join(timeout=5.0)
 
 
-def wait_for(predicate: Callable[[], bool], timeout: float, what: str) -> None:
-    """Poll ``predicate`` every 20 ms; fail the test after ``timeout`` seconds."""
+def wait_for(predicate: Callable[[], bool], timeout: float, what: str,
+             interval: float = 0.02) -> None:
+    """Poll ``predicate`` every ``interval`` seconds; fail the test after ``timeout`` seconds."""
     deadline = time.monotonic() + timeout
     while not predicate():
         assert time.monotonic() < deadline, f'timed out waiting for {what}'
-        time.sleep(0.02)
+        time.sleep(interval)
 
 
 # -- bags -------------------------------------------------------------------------------------

@@ -397,20 +397,16 @@ def test_python_tag_is_rejected_without_running_it(tmp_path: Path) -> None:
     assert not marker.exists()
 
 
-def test_python_tag_inside_a_value_is_rejected(tmp_path: Path) -> None:
-    text = config_file("spejbl.yaml").read_text(encoding="utf-8").replace(
-        "name: spejbl", "name: !!python/object/apply:os.getcwd []")
-    path = tmp_path / "evil.yaml"
+@pytest.mark.parametrize("old, new, file_name, key", [
+    ("name: spejbl", "name: !!python/object/apply:os.getcwd []", "evil.yaml", "<file>"),
+    ("gravity: 9.81", "gravity: 2024-01-01", "date.yaml", "gravity"),
+], ids=["python-tag-inside-a-value-is-rejected", "other-types-are-type-errors"])
+def test_yaml_tags_in_the_packaged_file(tmp_path: Path, old: str, new: str, file_name: str,
+                                        key: str) -> None:
+    text = config_file("spejbl.yaml").read_text(encoding="utf-8").replace(old, new)
+    path = tmp_path / file_name
     path.write_text(text, encoding="utf-8")
-    _expect_error(lambda: load_robot_config(path), "<file>")
-
-
-def test_yaml_tags_of_other_types_are_type_errors(tmp_path: Path) -> None:
-    text = config_file("spejbl.yaml").read_text(encoding="utf-8").replace(
-        "gravity: 9.81", "gravity: 2024-01-01")
-    path = tmp_path / "date.yaml"
-    path.write_text(text, encoding="utf-8")
-    _expect_error(lambda: load_robot_config(path), "gravity")
+    _expect_error(lambda: load_robot_config(path), key)
 
 
 def test_load_yaml_file_reads_safely(tmp_path: Path) -> None:

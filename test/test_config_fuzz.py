@@ -18,14 +18,14 @@ load it from a file: ConfigError or a valid config, nothing else.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
 import math
 from pathlib import Path
 import random
 import re
-import string
-from typing import Any, Callable
+from typing import Any
 
+import fuzz_tools
+from fuzz_tools import Case, Index, KeyPath
 import numpy as np
 import pytest
 import yaml
@@ -38,91 +38,34 @@ from spejbl_gait_planner.resources import config_file
 SEED = 20250611
 MAPPING_CASES = 300
 TEXT_CASES_PER_KIND = 25
-TEXT_MUTATIONS = ("truncate", "garbage", "tabs", "lines")
+TEXT_MUTATIONS = fuzz_tools.TEXT_MUTATIONS
 
 _PACKAGED_TEXT = config_file("spejbl.yaml").read_text(encoding="utf-8")
 _VALID: dict[str, Any] = yaml.safe_load(_PACKAGED_TEXT)
-
-
-class _Index(int):
-    """A list index inside a path (a plain value in a path is a mapping key)."""
-
-
-#: A path in the mapping: mapping keys (any hashable) or _Index list positions.
-KeyPath = tuple
+_NEW_KEYS = ["bogus", "Mass", "d2", "extra_joint", "lower ", 7, None, True, 1.5, ""]
 
 
 def _path_text(path: KeyPath) -> str:
     """Spell a path as the loader does: ``segments.foot.com[2]``, ``geometry.7``."""
     text = ""
     for component in path:
-        if isinstance(component, _Index):
+        if isinstance(component, Index):
             text += f"[{int(component)}]"
         else:
             text += f".{component}" if text else str(component)
     return text
 
 
-def _walk(node: Any, path: KeyPath = ()) -> list[tuple[KeyPath, Any]]:
-    """Every (path, node) below and including ``node``, depth first, in a stable order."""
-    found = [(path, node)]
-    if isinstance(node, dict):
-        for key, child in node.items():
-            found += _walk(child, path + (key,))
-    elif isinstance(node, list):
-        for index, child in enumerate(node):
-            found += _walk(child, path + (_Index(index),))
-    return found
+def _wrong_values(old: Any, magnitude: float) -> list[Any]:
+    """Candidates of a replaced value: wrong types, non-finite, out of range, other numbers."""
+    return ["abc", "", "0.1", True, False, None, [], [1.0], [[0.1, 0.2], [0.3]], [[[old]]],
+            {"value": old}, {}, math.nan, math.inf, -math.inf, -magnitude, 0.0, 0, -1,
+            1e300, -1e300, 1e-300, 10 ** 6, fuzz_tools.RANDOM_MULTIPLE]
 
 
-def _get(data: Any, path: KeyPath) -> Any:
-    for component in path:
-        data = data[int(component) if isinstance(component, _Index) else component]
-    return data
-
-
-def _set(data: Any, path: KeyPath, value: Any) -> Any:
-    """Set the node at ``path`` (returns the new root when ``path`` is the root)."""
-    if not path:
-        return value
-    parent, last = _get(data, path[:-1]), path[-1]
-    parent[int(last) if isinstance(last, _Index) else last] = value
-    return data
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _bad_value(rng: random.Random, old: Any) -> Any:
-    """Draw a replacement: wrong type, non-finite, out of range, or another number."""
-    magnitude = abs(old) if _is_number(old) and math.isfinite(old) and old != 0 else 1.0
-    pool: list[Callable[[], Any]] = [
-        lambda: "abc", lambda: "", lambda: "0.1", lambda: True, lambda: False,
-        lambda: None, lambda: [], lambda: [1.0], lambda: [[0.1, 0.2], [0.3]],
-        lambda: [[[old]]], lambda: {"value": old}, lambda: {},
-        lambda: math.nan, lambda: math.inf, lambda: -math.inf,
-        lambda: -magnitude, lambda: 0.0, lambda: 0, lambda: -1,
-        lambda: 1e300, lambda: -1e300, lambda: 1e-300, lambda: 10 ** 6,
-        lambda: rng.uniform(-2.0, 2.0) * magnitude,
-    ]
-    return rng.choice(pool)()
-
-
-@dataclass
-class _Case:
-    """One fuzz case: the broken data, the mutated paths and a readable description."""
-
-    data: Any
-    paths: list[KeyPath]
-    description: list[str]
-
-
-def _mutate_once(rng: random.Random, data: Any, case: _Case) -> Any:
+def _mutate_once(rng: random.Random, data: Any, case: Case) -> Any:
     """Apply one random mutation to ``data`` (in place when possible); return the root."""
-    nodes = _walk(data)
-    dicts = [(p, n) for p, n in nodes if isinstance(n, dict)]
-    numbers = [(p, n) for p, n in nodes if _is_number(n)]
+    nodes = fuzz_tools.walk(data, lists=True)
     inertias = [p for p, _ in nodes if p and p[-1] == "inertia"]
     joints = [p for p, n in nodes if len(p) == 2 and p[0] == "joints" and isinstance(n, dict)
               and "lower" in n and "upper" in n]
@@ -130,52 +73,21 @@ def _mutate_once(rng: random.Random, data: Any, case: _Case) -> Any:
              "negate", "scale", "swap", "inertia_non_pd", "inertia_triangle",
              "inertia_asymmetric", "list_shape", "l1_off_sole", "root"]
     kind = rng.choice(kinds)
+    record = fuzz_tools.recorder(case, _path_text)
 
-    def record(path: KeyPath, what: str) -> None:
-        case.paths.append(path)
-        case.description.append(f"{what} @ {_path_text(path) or '<root>'}")
-
-    if kind == "delete" and len(nodes) > 1:
-        path, _ = rng.choice(nodes[1:])
-        parent, last = _get(data, path[:-1]), path[-1]
-        del parent[int(last) if isinstance(last, _Index) else last]
-        record(path, "delete")
-    elif kind in ("unknown", "rename") and dicts:
-        path, node = rng.choice(dicts)
-        new_key = rng.choice(["bogus", "Mass", "d2", "extra_joint", "lower ", 7, None, True,
-                              1.5, ""])
-        if new_key in node:
-            new_key = f"{new_key}_x"
-        if kind == "rename" and node:
-            old_key = rng.choice(list(node))
-            node[new_key] = node.pop(old_key)
-            record(path + (old_key,), "rename from")
-        else:
-            node[new_key] = _bad_value(rng, 1.0)
-        record(path + (new_key,), "add unknown" if kind == "unknown" else "rename to")
-    elif kind == "replace" and len(nodes) > 1:
-        path, node = rng.choice(nodes[1:])
-        value = _bad_value(rng, node)
-        data = _set(data, path, value)
-        record(path, f"replace by {value!r:.40}")
-    elif kind in ("negate", "scale") and numbers:
-        path, node = rng.choice(numbers)
-        if kind == "negate":
-            value = -node if node != 0 else -1e-3
-        else:
-            value = node * rng.choice([0.0, 1e-6, 1e6, -3.0, 100.0, 0.5])
-        data = _set(data, path, value)
-        record(path, f"{kind} to {value!r}")
+    if kind in fuzz_tools.GENERIC_KINDS:
+        data = fuzz_tools.generic_mutation(rng, kind, data, nodes, record, _NEW_KEYS,
+                                           _wrong_values)
     elif kind == "swap" and joints:
         path = rng.choice(joints)
-        node = _get(data, path)
+        node = fuzz_tools.get_node(data, path)
         node["lower"], node["upper"] = node["upper"], node["lower"]
         record(path, "swap lower/upper")
     elif kind.startswith("inertia") and inertias:
         path = rng.choice(inertias)
-        node = _get(data, path)
+        node = fuzz_tools.get_node(data, path)
         moments = ([float(v) for v in node] if isinstance(node, list) and len(node) == 3
-                   and all(_is_number(v) for v in node) else [1e-4, 1e-4, 1e-4])
+                   and all(fuzz_tools.is_number(v) for v in node) else [1e-4, 1e-4, 1e-4])
         axis = rng.randrange(3)
         if kind == "inertia_non_pd":
             moments[axis] *= rng.choice([-1.0, 0.0, -1e-9])
@@ -187,13 +99,13 @@ def _mutate_once(rng: random.Random, data: Any, case: _Case) -> Any:
             matrix = np.diag(moments).tolist()
             matrix[0][1] = rng.choice([1e-5, -3e-5, 1e-3])
             value = matrix
-        data = _set(data, path, value)
+        data = fuzz_tools.set_node(data, path, value)
         record(path, f"{kind} {value!r:.60}")
     elif kind == "list_shape":
         lists = [p for p, n in nodes if isinstance(n, list)]
         if lists:
             path = rng.choice(lists)
-            node = _get(data, path)
+            node = fuzz_tools.get_node(data, path)
             if node and rng.random() < 0.5:
                 node.pop()
             else:
@@ -210,14 +122,9 @@ def _mutate_once(rng: random.Random, data: Any, case: _Case) -> Any:
     return data
 
 
-def _mapping_case(index: int) -> _Case:
+def _mapping_case(index: int) -> Case:
     """Build mapping case ``index`` (deterministic for a given SEED and index)."""
-    rng = random.Random(SEED * 1000 + index)
-    case = _Case(data=copy.deepcopy(_VALID), paths=[], description=[])
-    count = rng.choices([1, 2, 3], weights=[6, 3, 1])[0]
-    while not case.paths or len(case.description) < count:
-        case.data = _mutate_once(rng, case.data, case)
-    return case
+    return fuzz_tools.mapping_case(SEED, index, _VALID, _mutate_once)
 
 
 def _related_keys(path: KeyPath) -> list[str]:
@@ -235,15 +142,7 @@ def _related_keys(path: KeyPath) -> list[str]:
 def _key_is_related(key: str, paths: list[KeyPath]) -> bool:
     """Whether ``key`` is an ancestor, equal or descendant of a mutated path (or related)."""
     key = key.lstrip(".")  # config._check_keys spells root-level non-string keys '.7'
-    for path in paths:
-        if not path:
-            return True  # the whole document was replaced
-        for text in _related_keys(path):
-            for longer, shorter in ((key, text), (text, key)):
-                if longer == shorter or (longer.startswith(shorter)
-                                         and longer[len(shorter)] in ".["):
-                    return True
-    return False
+    return fuzz_tools.key_is_related(key, paths, _related_keys, ".[")
 
 
 def _assert_finite_config(config: Any) -> None:
@@ -264,17 +163,6 @@ def _assert_finite_config(config: Any) -> None:
         assert all(math.isfinite(v) for v in values) and limits.lower < limits.upper, kind
 
 
-def _outcome(load: Callable[[], Any], description: str) -> tuple[str, Any]:
-    """Run a loader: ('ok', config) or ('error', ConfigError); anything else fails."""
-    try:
-        return "ok", load()
-    except ConfigError as error:
-        assert isinstance(error.key, str), description  # '' names an empty-string key
-        return "error", error
-    except Exception as error:  # noqa: BLE001 - the point: nothing else may escape
-        pytest.fail(f"{type(error).__name__} escaped the loader for {description}: {error}")
-
-
 @pytest.fixture(scope="module")
 def fuzz_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Provide a directory for the YAML files of this module."""
@@ -283,73 +171,23 @@ def fuzz_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.mark.parametrize("index", range(MAPPING_CASES), ids=lambda i: f"m{i:03d}")
 def test_mutated_mapping(index: int, fuzz_dir: Path) -> None:
-    case = _mapping_case(index)
-    description = f"case {index}: {'; '.join(case.description)}"
-    status, result = _outcome(lambda: robot_config_from_mapping(copy.deepcopy(case.data)),
-                              description)
-    if status == "ok":
-        _assert_finite_config(result)
-    else:
-        assert _key_is_related(result.key, case.paths), (
-            f"{result.key=} is unrelated to the mutations of {description} ({result})")
-
-    # The same data written as a YAML file must give the same outcome through the file.
-    path = fuzz_dir / f"mapping_{index:03d}.yaml"
-    path.write_text(yaml.safe_dump(case.data, sort_keys=False, allow_unicode=True),
-                    encoding="utf-8")
-    file_status, file_result = _outcome(lambda: load_robot_config(path), description)
-    assert file_status == status, f"{description}: mapping {status}, file {file_status}"
-    if status == "error":
-        assert file_result.key == result.key, description
+    fuzz_tools.check_mapping_case(index, _mapping_case(index), fuzz_dir,
+                                  from_mapping=robot_config_from_mapping,
+                                  from_file=load_robot_config,
+                                  check_loaded=_assert_finite_config,
+                                  is_related=_key_is_related)
 
 
 def _text_case(kind: str, index: int) -> bytes:
     """YAML text case: the packaged file broken by ``kind``, deterministic per index."""
-    rng = random.Random(f"{SEED}-{kind}-{index}")
-    raw = _PACKAGED_TEXT.encode("utf-8")
-    if kind == "truncate":
-        return raw[:rng.randrange(len(raw))]
-    if kind == "garbage":
-        data = bytearray(raw)
-        for _ in range(rng.randint(1, 6)):
-            alphabet = rng.choice([bytes(range(256)), string.printable.encode("ascii")])
-            chunk = bytes(rng.choice(alphabet) for _ in range(rng.randint(1, 4)))
-            position = rng.randrange(len(data))
-            data[position:position + rng.randint(0, 2)] = chunk
-        return bytes(data)
-    lines = _PACKAGED_TEXT.splitlines(keepends=True)
-    if kind == "tabs":
-        for _ in range(rng.randint(1, 3)):
-            row = rng.randrange(len(lines))
-            line = lines[row]
-            if line.startswith(" ") and rng.random() < 0.6:
-                lines[row] = "\t" + line.lstrip(" ")
-            else:
-                column = rng.randrange(len(line))
-                lines[row] = line[:column] + "\t" + line[column:]
-        return "".join(lines).encode("utf-8")
-    for _ in range(rng.randint(1, 3)):  # "lines": delete, duplicate, indent or dedent
-        row = rng.randrange(len(lines))
-        edit = rng.choice(["delete", "duplicate", "indent", "dedent"])
-        if edit == "delete":
-            del lines[row]
-        elif edit == "duplicate":
-            lines.insert(row, lines[row])
-        elif edit == "indent":
-            lines[row] = "   " + lines[row]
-        else:
-            lines[row] = lines[row].lstrip(" ")
-    return "".join(lines).encode("utf-8")
+    return fuzz_tools.text_case(_PACKAGED_TEXT, SEED, kind, index, retab_indents=True)
 
 
 @pytest.mark.parametrize("index", range(TEXT_CASES_PER_KIND), ids=lambda i: f"t{i:02d}")
 @pytest.mark.parametrize("kind", TEXT_MUTATIONS)
 def test_mutated_yaml_text(kind: str, index: int, fuzz_dir: Path) -> None:
-    path = fuzz_dir / f"text_{kind}_{index:02d}.yaml"
-    path.write_bytes(_text_case(kind, index))
-    status, result = _outcome(lambda: load_robot_config(path), f"{kind} text case {index}")
-    if status == "ok":
-        _assert_finite_config(result)
+    fuzz_tools.check_text_case(kind, index, _text_case(kind, index), fuzz_dir,
+                               load_robot_config, _assert_finite_config)
 
 
 # ----------------------------------------------------------------------------- the fuzzer

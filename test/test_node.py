@@ -20,9 +20,10 @@ import subprocess
 import sys
 import threading
 import time
-from typing import Any, Callable
+from typing import Any
 
 from geometry_msgs.msg import TransformStamped
+from hardening_helpers import stop_process, wait_for
 import numpy as np
 import pytest
 import rclpy
@@ -55,6 +56,8 @@ PLAYBACK_STEPS, PLAYBACK_RATE = 2, 50.0
 #: Three domain ids of this run: the shared node, the signal tests, the in-process node.
 _BASE_DOMAIN = random.SystemRandom().randint(60, 98)
 DOMAIN_NODE, DOMAIN_SIGNALS, DOMAIN_INPROCESS = _BASE_DOMAIN, _BASE_DOMAIN + 1, _BASE_DOMAIN + 2
+#: Polling interval of the waits for messages and output [s].
+POLL = 0.05
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -111,13 +114,6 @@ class RosSide:
         self.thread.join(timeout=5.0)
 
 
-def _wait_for(predicate: Callable[[], bool], timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < deadline, f'timed out waiting for {what}'
-        time.sleep(0.05)
-
-
 class NodeProcess:
     """``python -m spejbl_gait_planner.node`` in a child process, output in files."""
 
@@ -139,14 +135,7 @@ class NodeProcess:
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 30.0) -> int:
         """Send ``sig`` and wait for the exit code."""
-        if self.process.poll() is None:
-            self.process.send_signal(sig)
-        try:
-            return self.process.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait(10)
-            pytest.fail(f'node did not exit within {timeout} s of signal {sig}')
+        return stop_process(self.process, sig, timeout)
 
     @property
     def stderr(self) -> str:
@@ -228,8 +217,8 @@ def default_plan(reference: Future, ros: RosSide, planner: NodeProcess) -> Defau
     response = ros.call(request)
     expected = len(rm.sample_times(PLAYBACK_STEPS * 0.58, PLAYBACK_RATE))
     if response.success:
-        _wait_for(lambda: len(states) >= expected and len(poses) >= expected, 20.0,
-                  'the playback')
+        wait_for(lambda: len(states) >= expected and len(poses) >= expected, 20.0,
+                 'the playback', POLL)
     return DefaultPlan(request, response, states, poses)
 
 
@@ -282,7 +271,7 @@ def test_late_subscriber_receives_the_latched_plan(default_plan: DefaultPlan,
         'metrics': ros.collect(GaitMetrics, '/gait_planner/gait_metrics', LATCHED),
         'description': ros.collect(String, '/robot_description', LATCHED),
     }
-    _wait_for(lambda: all(late.values()), 20.0, 'the latched messages')
+    wait_for(lambda: all(late.values()), 20.0, 'the latched messages', POLL)
     assert response.trajectory == late['trajectory'][0]
     assert response.ground_reaction == late['ground_reaction'][0]
     assert response.metrics == late['metrics'][0]
@@ -356,7 +345,7 @@ def test_failed_requests_leave_the_latched_plan(default_plan: DefaultPlan,
     """Runs after the bad requests: the latched topics still hold the default plan."""
     trajectory = ros.collect(JointTrajectory, '/gait_planner/joint_trajectory', LATCHED)
     metrics = ros.collect(GaitMetrics, '/gait_planner/gait_metrics', LATCHED)
-    _wait_for(lambda: trajectory and metrics, 20.0, 'the latched plan')
+    wait_for(lambda: trajectory and metrics, 20.0, 'the latched plan', POLL)
     assert trajectory[0] == default_plan.response.trajectory
     assert metrics[0] == default_plan.response.metrics and metrics[0].feasible
 
@@ -466,7 +455,8 @@ def test_node_stops_a_running_solve_on_sigterm(tmp_path: Path, signals_side: Ros
         client = signals_side.client()
         assert client.wait_for_service(timeout_sec=60.0)
         client.call_async(PlanGait.Request(record=True))
-        _wait_for(lambda: 'plan_gait: PlanRequest' in process.stderr, 20.0, 'the solve')
+        wait_for(lambda: 'plan_gait: PlanRequest' in process.stderr, 20.0, 'the solve',
+                 POLL)
         time.sleep(1.0)
     finally:
         started = time.monotonic()

@@ -15,11 +15,11 @@ from typing import Any
 from builtin_interfaces.msg import Duration, Time
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-import numpy as np
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import Reader
-from rosbags.typesys import get_typestore, get_types_from_msg, Stores
+from rosbags.typesys import get_types_from_msg
+from ros_helpers import assert_same, MSG_DEFS, REPO, typestore as jazzy_typestore
 from sensor_msgs.msg import JointState
 from spejbl_gait_planner.errors import RecordingError
 from spejbl_gait_planner.recorder import (
@@ -32,8 +32,6 @@ from std_msgs.msg import Header, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 import yaml
 
-REPO = Path(__file__).resolve().parent.parent
-MSG_DEFS = REPO / 'msg_defs'
 T0 = 1_700_000_000_123_456_789  # a log time [ns]
 JOINTS = ['r_ankle_roll', 'r_ankle_pitch', 'r_knee', 'r_hip_pitch', 'r_hip_roll', 'r_hip_yaw']
 
@@ -44,17 +42,7 @@ JOINTS = ['r_ankle_roll', 'r_ankle_pitch', 'r_knee', 'r_hip_pitch', 'r_hip_roll'
 @pytest.fixture(scope='module')
 def typestore() -> Any:
     """Build a rosbags Jazzy typestore with the spejbl_gait_msgs types parsed from msg_defs/."""
-    store = get_typestore(Stores.ROS2_JAZZY)
-    types: dict[str, Any] = {}
-    for name in ('GroundReaction', 'GroundReactionProfile', 'GaitMetrics'):
-        text = (MSG_DEFS / 'msg' / f'{name}.msg').read_text()
-        types.update(get_types_from_msg(text, f'spejbl_gait_msgs/msg/{name}'))
-    request = (MSG_DEFS / 'srv' / 'PlanGait.srv').read_text().split('\n---\n')[0]
-    # rosbags files a name with 'srv/' under 'pkg/srv/msg/Type'; register it under its own name.
-    (fielddefs,) = get_types_from_msg(request, 'spejbl_gait_msgs/srv/PlanGait_Request').values()
-    types['spejbl_gait_msgs/srv/PlanGait_Request'] = fielddefs
-    store.register(types)
-    return store
+    return jazzy_typestore()
 
 
 @pytest.fixture()
@@ -105,30 +93,6 @@ def _tf_message() -> dict[str, Any]:
          'transform': {'translation': {'x': 0.0, 'y': -0.07, 'z': -0.28},
                        'rotation': {'x': 0.0, 'y': 0.0, 'z': 0.0, 'w': 1.0}}},
     ]}
-
-
-def assert_same(written: Any, read: Any, where: str = 'msg') -> None:
-    """Compare a written rclpy message or dict with a rosbags message, field by field."""
-    if isinstance(written, dict):
-        items = written.items()
-    elif hasattr(written, 'get_fields_and_field_types'):
-        items = ((name, getattr(written, name)) for name in written.get_fields_and_field_types())
-    else:
-        raise TypeError(f'{where}: cannot compare {written!r}')
-    for name, value in items:
-        other = getattr(read, name)
-        path = f'{where}.{name}'
-        if isinstance(value, dict) or hasattr(value, 'get_fields_and_field_types'):
-            assert_same(value, other, path)
-        elif (isinstance(value, (list, tuple)) and value
-              and (isinstance(value[0], dict) or hasattr(value[0], 'get_fields_and_field_types'))):
-            assert len(value) == len(other), path
-            for index, (a, b) in enumerate(zip(value, other)):
-                assert_same(a, b, f'{path}[{index}]')
-        elif isinstance(value, (str, bool, int, float)):
-            assert value == other, f'{path}: wrote {value!r}, read {other!r}'
-        else:
-            np.testing.assert_array_equal(np.asarray(value), np.asarray(other), err_msg=path)
 
 
 def _tree_digest(root: Path) -> dict[str, str]:
