@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+import multiprocessing
 import os
 import time
 from pathlib import Path
@@ -172,7 +173,9 @@ def run_sweep(config: RobotConfig | None, options: GaitOptions, velocities: Sequ
     if workers == 1:
         results = [_solve_chain(config, options, chains[0], durations, anchor)]
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        # spawn, not fork: the caller may be multi-threaded (a ROS node, a test runner)
+        with ProcessPoolExecutor(max_workers=workers,
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
             futures = [pool.submit(_solve_chain, config, options, chain, durations, anchor)
                        for chain in chains]
             results = [future.result() for future in futures]
