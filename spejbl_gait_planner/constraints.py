@@ -105,6 +105,26 @@ class ConstraintFamily:
         raise NotImplementedError
 
 
+class MarginFamily(ConstraintFamily):
+    """A family whose rows are physical margins divided by one scale (cm by default)."""
+
+    def _margins(self, ev: GridEvaluation, ctx: ConstraintContext) -> np.ndarray:
+        raise NotImplementedError
+
+    def scale(self, ctx: ConstraintContext) -> float:
+        """Return the divisor that makes the rows O(1) (the margins' unit per row unit)."""
+        return CENTIMETRE
+
+    def values(self, ev: GridEvaluation, ctx: ConstraintContext) -> np.ndarray:
+        """Return the margins divided by ``scale``."""
+        return self._margins(ev, ctx) / self.scale(ctx)
+
+    def margin(self, ev: GridEvaluation, ctx: ConstraintContext) -> float:
+        """Return the smallest margin in physical units (0 when there are no rows)."""
+        margins = self._margins(ev, ctx)
+        return float(margins.min()) if margins.size else 0.0
+
+
 def _output(out: np.ndarray | None, rows: int) -> np.ndarray:
     """Return ``out`` (shape-checked) or a new (rows, 43) array."""
     if out is None:
@@ -210,7 +230,7 @@ class JointPositionLimits(ConstraintFamily):
         return out
 
 
-class HipAnkleDistance(ConstraintFamily):
+class HipAnkleDistance(MarginFamily):
     """(19) d(hip, ankle) <= l_hip for both legs in double support (initial = final)."""
 
     name, unit = "hip_ankle_distance", "m"
@@ -219,19 +239,13 @@ class HipAnkleDistance(ConstraintFamily):
         distances = hip_ankle_distances(ctx.robot, ev.half_step.parameters.pose)
         return ctx.options.max_hip_ankle_distance - distances
 
-    def values(self, ev, ctx):
-        return self._margins(ev, ctx) / CENTIMETRE
-
-    def margin(self, ev, ctx):
-        return float(self._margins(ev, ctx).min())
-
     def jacobian(self, ev, ctx, d, out=None):
         out = _output(out, 2)
         np.multiply(d.hip_ankle_distances, -1.0 / CENTIMETRE, out=out)
         return out
 
 
-class DoubleSupportFootGap(ConstraintFamily):
+class DoubleSupportFootGap(MarginFamily):
     """(20) the inner heel and toe of the left sole stay at y >= a in double support."""
 
     name, unit = "double_support_foot_gap", "m"
@@ -240,19 +254,13 @@ class DoubleSupportFootGap(ConstraintFamily):
         inner = ev.swing_corners[0, [1, 2], 1]  # toe_right and heel_right at t = 0
         return inner - ctx.options.double_support_foot_gap
 
-    def values(self, ev, ctx):
-        return self._margins(ev, ctx) / CENTIMETRE
-
-    def margin(self, ev, ctx):
-        return float(self._margins(ev, ctx).min())
-
     def jacobian(self, ev, ctx, d, out=None):
         out = _output(out, 2)
         np.multiply(d.swing_corners[0, [1, 2], 1], 1.0 / CENTIMETRE, out=out)
         return out
 
 
-class LegCollision(ConstraintFamily):
+class LegCollision(MarginFamily):
     """Single support: swing sole, knees and ankles keep lateral gaps to the stance leg."""
 
     name, unit = "leg_collision", "m"
@@ -263,12 +271,6 @@ class LegCollision(ConstraintFamily):
         knee = ev.points["l_knee"][:, 1] - ev.points["r_knee"][:, 1] - opts.leg_gap
         ankle = ev.points["l_ankle"][:, 1] - ev.points["r_ankle"][:, 1] - opts.leg_gap
         return np.concatenate([sole, knee, ankle])
-
-    def values(self, ev, ctx):
-        return self._margins(ev, ctx) / CENTIMETRE
-
-    def margin(self, ev, ctx):
-        return float(self._margins(ev, ctx).min())
 
     def jacobian(self, ev, ctx, d, out=None):
         count = ev.times.size
@@ -283,7 +285,7 @@ class LegCollision(ConstraintFamily):
         return out
 
 
-class SwingClearance(ConstraintFamily):
+class SwingClearance(MarginFamily):
     """Single support: the four swing-sole corners stay above h sin^3(pi t / Ts).
 
     The cubic start and end let a sole that lifts off (or lands) with zero normal velocity
@@ -303,13 +305,6 @@ class SwingClearance(ConstraintFamily):
         profile = ctx.options.clearance_height * np.sin(np.pi * ev.times[inside] / duration)**3
         return (ev.swing_corners[inside, :, 2] - profile[:, None]).ravel()
 
-    def values(self, ev, ctx):
-        return self._margins(ev, ctx) / CENTIMETRE
-
-    def margin(self, ev, ctx):
-        margins = self._margins(ev, ctx)
-        return float(margins.min()) if margins.size else 0.0
-
     def jacobian(self, ev, ctx, d, out=None):
         corners = d.swing_corners[self._inside(ev), :, 2]
         out = _output(out, corners.shape[0] * corners.shape[1])
@@ -317,7 +312,7 @@ class SwingClearance(ConstraintFamily):
         return out
 
 
-class StanceFriction(ConstraintFamily):
+class StanceFriction(MarginFamily):
     """(21) friction cone on the stance foot: |F_t| <= mu F_n."""
 
     name, unit = "friction", "N"
@@ -330,19 +325,16 @@ class StanceFriction(ConstraintFamily):
     def _margins(self, ev, ctx):
         return ctx.friction * ev.wrench[:, 2] - self._tangential(ev)
 
-    def values(self, ev, ctx):
-        return self._margins(ev, ctx) / ctx.weight
-
-    def margin(self, ev, ctx):
-        return float(self._margins(ev, ctx).min())
-
     def jacobian(self, ev, ctx, d, out=None):
         out = _output(out, ev.times.size)
         return _cone_jacobian(ev.wrench[:, :3].T, self._tangential(ev), d.wrench[:, 0],
                               d.wrench[:, 1], d.wrench[:, 2], ctx.friction, ctx.weight, out)
 
+    def scale(self, ctx):
+        return ctx.weight
 
-class StanceUnilateral(ConstraintFamily):
+
+class StanceUnilateral(MarginFamily):
     """(23) the ground only pushes: F_n >= min_normal_force."""
 
     name, unit = "normal_force", "N"
@@ -350,16 +342,13 @@ class StanceUnilateral(ConstraintFamily):
     def _margins(self, ev, ctx):
         return ev.wrench[:, 2] - ctx.options.min_normal_force
 
-    def values(self, ev, ctx):
-        return self._margins(ev, ctx) / ctx.weight
-
-    def margin(self, ev, ctx):
-        return float(self._margins(ev, ctx).min())
-
     def jacobian(self, ev, ctx, d, out=None):
         out = _output(out, ev.times.size)
         np.multiply(d.wrench[:, 2], 1.0 / ctx.weight, out=out)
         return out
+
+    def scale(self, ctx):
+        return ctx.weight
 
 
 class CenterOfPressure(ConstraintFamily):
@@ -410,7 +399,7 @@ class CenterOfPressure(ConstraintFamily):
         return out
 
 
-class ImpactFriction(ConstraintFamily):
+class ImpactFriction(MarginFamily):
     """(22) the impact impulse on the left sole lies in the friction cone."""
 
     name, unit = "impact_friction", "N s"
@@ -424,12 +413,6 @@ class ImpactFriction(ConstraintFamily):
         impulse = ev.half_step.impact.impulse
         return np.array([ctx.friction * impulse[2] - self._tangential(ev)])
 
-    def values(self, ev, ctx):
-        return self._margins(ev, ctx) / ctx.impulse_scale
-
-    def margin(self, ev, ctx):
-        return float(self._margins(ev, ctx).min())
-
     def jacobian(self, ev, ctx, d, out=None):
         out = _output(out, 1)
         impulse = ev.half_step.impact.impulse
@@ -437,8 +420,11 @@ class ImpactFriction(ConstraintFamily):
                               d.impulse[None, 0], d.impulse[None, 1], d.impulse[None, 2],
                               ctx.friction, ctx.impulse_scale, out)
 
+    def scale(self, ctx):
+        return ctx.impulse_scale
 
-class ImpactUnilateral(ConstraintFamily):
+
+class ImpactUnilateral(MarginFamily):
     """(24) the impact impulse pushes: I_n >= min_normal_impulse."""
 
     name, unit = "impact_normal_impulse", "N s"
@@ -446,19 +432,16 @@ class ImpactUnilateral(ConstraintFamily):
     def _margins(self, ev, ctx):
         return np.array([ev.half_step.impact.impulse[2] - ctx.options.min_normal_impulse])
 
-    def values(self, ev, ctx):
-        return self._margins(ev, ctx) / ctx.impulse_scale
-
-    def margin(self, ev, ctx):
-        return float(self._margins(ev, ctx).min())
-
     def jacobian(self, ev, ctx, d, out=None):
         out = _output(out, 1)
         np.multiply(d.impulse[2], 1.0 / ctx.impulse_scale, out=out[0])
         return out
 
+    def scale(self, ctx):
+        return ctx.impulse_scale
 
-class LiftOff(ConstraintFamily):
+
+class LiftOff(MarginFamily):
     """Impact validity: after impact the old stance sole leaves the ground (corners rise)."""
 
     name, unit = "lift_off", "m/s"
@@ -470,12 +453,6 @@ class LiftOff(ConstraintFamily):
         vertical = velocity[2] + velocity[3] * corners[:, 1] - velocity[4] * corners[:, 0]
         return vertical - ctx.options.lift_off_velocity
 
-    def values(self, ev, ctx):
-        return self._margins(ev, ctx) / 0.1
-
-    def margin(self, ev, ctx):
-        return float(self._margins(ev, ctx).min())
-
     def jacobian(self, ev, ctx, d, out=None):
         corners = ctx.robot.sole_corners
         out = _output(out, corners.shape[0])
@@ -486,20 +463,17 @@ class LiftOff(ConstraintFamily):
         out *= 1.0 / 0.1
         return out
 
+    def scale(self, ctx):
+        return 0.1
 
-class ForwardProgress(ConstraintFamily):
+
+class ForwardProgress(MarginFamily):
     """The new stance sole lands ahead: its x in r_sole >= min_forward_step."""
 
     name, unit = "forward_progress", "m"
 
     def _margins(self, ev, ctx):
         return np.array([ev.half_step.step[0, 3] - ctx.options.min_forward_step])
-
-    def values(self, ev, ctx):
-        return self._margins(ev, ctx) / CENTIMETRE
-
-    def margin(self, ev, ctx):
-        return float(self._margins(ev, ctx).min())
 
     def jacobian(self, ev, ctx, d, out=None):
         out = _output(out, 1)
