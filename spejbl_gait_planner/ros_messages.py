@@ -31,7 +31,8 @@ from spejbl_gait_msgs.srv import PlanGait
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from .dynamics import center_of_pressure, inverse_dynamics_batch
+from .dynamics import center_of_pressure
+from .evaluation import GridEvaluation, GridEvaluator
 from .frames import mirror_transform
 from .kinematics import frame_placements
 from .model import JOINT_NAMES
@@ -187,31 +188,11 @@ def plan_request_message(request: PlanRequest) -> PlanGait.Request:
 # -- one half step ----------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class HalfStepSamples:
-    """The planned half step (right foot in stance) sampled in time.
-
-    Attributes:
-        times: (N,) times from the start of the half step [s], 0 and Ts included.
-        q, dq, ddq: (N, 12) joint positions [rad], velocities [rad/s], accelerations
-            [rad/s^2] (URDF joint order, the paper's q1..q12).
-        torque: (N, 12) Newton-Euler joint torques [N m].
-        wrench: (N, 6) ground force [N] then moment [N m] on the stance foot, at the r_sole
-            origin, in r_sole axes.
-    """
-
-    times: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray
-    ddq: np.ndarray
-    torque: np.ndarray
-    wrench: np.ndarray
-
-
-def sample_half_step(solution: GaitSolution, times: np.ndarray) -> HalfStepSamples:
+def sample_half_step(solution: GaitSolution, times: np.ndarray) -> GridEvaluation:
     """Sample the solution's half step at ``times`` in [0, Ts] (splines and RNEA).
 
-    Uses its own Pinocchio data, so it never disturbs a solve running in another thread.
+    The evaluator has its own Pinocchio data, so it never disturbs a solve running in
+    another thread.
     """
     times = np.asarray(times, dtype=float)
     half_step = solution.half_step
@@ -219,10 +200,7 @@ def sample_half_step(solution: GaitSolution, times: np.ndarray) -> HalfStepSampl
             times.max() > half_step.duration + 1e-12):
         raise ValueError(f'times must be a non-empty (N,) array in [0, {half_step.duration}]'
                          f' s, got {times.shape=}')
-    q, dq, ddq = half_step.sample(times)
-    torque, wrench = inverse_dynamics_batch(solution.robot, q, dq, ddq,
-                                            data=solution.robot.new_data())
-    return HalfStepSamples(times=times, q=q, dq=dq, ddq=ddq, torque=torque, wrench=wrench)
+    return GridEvaluator(solution.robot, half_step.duration, times).evaluate(half_step)
 
 
 def joint_trajectory(solution: GaitSolution, frame_id: str, stamp: int | Time,
@@ -470,7 +448,7 @@ def pelvis_poses_for_playback(solution: GaitSolution, steps: int, rate: float,
 
 
 __all__ = [
-    'HalfStepSamples', 'PlaybackSamples', 'duration_message', 'duration_seconds',
+    'PlaybackSamples', 'duration_message', 'duration_seconds',
     'gait_metrics', 'ground_reaction_profile', 'ground_reactions',
     'joint_states_for_playback', 'joint_trajectory', 'pelvis_poses_for_playback',
     'plan_request_from_message', 'plan_request_message', 'playback_samples',
