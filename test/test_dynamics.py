@@ -147,18 +147,17 @@ def impact_cases():
     cases = []
     for pose in random_double_support_poses(15, seed=22):
         q = double_support_configuration(robot, pose)
-        cases.append((q, rng.normal(scale=1.5, size=12)))
+        dq = rng.normal(scale=1.5, size=12)
+        cases.append((q, dq, impact(robot, q, dq)))
     return robot, cases
 
 
 def test_impact_stops_the_swing_sole(impact_cases):
     robot, cases = impact_cases
     data = robot.model.createData()
-    for q, dq in cases:
-        result = impact(robot, q, dq)
-        configuration = robot.pin_configuration(q)
-        velocity = _velocity_after(result)
-        pin.forwardKinematics(robot.model, data, configuration, velocity)
+    for q, _, result in cases:
+        pin.forwardKinematics(robot.model, data, robot.pin_configuration(q),
+                              _velocity_after(result))
         pin.updateFramePlacements(robot.model, data)
         sole_velocity = pin.getFrameVelocity(robot.model, data, robot.frame_ids["l_sole"],
                                              pin.LOCAL)
@@ -167,8 +166,7 @@ def test_impact_stops_the_swing_sole(impact_cases):
 
 def test_impact_does_not_create_energy(impact_cases):
     robot, cases = impact_cases
-    for q, dq in cases:
-        result = impact(robot, q, dq)
+    for _, _, result in cases:
         assert result.kinetic_energy_after <= result.kinetic_energy_before + 1e-12
 
 
@@ -176,8 +174,7 @@ def test_impulse_balances_momentum_jump(impact_cases):
     """The change of linear and angular momentum equals the impulse on the left sole."""
     robot, cases = impact_cases
     data = robot.model.createData()
-    for q, dq in cases:
-        result = impact(robot, q, dq)
+    for q, dq, result in cases:
         configuration = robot.pin_configuration(q)
         before = np.concatenate([np.zeros(6), dq])
         after = _velocity_after(result)
