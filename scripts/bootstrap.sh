@@ -2,7 +2,8 @@
 # Create or update the project's virtual environment (<repo>/.venv):
 #   1. find a working CPython 3.12 (the ROS 2 Jazzy wheels are built for cp312 only);
 #   2. create .venv and install the pinned distributions of requirements.lock (--no-deps: the
-#      lock lists every distribution), then fix the wheels' exported CMake include paths;
+#      lock lists every distribution; wheels only, except the source builds the lock declares,
+#      whose build backends go in first), then fix the wheels' exported CMake include paths;
 #   3. build the interface package msg_defs (spejbl_gait_msgs) with CMake and install it
 #      into .venv;
 #   4. install this package (spejbl_gait_planner) into .venv in editable mode.
@@ -132,7 +133,8 @@ EOF
 
 [[ -f requirements.lock ]] || die "requirements.lock missing in $ROOT"
 # A venv is not relocatable (absolute paths in scripts, CMake files): key it on its path too.
-REQ_HASH="$(printf '%s\n%s\n' "$VENV" "$(hash_files requirements.lock)" | sha256sum | cut -d' ' -f1)"
+REQ_HASH="$(printf '%s\n%s\n' "$VENV" "$(hash_files requirements.lock scripts/lock_sources.py)" \
+            | sha256sum | cut -d' ' -f1)"
 
 # One bootstrap at a time per checkout (e.g. two `make test` started together).
 if command -v flock >/dev/null 2>&1; then
@@ -154,14 +156,33 @@ else
     fi
     log "creating $VENV"
     "$PY" -m venv "$VENV"
+    # Source builds (lock header lines '#   sdist NAME: BACKEND'): their build backends go in
+    # first, from wheels, because the lock is installed without build isolation; a Python 3.12
+    # venv has no setuptools of its own. Everything else must come as a wheel.
+    lock_tool=("$VENV/bin/python" "$ROOT/scripts/lock_sources.py")
+    mapfile -t BACKENDS < <("${lock_tool[@]}" backends requirements.lock) \
+        || die "requirements.lock: bad source-build declaration (see above)"
+    NO_BINARY="$("${lock_tool[@]}" no-binary requirements.lock)"
+    pip_log="$VENV/pip-install.log"
+    pip_install=(env _ROS_WHEELS_BOOTSTRAP_COMPLETE=1 "$VENV/bin/python" -m pip install
+                 --disable-pip-version-check --no-input --no-deps --progress-bar off)
+    if [[ ${#BACKENDS[@]} -gt 0 ]]; then
+        log "installing the build backends of the source builds ($NO_BINARY): ${BACKENDS[*]}"
+        "${pip_install[@]}" --only-binary=:all: "${BACKENDS[@]}" >"$pip_log" 2>&1 \
+            || { tail -n 40 "$pip_log" >&2; die "pip install of the build backends failed (log: $pip_log)"; }
+    fi
     log "installing pinned requirements (requirements.lock, $(grep -c '^[^#].*==' requirements.lock) distributions, about a minute)"
     # _ROS_WHEELS_BOOTSTRAP_COMPLETE: avoid the re-exec of ros-wheels-bootstrapper as soon as it
-    # is installed (pip's own process does not need the ROS libraries).
-    pip_log="$VENV/pip-install.log"
-    _ROS_WHEELS_BOOTSTRAP_COMPLETE=1 "$VENV/bin/python" -m pip install \
-        --disable-pip-version-check --no-input --no-deps --no-build-isolation \
-        --progress-bar off -r requirements.lock >"$pip_log" 2>&1 \
-        || { tail -n 40 "$pip_log" >&2; die "pip install -r requirements.lock failed (log: $pip_log)"; }
+    # is installed (pip's own process does not need the ROS libraries). The report records
+    # where each distribution came from (test/test_lock.py audits it).
+    if ! "${pip_install[@]}" --no-build-isolation --only-binary=:all: --no-binary="$NO_BINARY" \
+            --report "$VENV/pip-report.json" -r requirements.lock >>"$pip_log" 2>&1; then
+        tail -n 40 "$pip_log" >&2
+        "${lock_tool[@]}" explain requirements.lock "$pip_log" || true
+        die "pip install -r requirements.lock failed (log: $pip_log)"
+    fi
+    "${lock_tool[@]}" audit requirements.lock "$VENV/pip-report.json" \
+        || die "requirements.lock: its source-build declarations do not match the install"
     _ROS_WHEELS_BOOTSTRAP_COMPLETE=1 "$VENV/bin/python" -m pip check \
         --disable-pip-version-check >&2 || die "pip check found inconsistent requirements.lock"
     fix_cmake_exports
