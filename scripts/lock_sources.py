@@ -35,7 +35,7 @@ class LockError(ValueError):
 
 
 def canonical(name: str) -> str:
-    """PEP 503 normalised project name (``Jinja2`` → ``jinja2``, ``ruamel.yaml`` → ``ruamel-yaml``)."""
+    """PEP 503 normalised name (``Jinja2`` → ``jinja2``, ``ruamel.yaml`` → ``ruamel-yaml``)."""
     return re.sub(r"[-_.]+", "-", name).lower()
 
 
@@ -125,11 +125,13 @@ def _main(argv: list[str]) -> int:
     elif argv[0] == "no-binary":
         print(",".join(sorted(sources.source_builds)) or ":none:")
     elif argv[0] == "explain":
-        missing = sources.missing_wheels(Path(argv[2]).read_text(encoding="utf-8", errors="replace"))
+        log = Path(argv[2]).read_text(encoding="utf-8", errors="replace")
+        missing = sources.missing_wheels(log)
         for requirement in missing:
             print(f"  {requirement}: no wheel for cp312/manylinux. If it exists only as a source "
                   "distribution, declare it in requirements.lock as\n"
-                  f"    #   sdist {requirement.split('==')[0]}: <its build backend, e.g. setuptools>\n"
+                  f"    #   sdist {requirement.split('==')[0]}: "
+                  "<its build backend, e.g. setuptools>\n"
                   "  with the backend pinned in the lock.", file=sys.stderr)
         return 1 if missing else 0
     else:

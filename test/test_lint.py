@@ -7,7 +7,7 @@ import sys
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-PATHS = [p for p in ('spejbl_gait_planner', 'test', 'setup.py') if (REPO / p).exists()]
+PATHS = [p for p in ('spejbl_gait_planner', 'test', 'scripts', 'setup.py') if (REPO / p).exists()]
 MAX_LINE_LENGTH = 99
 # ament_pep257 checks every pydocstyle code except its 'ament' ignore list (D100-D107, D203,
 # D212, D404). We also ignore the codes that would forbid Google-style docstrings (design.md

@@ -18,7 +18,8 @@ LOCK = ROOT / 'requirements.lock'
 
 
 def _load_lock_sources():
-    spec = importlib.util.spec_from_file_location('lock_sources', ROOT / 'scripts' / 'lock_sources.py')
+    path = ROOT / 'scripts' / 'lock_sources.py'
+    spec = importlib.util.spec_from_file_location('lock_sources', path)
     module = importlib.util.module_from_spec(spec)
     sys.modules['lock_sources'] = module
     spec.loader.exec_module(module)
@@ -45,7 +46,7 @@ def test_build_backends_are_installed_at_the_locked_versions(sources):
 
 
 def test_install_report_shows_exactly_the_declared_source_builds(sources):
-    """pip's --report of the bootstrap: every other distribution came as a wheel."""
+    """The bootstrap's pip report: every other distribution came as a wheel."""
     report_path = Path(sys.prefix) / 'pip-report.json'
     if not report_path.exists():
         pytest.skip(f'{report_path} missing: this interpreter was not set up by the bootstrap')
@@ -58,7 +59,8 @@ def test_install_report_shows_exactly_the_declared_source_builds(sources):
 def test_audit_names_an_undeclared_source_build(sources):
     report = {'install': [
         {'metadata': {'name': 'empy'}, 'download_info': {'url': 'https://x/empy-4.2.1.tar.gz'}},
-        {'metadata': {'name': 'PyYAML'}, 'download_info': {'url': 'https://x/PyYAML-6.0.4.tar.gz'}},
+        {'metadata': {'name': 'PyYAML'},
+         'download_info': {'url': 'https://x/PyYAML-6.0.4.tar.gz'}},
     ]}
     problems = sources.audit(report)
     assert len(problems) == 1 and 'PyYAML==6.0.4 was built from source' in problems[0]
