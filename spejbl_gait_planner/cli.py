@@ -147,7 +147,7 @@ def _run_plan(args: argparse.Namespace) -> int:
         plot_solution(solution, out / "figures")
     if not args.no_bag:
         try:
-            from .plan_recording import record_plan
+            from .ros.recording import record_plan
             bag = record_plan(out / "bag", request, outcome, robot)
             print(f"bag: {bag}", file=sys.stderr)
         except ImportError as error:

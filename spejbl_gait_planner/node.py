@@ -54,8 +54,8 @@ from .config import load_robot_config
 from .errors import GaitPlannerError, RecordingError
 from .model import build_robot_model, RobotModel
 from .options import GaitOptions, GRADIENT_MODES, load_gait_options
-from .plan_recording import (bag_path_in, plan_bag_name, record_plan, remove_stale_partials,
-                             resolve_bag_directory)
+from .ros.recording import (bag_path_in, plan_bag_name, record_plan, remove_stale_partials,
+                            resolve_bag_directory)
 from .planning import (FRICTION_RANGE, MAX_ITERATIONS_RANGE, MAX_SOLVE_TIME_RANGE, plan,
                        PlanOutcome, STEP_DURATION_RANGE)
 from .ros_messages import (gait_metrics, ground_reaction_profile, joint_states_for_playback,

@@ -34,7 +34,7 @@ from rclpy.context import Context
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from ros_helpers import FAST_GAIT_YAML, read_bag, REPO, ros_subprocess_env, typestore
+from ros_helpers import FAST_GAIT_YAML, read_bag, REPO, ros_subprocess_env
 from spejbl_gait_msgs.srv import PlanGait
 import yaml
 
@@ -288,10 +288,9 @@ def assert_bag_directory_sound(bag_root: Path) -> dict[str, int]:
     """Check what a bag directory holds after faults; return the messages per bag.
 
     Every visible entry must be a bag with a generated name, ``metadata.yaml`` and one MCAP
-    file that rosbags reads to the end with the counts the metadata states; everything else
-    must be a hidden partial directory.
+    file that rosbags' AnyReader reads to the end (with the types the bag carries) with the
+    counts the metadata states; everything else must be a hidden partial directory.
     """
-    store = typestore()
     counts: dict[str, int] = {}
     for entry in sorted(bag_root.iterdir()):
         if entry.name.startswith('.'):
@@ -302,7 +301,7 @@ def assert_bag_directory_sound(bag_root: Path) -> dict[str, int]:
         assert sorted(p.name for p in entry.iterdir()) == sorted(
             ['metadata.yaml', f'{entry.name}_0.mcap']), entry
         info = yaml.safe_load((entry / 'metadata.yaml').read_text())
-        messages = read_bag(entry, store)
+        messages = read_bag(entry)
         total = sum(len(items) for items in messages.values())
         assert total == info['rosbag2_bagfile_information']['message_count'] > 0, entry
         counts[entry.name] = total

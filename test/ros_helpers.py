@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, get_types_from_msg, Stores
 from spejbl_gait_planner.gait import build_half_step
@@ -51,26 +52,25 @@ def typestore() -> Any:
     """Build a rosbags Jazzy typestore with spejbl_gait_msgs parsed from msg_defs/."""
     store = get_typestore(Stores.ROS2_JAZZY)
     types: dict[str, Any] = {}
-    for name in ('GroundReaction', 'GroundReactionProfile', 'GaitMetrics'):
-        text = (MSG_DEFS / 'msg' / f'{name}.msg').read_text()
-        types.update(get_types_from_msg(text, f'spejbl_gait_msgs/msg/{name}'))
-    request = (MSG_DEFS / 'srv' / 'PlanGait.srv').read_text().split('\n---\n')[0]
-    # rosbags files a name with 'srv/' under 'pkg/srv/msg/Type'; register it under its own name.
-    (fields,) = get_types_from_msg(request, 'spejbl_gait_msgs/srv/PlanGait_Request').values()
-    types['spejbl_gait_msgs/srv/PlanGait_Request'] = fields
+    for path in sorted((MSG_DEFS / 'msg').glob('*.msg')):
+        types.update(get_types_from_msg(path.read_text(), f'spejbl_gait_msgs/msg/{path.stem}'))
     store.register(types)
     return store
 
 
-def read_bag(bag_dir: Path, store: Any) -> dict[str, list[tuple[int, Any]]]:
-    """Every message of a bag, deserialised by rosbags: topic -> [(log time [ns], message)]."""
+def read_bag(bag_dir: Path, store: Any = None) -> dict[str, list[tuple[int, Any]]]:
+    """Every message of a bag, deserialised by rosbags: topic -> [(log time [ns], message)].
+
+    With ``store`` the messages are decoded by that typestore (independent of the bag);
+    without, by ``AnyReader`` from the types the bag itself carries (no registration by hand).
+    """
     messages: dict[str, list[tuple[int, Any]]] = {}
-    with Reader(bag_dir) as reader:
+    with (AnyReader([Path(bag_dir)]) if store is None else Reader(bag_dir)) as reader:
+        decode = reader.deserialize if store is None else store.deserialize_cdr
         for connection in reader.connections:
             messages.setdefault(connection.topic, [])
         for connection, stamp, raw in reader.messages():
-            messages[connection.topic].append(
-                (stamp, store.deserialize_cdr(raw, connection.msgtype)))
+            messages[connection.topic].append((stamp, decode(raw, connection.msgtype)))
     return messages
 
 

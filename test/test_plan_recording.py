@@ -1,4 +1,8 @@
-"""Recorded plans read back with an independent reader (rosbags) hold what was planned."""
+"""Recorded plans read back with rosbags hold what was planned.
+
+Every bag is read with ``rosbags.highlevel.AnyReader`` and the types the bag itself carries
+(no registration by hand): a plan bag, a failed-plan bag and the CLI's bag.
+"""
 
 from __future__ import annotations
 
@@ -13,17 +17,16 @@ import sys
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 from ros_helpers import (assert_same, bag_connections, FAST_GAIT_YAML, guess_solution,
-                         read_bag, REPO, typestore)
-from spejbl_gait_planner import plan_recording
+                         read_bag, REPO)
 from spejbl_gait_planner import ros_messages as rm
 from spejbl_gait_planner.config import load_robot_config
 from spejbl_gait_planner.errors import RecordingError
 from spejbl_gait_planner.model import build_robot_model, JOINT_NAMES
-from spejbl_gait_planner.plan_recording import record_plan
 from spejbl_gait_planner.planning import PlanOutcome, PlanRequest
-from spejbl_gait_planner.recorder import bag_writer as bag_writer_module
-from spejbl_gait_planner.recorder import read_bag_summary
+from spejbl_gait_planner.ros import recording
+from spejbl_gait_planner.ros.recording import gait_request_message, record_plan
 from spejbl_gait_planner.urdf_export import robot_to_urdf
 import yaml
 
@@ -45,12 +48,6 @@ def robot():
 def solution(robot):
     """Make a complete (unsolved) half step."""
     return guess_solution(robot)
-
-
-@pytest.fixture(scope='module')
-def store():
-    """Build a rosbags typestore from the interface files, independent of the bags."""
-    return typestore()
 
 
 def _digest(root: Path) -> dict[str, str]:
@@ -75,8 +72,11 @@ def _check_metadata_agrees(bag_dir: Path, messages: dict[str, list]) -> dict:
     assert info['relative_file_paths'] == [f'{bag_dir.name}_0.mcap']
     assert sorted(p.name for p in bag_dir.iterdir()) == sorted(
         ['metadata.yaml', f'{bag_dir.name}_0.mcap'])
-    summary = read_bag_summary(bag_dir)  # cross-checks the MCAP statistics
-    assert summary.message_count == info['message_count']
+    with open(bag_dir / f'{bag_dir.name}_0.mcap', 'rb') as stream:
+        statistics = make_reader(stream).get_summary().statistics
+    assert statistics.message_count == info['message_count']
+    assert (statistics.message_start_time, statistics.message_end_time) == (
+        min(stamps), max(stamps))
     connections = bag_connections(bag_dir)
     for entry in info['topics_with_message_count']:
         meta = entry['topic_metadata']
@@ -87,15 +87,19 @@ def _check_metadata_agrees(bag_dir: Path, messages: dict[str, list]) -> dict:
     return info
 
 
-def test_recorded_plan_reads_back_with_rosbags(tmp_path: Path, robot, solution, store) -> None:
+def test_recorded_plan_reads_back_with_its_own_types(tmp_path: Path, robot, solution) -> None:
     outcome = PlanOutcome(True, 'verified feasible gait (test)', solution, solution.options)
     bag_dir = tmp_path / 'out' / 'bag'
     assert record_plan(bag_dir, REQUEST, outcome, robot, stamp_ns=STAMP_NS,
                        playback_steps=3) == bag_dir
-    messages = read_bag(bag_dir, store)
+    messages = read_bag(bag_dir)
     info = _check_metadata_agrees(bag_dir, messages)
     assert info['custom_data'] == {'spejbl_gait_planner.success': 'true',
                                    'spejbl_gait_planner.message': outcome.message}
+    types = {topic: connection.msgtype for topic, connection in bag_connections(bag_dir).items()}
+    assert types['/gait_planner/plan_gait/request'] == 'spejbl_gait_msgs/msg/GaitRequest'
+    assert types['/tf'] == 'tf2_msgs/msg/TFMessage'
+    assert all('/srv/' not in name for name in types.values())
     step = solution.half_step
 
     expected_single = {
@@ -107,7 +111,8 @@ def test_recorded_plan_reads_back_with_rosbags(tmp_path: Path, robot, solution, 
         assert stamp == STAMP_NS and message.data == text
     ((stamp, request),) = messages['/gait_planner/plan_gait/request']
     assert stamp == STAMP_NS
-    assert_same(rm.plan_request_message(REQUEST), request, 'request')
+    assert_same(gait_request_message(REQUEST), request, 'request')
+    assert_same(rm.plan_request_message(REQUEST), request, 'request')  # the same fields
     for topic, expected in (
             ('/gait_planner/joint_trajectory', rm.joint_trajectory(solution, 'r_sole',
                                                                    STAMP_NS)),
@@ -144,12 +149,12 @@ def test_recorded_plan_reads_back_with_rosbags(tmp_path: Path, robot, solution, 
     assert info['duration']['nanoseconds'] == round(3 * step.duration * 1e9)
 
 
-def test_failed_request_is_recorded_without_trajectory(tmp_path: Path, robot, store) -> None:
+def test_failed_request_is_recorded_without_trajectory(tmp_path: Path, robot) -> None:
     request = PlanRequest(friction_coefficient=-1.0, record=True)
     outcome = PlanOutcome(False, "invalid request: request field 'friction_coefficient'",
                           None, None)
     bag_dir = record_plan(tmp_path / 'failed', request, outcome, robot, stamp_ns=STAMP_NS)
-    messages = read_bag(bag_dir, store)
+    messages = read_bag(bag_dir)
     _check_metadata_agrees(bag_dir, messages)
     assert set(messages) == {'/robot_description', '/gait_planner/plan_gait/request',
                              '/gait_planner/status', '/gait_planner/gait_metrics'}
@@ -160,14 +165,14 @@ def test_failed_request_is_recorded_without_trajectory(tmp_path: Path, robot, st
     assert _metadata(bag_dir)['custom_data']['spejbl_gait_planner.success'] == 'false'
 
 
-def test_existing_bag_is_replaced_atomically(tmp_path: Path, robot, solution, store) -> None:
+def test_existing_bag_is_replaced_atomically(tmp_path: Path, robot, solution) -> None:
     outcome = PlanOutcome(False, 'first', solution, solution.options)
     bag_dir = record_plan(tmp_path / 'bag', REQUEST, outcome, robot, stamp_ns=STAMP_NS,
                           playback_steps=1)
     record_plan(bag_dir, REQUEST, PlanOutcome(False, 'second', None, None), robot,
                 stamp_ns=STAMP_NS + 5)
     assert sorted(p.name for p in tmp_path.iterdir()) == ['bag']  # no temporary left
-    messages = read_bag(bag_dir, store)
+    messages = read_bag(bag_dir)
     _check_metadata_agrees(bag_dir, messages)
     assert messages['/gait_planner/status'] == [(STAMP_NS + 5, messages['/gait_planner/status']
                                                  [0][1])]
@@ -175,15 +180,15 @@ def test_existing_bag_is_replaced_atomically(tmp_path: Path, robot, solution, st
     assert '/joint_states' not in messages
 
 
-def test_replacement_without_atomic_exchange(tmp_path: Path, robot, store,
+def test_replacement_without_atomic_exchange(tmp_path: Path, robot,
                                              monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(plan_recording, '_exchange', lambda first, second: False)
+    monkeypatch.setattr(recording, '_exchange', lambda first, second: False)
     bag_dir = record_plan(tmp_path / 'bag', REQUEST, PlanOutcome(False, 'one', None, None),
                           robot, stamp_ns=STAMP_NS)
     record_plan(bag_dir, REQUEST, PlanOutcome(False, 'two', None, None), robot,
                 stamp_ns=STAMP_NS)
     assert sorted(p.name for p in tmp_path.iterdir()) == ['bag']
-    assert read_bag(bag_dir, store)['/gait_planner/status'][0][1].data == 'two'
+    assert read_bag(bag_dir)['/gait_planner/status'][0][1].data == 'two'
 
 
 def test_failed_replacement_keeps_the_previous_bag(tmp_path: Path, robot,
@@ -192,10 +197,10 @@ def test_failed_replacement_keeps_the_previous_bag(tmp_path: Path, robot,
                           robot, stamp_ns=STAMP_NS)
     before = _digest(tmp_path)
 
-    def full_disk(path: Path, data: bytes) -> None:
-        raise OSError(28, 'No space left on device', str(path))
+    def full_disk(*paths: Path) -> None:
+        raise OSError(28, 'No space left on device', str(paths[0]))
 
-    monkeypatch.setattr(bag_writer_module, '_write_file', full_disk)
+    monkeypatch.setattr(recording, '_sync', full_disk)
     with pytest.raises(RecordingError, match='No space left'):
         record_plan(bag_dir, REQUEST, PlanOutcome(False, 'lost', None, None), robot)
     assert _digest(tmp_path) == before
@@ -226,7 +231,7 @@ def test_invalid_arguments_raise_recording_error(tmp_path: Path, robot, solution
 
 
 @pytest.mark.slow
-def test_cli_plan_bag_matches_its_csv_and_summary(tmp_path: Path, store) -> None:
+def test_cli_plan_bag_matches_its_csv_and_summary(tmp_path: Path) -> None:
     gait = tmp_path / 'fast_gait.yaml'
     gait.write_text(FAST_GAIT_YAML)
     out = tmp_path / 'plan'
@@ -239,7 +244,7 @@ def test_cli_plan_bag_matches_its_csv_and_summary(tmp_path: Path, store) -> None
     assert 'Traceback' not in result.stderr, result.stderr
     bag_dir = out / 'bag'
     assert f'bag: {bag_dir}' in result.stderr
-    messages = read_bag(bag_dir, store)
+    messages = read_bag(bag_dir)
     _check_metadata_agrees(bag_dir, messages)
     data = json.loads((out / 'summary.json').read_text())
     assert data['success'] == (result.returncode == 0)

@@ -4,7 +4,7 @@ Faults are injected into a node running in a child process: a bag directory that
 created (under a regular file, or a regular file itself), a file-size limit
 (RLIMIT_FSIZE, SIGXFSZ ignored) that makes a write fail in the middle of a bag, and SIGKILL
 in the middle of a recording (slowed down by the test hook ``SPEJBL_GAIT_TEST_RECORD_DELAY``
-of :mod:`spejbl_gait_planner.plan_recording`). Where a successful plan is needed in
+of :mod:`spejbl_gait_planner.ros.recording`). Where a successful plan is needed in
 milliseconds the node runs with the stub planner of ``test/stub_plan_node.py``; the rest of
 the node (service, conversion, recording) is the real one. The bag naming and the clean-up
 of stale partial directories are also tested directly with hostile input.
@@ -24,12 +24,13 @@ from hardening_helpers import (assert_bag_directory_sound, bag_digests, BAG_NAME
                                record_figures, RosSide, wait_for, write_fast_gait_config)
 import pytest
 from spejbl_gait_msgs.srv import PlanGait
-from spejbl_gait_planner import plan_recording
 from spejbl_gait_planner.errors import RecordingError
-from spejbl_gait_planner.plan_recording import (bag_path_in, BAG_NAME_RE, PARTIAL_NAME_RE,
-                                                plan_bag_name, remove_stale_partials,
-                                                resolve_bag_directory, TEST_RECORD_DELAY_ENV)
-from spejbl_gait_planner.recorder import BagWriter
+from spejbl_gait_planner.ros import recording
+from spejbl_gait_planner.ros.recording import (bag_path_in, BAG_NAME_RE, PARTIAL_NAME_RE,
+                                               plan_bag_name, remove_stale_partials,
+                                               resolve_bag_directory, TEST_RECORD_DELAY_ENV,
+                                               write_plan_bag)
+from std_msgs.msg import String
 from stub_plan_node import STUB_MESSAGE
 
 #: File-size limit of the node in the mid-write test [bytes]: a bag of a refused request
@@ -171,14 +172,14 @@ def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, node
     slow_side = side_factory(slow)
     slow_side.client().call_async(PlanGait.Request(record=True, max_iterations=1))
 
-    def recording() -> bool:  # the writer has opened its MCAP file in a partial directory
-        return any(p.name.startswith('.') and any(p.glob('*.mcap')) for p in bags.iterdir())
+    def in_progress() -> bool:  # the writer has opened its MCAP file in a partial directory
+        return any(p.name.startswith('.') and any(p.rglob('*.mcap')) for p in bags.iterdir())
 
-    wait_for(recording, 60.0, 'a recording in progress')
+    wait_for(in_progress, 60.0, 'a recording in progress')
     time.sleep(1.2)  # a few messages written, hundreds to go (0.5 s after each)
     assert slow.kill() == -signal.SIGKILL
     (partial,) = [p for p in bags.iterdir() if p.name.startswith('.')]
-    assert PARTIAL_NAME.fullmatch(partial.name) and not (partial / 'metadata.yaml').exists()
+    assert PARTIAL_NAME.fullmatch(partial.name) and not list(partial.rglob('metadata.yaml'))
     assert bag_digests(bags) == before
     assert assert_bag_directory_sound(bags) == counts  # every earlier bag reads to the end
 
@@ -267,10 +268,16 @@ def test_bag_directory_is_resolved(tmp_path: Path, monkeypatch: pytest.MonkeyPat
 
 def test_partial_pattern_matches_the_writer_and_cleanup_is_selective(tmp_path: Path) -> None:
     name = plan_bag_name(12, 1.7e9)
-    writer = BagWriter(tmp_path / name)
-    (partial,) = list(tmp_path.iterdir())
+    seen = []
+
+    def records():  # looks at the writer's directory, then makes it abort
+        seen.extend(tmp_path.iterdir())
+        yield (0, '/t', String(), 'no such qos')
+
+    with pytest.raises(RecordingError, match='no such qos'):
+        write_plan_bag(tmp_path / name, records(), {})
+    (partial,) = seen
     assert PARTIAL_NAME_RE.fullmatch(partial.name) and PARTIAL_NAME.fullmatch(partial.name)
-    writer.abort()
     assert list(tmp_path.iterdir()) == []
 
     now = time.time()
@@ -296,8 +303,8 @@ def test_partial_pattern_matches_the_writer_and_cleanup_is_selective(tmp_path: P
 
 def test_record_delay_hook_is_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
     for value, expected in (('', 0.0), ('abc', 0.0), ('-1', 0.0), ('nan', 0.0), ('0.25', 0.25),
-                            ('1e9', plan_recording.MAX_TEST_RECORD_DELAY)):
+                            ('1e9', recording.MAX_TEST_RECORD_DELAY)):
         monkeypatch.setenv(TEST_RECORD_DELAY_ENV, value)
-        assert plan_recording._test_record_delay() == expected, value
+        assert recording._test_record_delay() == expected, value
     monkeypatch.delenv(TEST_RECORD_DELAY_ENV)
-    assert plan_recording._test_record_delay() == 0.0
+    assert recording._test_record_delay() == 0.0

@@ -28,7 +28,7 @@ from spejbl_gait_planner import node as node_module
 from spejbl_gait_planner.config import load_robot_config
 from spejbl_gait_planner.model import build_robot_model
 from spejbl_gait_planner.options import gait_options_from_mapping
-from spejbl_gait_planner.plan_recording import bag_path_in, plan_bag_name
+from spejbl_gait_planner.ros.recording import bag_path_in, plan_bag_name
 from spejbl_gait_planner.planning import plan, PlanRequest
 from spejbl_gait_planner.ros_messages import gait_metrics
 import yaml

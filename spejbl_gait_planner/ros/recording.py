@@ -1,0 +1,476 @@
+"""Record a planning request and its outcome to a rosbag2 bag (MCAP storage) with rosbags.
+
+rosbags' rosbag2 ``Writer`` (version 9, MCAP storage) writes zstd-compressed chunks with chunk
+and message indexes, statistics and a summary, and ``metadata.yaml`` with each topic's
+``offered_qos_profiles`` and ``type_description_hash``. Schemas and hashes come from a rosbags
+typestore (the Jazzy types rosbags ships plus the installed ``spejbl_gait_msgs`` ``.msg``
+files); rclpy messages are serialised by ``rclpy.serialization`` (CDR as published), rosbags
+messages (``tf2_msgs/msg/TFMessage``, which has no rclpy package here) by the typestore.
+
+A plan's bag (:func:`record_plan`) holds, at the plan's stamp, ``/robot_description`` (URDF),
+``/gait_planner/plan_gait/request`` (``spejbl_gait_msgs/msg/GaitRequest``; volatile),
+``/gait_planner/status`` (``std_msgs/msg/String``), ``/gait_planner/gait_metrics`` and, when
+the outcome has a solution (also an infeasible one, for review), ``.../joint_trajectory`` and
+``.../ground_reaction``; these are latched (reliable, transient local, depth 1). Volatile, along
+the walk: ``/gait_planner/ground_reaction_samples`` at ``stamp + time_from_start``, and
+``/joint_states`` with ``/tf`` (odom -> pelvis) along ``playback_steps`` half steps.
+
+A bag is written in a hidden sibling ``.<name>.<random>.partial`` and renamed to ``<name>``
+when complete; a failure removes the partial directory and raises ``RecordingError``.
+Test hook: a positive number of seconds in ``SPEJBL_GAIT_TEST_RECORD_DELAY`` makes the writer
+sleep that long after each message (at most 60 s), so that tests can kill it mid-recording.
+"""
+
+from __future__ import annotations
+
+from contextlib import suppress
+import ctypes
+import errno
+from functools import cache
+import os
+from pathlib import Path
+import re
+import secrets
+import shutil
+import sys
+import time
+from typing import Any, Sequence
+
+from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
+from geometry_msgs.msg import TransformStamped
+from rclpy.serialization import serialize_message
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+from spejbl_gait_msgs.msg import GaitRequest
+from std_msgs.msg import String
+
+from ..errors import RecordingError
+from ..model import RobotModel
+from ..planning import PlanOutcome, PlanRequest
+from ..ros_messages import (gait_metrics, ground_reaction_profile, ground_reactions,
+                            joint_states_for_playback, joint_trajectory,
+                            pelvis_poses_for_playback, plan_request_message, playback_samples)
+from ..urdf_export import robot_to_urdf
+
+#: Topic names of a recorded plan.
+TOPIC_ROBOT_DESCRIPTION = '/robot_description'
+TOPIC_REQUEST = '/gait_planner/plan_gait/request'
+TOPIC_STATUS = '/gait_planner/status'
+TOPIC_METRICS = '/gait_planner/gait_metrics'
+TOPIC_TRAJECTORY = '/gait_planner/joint_trajectory'
+TOPIC_GROUND_REACTION = '/gait_planner/ground_reaction'
+TOPIC_GROUND_REACTION_SAMPLES = '/gait_planner/ground_reaction_samples'
+TOPIC_JOINT_STATES = '/joint_states'
+TOPIC_TF = '/tf'
+
+LATCHED = 'reliable_transient_local'
+VOLATILE = 'reliable_volatile'
+_INFINITE = QosTime(9223372036, 854775807)  # rmw's RMW_DURATION_INFINITE as rosbag2 writes it
+#: Offered QoS recorded per topic: latched (TRANSIENT_LOCAL, depth 1) or reliable volatile.
+QOS_PROFILES = {
+    name: Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE, durability, _INFINITE,
+              _INFINITE, QosLiveliness.AUTOMATIC, _INFINITE, False)
+    for name, depth, durability in ((LATCHED, 1, QosDurability.TRANSIENT_LOCAL),
+                                    (VOLATILE, 10, QosDurability.VOLATILE))}
+
+METADATA_FILE = 'metadata.yaml'
+#: Names of the bags the node writes: ``plan_<YYYYmmdd>_<HHMMSS>_<seq>`` (UTC, seq >= 1).
+BAG_NAME_RE = re.compile(r'plan_\d{8}_\d{6}_\d{4,9}')
+#: Hidden partial directories of such bags.
+PARTIAL_NAME_RE = re.compile(r'\.plan_\d{8}_\d{6}_\d{4,9}\.[0-9a-f]{8}\.partial')
+#: Largest bag sequence number (nine digits).
+MAX_BAG_SEQUENCE = 999_999_999
+#: Environment variable of the recording test hook (see the module docstring).
+TEST_RECORD_DELAY_ENV = 'SPEJBL_GAIT_TEST_RECORD_DELAY'
+#: Longest accepted delay of the test hook [s].
+MAX_TEST_RECORD_DELAY = 60.0
+_CUSTOM_PACKAGES = ('spejbl_gait_msgs',)
+_RENAME_EXCHANGE = 2  # linux/fs.h
+
+#: One message to record: (log time [ns since the epoch], topic, message, QoS name).
+Record = tuple[int, str, Any, str]
+
+
+# -- bag names and the bag directory ----------------------------------------------------------
+
+
+def plan_bag_name(sequence: int, when: float | None = None) -> str:
+    """Generate the name of a node bag: ``plan_<YYYYmmdd>_<HHMMSS>_<seq>`` (UTC).
+
+    Args:
+        sequence: the node's bag counter, in [1, :data:`MAX_BAG_SEQUENCE`].
+        when: time of the plan [s since the epoch]; now if None.
+
+    Raises:
+        RecordingError: ``sequence`` is not an int in range or ``when`` is not a finite time.
+    """
+    if (isinstance(sequence, bool) or not isinstance(sequence, int)
+            or not 1 <= sequence <= MAX_BAG_SEQUENCE):
+        raise RecordingError(
+            f'bag sequence must be an int in [1, {MAX_BAG_SEQUENCE}] (got {sequence!r})')
+    try:
+        stamp = time.strftime('%Y%m%d_%H%M%S', time.gmtime(time.time() if when is None else when))
+    except (TypeError, ValueError, OverflowError, OSError) as error:
+        raise RecordingError(f'bag time must be a time since the epoch (got {when!r})') from error
+    name = f'plan_{stamp}_{sequence:04d}'
+    if not BAG_NAME_RE.fullmatch(name):  # e.g. a year beyond 9999
+        raise RecordingError(f'bag time out of range (got {when!r})')
+    return name
+
+
+def resolve_bag_directory(directory: str | os.PathLike) -> Path:
+    """Return the bag directory as an absolute real path (``~``, ``..``, links resolved).
+
+    Raises:
+        RecordingError: the value is not a non-empty path or holds a NUL character.
+    """
+    try:
+        text = os.fspath(directory)
+    except TypeError:
+        raise RecordingError(f'bag directory must be a path (got {directory!r})') from None
+    if not isinstance(text, str) or not text.strip() or '\0' in text:
+        raise RecordingError(
+            f'bag directory must be a non-empty path without NUL characters (got {text!r})')
+    try:
+        return Path(os.path.expanduser(text)).resolve()
+    except (OSError, RuntimeError, ValueError) as error:
+        raise RecordingError(f'cannot resolve the bag directory {text!r}: {error}') from error
+
+
+def bag_path_in(directory: str | os.PathLike, name: str) -> Path:
+    """Place the generated bag name ``name`` (:data:`BAG_NAME_RE`) directly inside ``directory``.
+
+    Raises:
+        RecordingError: ``name`` is not a generated bag name, or ``directory`` is invalid.
+    """
+    if not isinstance(name, str) or not BAG_NAME_RE.fullmatch(name):
+        raise RecordingError(f'not a generated bag name: {name!r:.300}')
+    return resolve_bag_directory(directory) / name
+
+
+def remove_stale_partials(directory: str | os.PathLike, max_age: float,
+                          now: float | None = None) -> list[Path]:
+    """Remove the partial bag directories older than ``max_age`` [s] from ``directory``.
+
+    Only real directories whose names match :data:`PARTIAL_NAME_RE` are removed; complete
+    bags, younger partials, symbolic links and everything else stay. A missing directory is
+    not an error. Returns the directories removed.
+
+    Raises:
+        RecordingError: ``directory`` exists but cannot be listed.
+    """
+    root = resolve_bag_directory(directory)
+    now = time.time() if now is None else now
+    try:
+        entries = list(os.scandir(root))
+    except FileNotFoundError:
+        return []
+    except OSError as error:
+        raise RecordingError(f'cannot list the bag directory {root}: {error}') from error
+    removed = []
+    for entry in entries:
+        try:
+            if (not PARTIAL_NAME_RE.fullmatch(entry.name)
+                    or not entry.is_dir(follow_symlinks=False)
+                    or now - entry.stat(follow_symlinks=False).st_mtime < max_age):
+                continue
+        except OSError:
+            continue
+        shutil.rmtree(entry.path, ignore_errors=True)
+        if not os.path.lexists(entry.path):
+            removed.append(Path(entry.path))
+    return removed
+
+
+def _test_record_delay() -> float:
+    """Delay of the test hook [s]: the variable's value, 0 when unset or invalid."""
+    try:
+        delay = float(os.environ.get(TEST_RECORD_DELAY_ENV, '') or 0.0)
+    except ValueError:
+        return 0.0
+    return min(delay, MAX_TEST_RECORD_DELAY) if delay > 0 else 0.0
+
+
+# -- types and serialisation ------------------------------------------------------------------
+
+
+@cache
+def interface_typestore() -> Any:
+    """Rosbags typestore: Jazzy's types plus ``spejbl_gait_msgs`` from its installed files.
+
+    Raises:
+        RecordingError: the interface files are not installed.
+    """
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types: dict[str, Any] = {}
+    for package in _CUSTOM_PACKAGES:
+        try:
+            share = Path(get_package_share_directory(package))
+        except (PackageNotFoundError, LookupError, ValueError):  # no ament index
+            share = Path(sys.prefix) / 'share' / package
+        files = sorted((share / 'msg').glob('*.msg'))
+        if not files:
+            raise RecordingError(f'no .msg files of {package} in {share}')
+        for path in files:
+            types.update(get_types_from_msg(path.read_text(), f'{package}/msg/{path.stem}'))
+    store.register(types)
+    return store
+
+
+def tf_message(transforms: Sequence[TransformStamped]) -> Any:
+    """``tf2_msgs/msg/TFMessage`` of rclpy transforms, as a rosbags message (exact copies)."""
+    store = interface_typestore()
+    return store.types['tf2_msgs/msg/TFMessage'](transforms=[
+        store.deserialize_cdr(serialize_message(t), 'geometry_msgs/msg/TransformStamped')
+        for t in transforms])
+
+
+def serialized(message: Any) -> tuple[str, bytes]:
+    """``pkg/msg/Type`` and CDR bytes of an rclpy message (as published) or a rosbags message.
+
+    Raises:
+        RecordingError: ``message`` is neither, e.g. a service's ``_Request`` (bags carry
+            message types only, which every reader resolves).
+    """
+    cls = type(message)
+    if hasattr(cls, '__msgtype__'):
+        return cls.__msgtype__, bytes(interface_typestore().serialize_cdr(message,
+                                                                          cls.__msgtype__))
+    parts = cls.__module__.split('.')
+    if len(parts) < 2 or parts[1] != 'msg' or not hasattr(cls, 'get_fields_and_field_types'):
+        raise RecordingError(f'not a ROS 2 message (bags record pkg/msg types): '
+                             f'{cls.__module__}.{cls.__qualname__} ({message!r:.80})')
+    return f'{parts[0]}/msg/{cls.__name__}', bytes(serialize_message(message))
+
+
+# -- writing ----------------------------------------------------------------------------------
+
+
+def write_plan_bag(bag_dir: Path, records: Sequence[Record], custom: dict[str, str]) -> Path:
+    """Write ``records`` to the bag ``bag_dir`` atomically; return ``bag_dir``.
+
+    If ``bag_dir`` already holds a bag (a directory with ``metadata.yaml``, or an empty one)
+    it is replaced by an atomic exchange of the two directories (or, where the file system
+    cannot exchange, two renames that restore the old bag on failure).
+
+    Args:
+        bag_dir: the final bag directory; its parent is created.
+        records: (stamp [ns], topic, rclpy or rosbags message, ``LATCHED`` or ``VOLATILE``);
+            a topic's type and QoS are those of its first record.
+        custom: ``custom_data`` of ``metadata.yaml`` (strings).
+
+    Raises:
+        RecordingError: a record is invalid, the bag cannot be written, or ``bag_dir`` exists
+            and is not a bag (then nothing is changed).
+    """
+    bag_dir = Path(bag_dir)
+    if not (bag_dir.exists() or bag_dir.is_symlink()):
+        return _write(bag_dir, records, custom)
+    _check_replaceable(bag_dir)
+    try:
+        bag_dir.parent.mkdir(parents=True, exist_ok=True)
+        staging = bag_dir.with_name(f'.{bag_dir.name}.{secrets.token_hex(4)}.replace')
+        staging.mkdir()
+    except OSError as error:
+        raise RecordingError(f'cannot prepare the replacement of {bag_dir}: {error}') from error
+    try:
+        _swap(_write(staging / bag_dir.name, records, custom), bag_dir, staging)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return bag_dir
+
+
+def _write(bag_dir: Path, records: Sequence[Record], custom: dict[str, str]) -> Path:
+    """Write a new bag in a partial directory, then rename it to ``bag_dir``."""
+    try:
+        bag_dir.parent.mkdir(parents=True, exist_ok=True)
+        partial = bag_dir.with_name(f'.{bag_dir.name}.{secrets.token_hex(4)}.partial')
+        partial.mkdir()
+    except OSError as error:
+        raise RecordingError(f'cannot create bag {bag_dir}: {error}') from error
+    delay = _test_record_delay()
+    inner = partial / f'{bag_dir.name}_0'  # rosbags names the MCAP file after its directory
+    try:
+        writer = Writer(inner, version=9, storage_plugin=StoragePlugin.MCAP)
+        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        for key, value in custom.items():
+            writer.set_custom_data(key, value)
+        with writer:
+            connections: dict[str, Any] = {}
+            for stamp, topic, message, qos in records:
+                type_name, data = serialized(message)
+                if topic not in connections:
+                    if qos not in QOS_PROFILES:
+                        raise RecordingError(f'{topic}: QoS must be one of {sorted(QOS_PROFILES)}'
+                                             f' (got {qos!r})')
+                    connections[topic] = writer.add_connection(
+                        topic, type_name, typestore=interface_typestore(),
+                        offered_qos_profiles=[QOS_PROFILES[qos]])
+                if connections[topic].msgtype != type_name:
+                    raise RecordingError(f'{topic} is recorded as '
+                                         f'{connections[topic].msgtype}, not {type_name}')
+                if isinstance(stamp, bool) or not isinstance(stamp, int) or stamp < 0:
+                    raise RecordingError(f'{topic}: stamp must be an int >= 0 [ns] ({stamp!r})')
+                writer.write(connections[topic], stamp, data)
+                if delay:
+                    time.sleep(delay)
+        _sync(*inner.iterdir(), inner)
+        if bag_dir.exists() or bag_dir.is_symlink():
+            raise RecordingError('bag directory appeared while recording, not overwriting')
+        os.rename(inner, bag_dir)
+    except RecordingError as error:
+        raise RecordingError(f'bag {bag_dir} aborted: {error}') from error
+    except Exception as error:  # noqa: BLE001 - any failure means no bag
+        raise RecordingError(f'bag {bag_dir} aborted: {type(error).__name__}: {error}') from error
+    finally:
+        shutil.rmtree(partial, ignore_errors=True)
+    with suppress(OSError):  # the bag is complete; this only hastens its directory entry
+        _sync(bag_dir.parent)
+    return bag_dir
+
+
+def _sync(*paths: Path) -> None:
+    """Flush files and directories (their entries) to the disk."""
+    for path in paths:
+        descriptor = os.open(path, os.O_RDONLY)
+        try:
+            os.fsync(descriptor)
+        finally:
+            os.close(descriptor)
+
+
+def _check_replaceable(bag_dir: Path) -> None:
+    """Raise unless ``bag_dir`` is a real directory holding a bag (or nothing)."""
+    if bag_dir.is_symlink() or not bag_dir.is_dir():
+        raise RecordingError(f'{bag_dir} exists and is not a bag directory; not replacing it')
+    try:
+        entries = [entry.name for entry in bag_dir.iterdir()]
+    except OSError as error:
+        raise RecordingError(f'cannot inspect {bag_dir}: {error}') from error
+    if entries and METADATA_FILE not in entries:
+        raise RecordingError(f'{bag_dir} exists and holds no {METADATA_FILE} (not a rosbag2 '
+                             f'bag); not replacing it')
+
+
+def _exchange(first: Path, second: Path) -> bool:
+    """Atomically exchange two paths with renameat2(RENAME_EXCHANGE); False if unsupported."""
+    try:
+        renameat2 = ctypes.CDLL(None, use_errno=True).renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                          ctypes.c_uint]
+    at_fdcwd = -100
+    if renameat2(at_fdcwd, os.fsencode(first), at_fdcwd, os.fsencode(second),
+                 _RENAME_EXCHANGE) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP, errno.ENOTSUP):
+        return False
+    raise OSError(code, os.strerror(code), str(second))
+
+
+def _swap(fresh: Path, bag_dir: Path, staging: Path) -> None:
+    """Put the complete bag ``fresh`` at ``bag_dir``; the old bag ends up in ``staging``."""
+    try:
+        if _exchange(fresh, bag_dir):
+            return
+        old = staging / '.previous'
+        os.rename(bag_dir, old)
+        try:
+            os.rename(fresh, bag_dir)
+        except OSError:
+            os.rename(old, bag_dir)
+            raise
+    except OSError as error:
+        raise RecordingError(f'cannot replace the bag {bag_dir}: {error}') from error
+
+
+# -- a plan's bag -----------------------------------------------------------------------------
+
+
+def gait_request_message(request: PlanRequest) -> GaitRequest:
+    """``spejbl_gait_msgs/msg/GaitRequest`` holding the fields of a request unchanged.
+
+    Raises:
+        ValueError: a field the message cannot carry (see ``plan_request_message``).
+    """
+    service_request = plan_request_message(request)
+    return GaitRequest(**{name: getattr(service_request, name)
+                          for name in GaitRequest.get_fields_and_field_types()})
+
+
+def plan_records(request: PlanRequest, outcome: PlanOutcome, robot: RobotModel, stamp: int,
+                 playback_steps: int = 4, *, sample_rate: float = 100.0,
+                 playback_rate: float = 100.0, stance_frame_id: str = 'r_sole',
+                 odom_frame_id: str = 'odom', base_frame_id: str = 'pelvis') -> list[Record]:
+    """Everything :func:`record_plan` writes, in log-time order (see the module docstring).
+
+    Raises:
+        ValueError, TypeError: an argument the messages cannot be built from.
+    """
+    records = [
+        (stamp, TOPIC_ROBOT_DESCRIPTION, String(data=robot_to_urdf(robot)), LATCHED),
+        (stamp, TOPIC_REQUEST, gait_request_message(request), VOLATILE),
+        (stamp, TOPIC_STATUS, String(data=outcome.message), LATCHED),
+        (stamp, TOPIC_METRICS, gait_metrics(outcome, stamp, stance_frame_id), LATCHED),
+    ]
+    solution = outcome.solution
+    if solution is None:
+        return records
+    records += [
+        (stamp, TOPIC_TRAJECTORY, joint_trajectory(solution, stance_frame_id, stamp,
+                                                   sample_rate), LATCHED),
+        (stamp, TOPIC_GROUND_REACTION, ground_reaction_profile(solution, stamp, stance_frame_id,
+                                                               sample_rate), LATCHED)]
+    for reaction in ground_reactions(solution, stance_frame_id, sample_rate):
+        offset = reaction.time_from_start.sec * 1_000_000_000 + reaction.time_from_start.nanosec
+        records.append((stamp + offset, TOPIC_GROUND_REACTION_SAMPLES, reaction, VOLATILE))
+    samples = playback_samples(solution, playback_steps, playback_rate)
+    states = joint_states_for_playback(solution, playback_steps, playback_rate, stamp,
+                                       samples=samples)
+    poses = pelvis_poses_for_playback(solution, playback_steps, playback_rate, stamp,
+                                      odom_frame_id, base_frame_id, samples=samples)
+    for (state_stamp, state), (pose_stamp, pose) in zip(states, poses):
+        records.append((state_stamp, TOPIC_JOINT_STATES, state, VOLATILE))
+        records.append((pose_stamp, TOPIC_TF, tf_message([pose]), VOLATILE))
+    records.sort(key=lambda record: record[0])  # stable: equal stamps keep the order above
+    return records
+
+
+def record_plan(bag_dir: Path, request: PlanRequest, outcome: PlanOutcome, robot: RobotModel,
+                stamp_ns: int | None = None, playback_steps: int = 4, *,
+                sample_rate: float = 100.0, playback_rate: float = 100.0,
+                stance_frame_id: str = 'r_sole', odom_frame_id: str = 'odom',
+                base_frame_id: str = 'pelvis') -> Path:
+    """Write a request and its outcome to the bag ``bag_dir`` (see :func:`write_plan_bag`).
+
+    Args:
+        bag_dir: the final bag directory, e.g. ``out/bag``; an older bag there is replaced.
+        request: the request as received.
+        outcome: what :func:`~spejbl_gait_planner.planning.plan` returned for it.
+        robot: the robot the plan was made for (its URDF is recorded).
+        stamp_ns: stamp of the plan [ns since the epoch]; now if None.
+        playback_steps: half steps of joint states and transforms, >= 1.
+        sample_rate: sampling rate of the trajectory and the ground reaction [Hz].
+        playback_rate: sampling rate of the joint states and transforms [Hz].
+        stance_frame_id: frame of the trajectory, the ground reaction and the metrics.
+        odom_frame_id: parent frame of the pelvis transforms.
+        base_frame_id: child frame of the pelvis transforms (the URDF root link).
+
+    Raises:
+        RecordingError: the messages cannot be built or the bag cannot be written.
+    """
+    stamp = time.time_ns() if stamp_ns is None else int(stamp_ns)
+    try:
+        records = plan_records(request, outcome, robot, stamp, playback_steps,
+                               sample_rate=sample_rate, playback_rate=playback_rate,
+                               stance_frame_id=stance_frame_id, odom_frame_id=odom_frame_id,
+                               base_frame_id=base_frame_id)
+    except (ValueError, TypeError, AssertionError) as error:
+        raise RecordingError(f'cannot build the messages of bag {bag_dir}: {error}') from error
+    custom = {'spejbl_gait_planner.success': str(bool(outcome.success)).lower(),
+              'spejbl_gait_planner.message': outcome.message}
+    return write_plan_bag(Path(bag_dir), records, custom)
