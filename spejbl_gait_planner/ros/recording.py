@@ -242,7 +242,14 @@ def serialized(message: Any) -> tuple[str, bytes]:
     if len(parts) < 2 or parts[1] != 'msg' or not hasattr(cls, 'get_fields_and_field_types'):
         raise RecordingError(f'not a ROS 2 message (bags record pkg/msg types): '
                              f'{cls.__module__}.{cls.__qualname__} ({message!r:.80})')
-    return f'{parts[0]}/msg/{cls.__name__}', bytes(serialize_message(message))
+    type_name, data = f'{parts[0]}/msg/{cls.__name__}', bytes(serialize_message(message))
+    # rmw_fastrtps gives its size estimate as the length: after an empty float64 sequence the
+    # buffer ends with 8 bytes that are no part of the message (and not zeroed), which strict
+    # readers (rosbags) refuse. Keep the bytes the message's definition decodes.
+    msgdef = interface_typestore().get_msgdef(type_name)
+    decode = msgdef.deserialize_cdr_le if data[1] else msgdef.deserialize_cdr_be
+    _, end = decode(memoryview(data)[4:], 0, msgdef.cls, interface_typestore())
+    return type_name, data[:4 + end]
 
 
 # -- writing ----------------------------------------------------------------------------------
