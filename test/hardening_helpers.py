@@ -278,6 +278,11 @@ def tree_digest(directory: Path) -> str:
     return digest.hexdigest()
 
 
+def no_space_left(*paths: Path) -> None:
+    """Stand-in for a write or flush of ``paths`` on a full disk: raise ENOSPC."""
+    raise OSError(28, 'No space left on device', str(paths[0]))
+
+
 def bag_digests(bag_root: Path) -> dict[str, str]:
     """Digest of every complete (non-hidden) bag directory directly inside ``bag_root``."""
     return {p.name: tree_digest(p) for p in sorted(bag_root.iterdir())

@@ -7,7 +7,6 @@ Every bag is read with ``rosbags.highlevel.AnyReader`` and the types the bag its
 from __future__ import annotations
 
 import csv
-import hashlib
 import json
 import math
 import os
@@ -17,6 +16,7 @@ import sys
 
 import numpy as np
 import pytest
+from hardening_helpers import no_space_left, tree_digest
 from mcap.reader import make_reader
 from ros_helpers import (assert_same, bag_connections, FAST_GAIT_YAML, guess_solution,
                          read_bag, REPO)
@@ -48,11 +48,6 @@ def robot():
 def solution(robot):
     """Make a complete (unsolved) half step."""
     return guess_solution(robot)
-
-
-def _digest(root: Path) -> dict[str, str]:
-    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(root.rglob('*')) if p.is_file()}
 
 
 def _metadata(bag_dir: Path) -> dict:
@@ -195,15 +190,12 @@ def test_failed_replacement_keeps_the_previous_bag(tmp_path: Path, robot,
                                                    monkeypatch: pytest.MonkeyPatch) -> None:
     bag_dir = record_plan(tmp_path / 'bag', REQUEST, PlanOutcome(False, 'kept', None, None),
                           robot, stamp_ns=STAMP_NS)
-    before = _digest(tmp_path)
+    before = tree_digest(tmp_path)
 
-    def full_disk(*paths: Path) -> None:
-        raise OSError(28, 'No space left on device', str(paths[0]))
-
-    monkeypatch.setattr(recording, '_sync', full_disk)
+    monkeypatch.setattr(recording, '_sync', no_space_left)
     with pytest.raises(RecordingError, match='No space left'):
         record_plan(bag_dir, REQUEST, PlanOutcome(False, 'lost', None, None), robot)
-    assert _digest(tmp_path) == before
+    assert tree_digest(tmp_path) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ['bag']
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import os
@@ -16,6 +15,7 @@ from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, TransformStamped, Vector3, Wrench
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from hardening_helpers import no_space_left, tree_digest
 import pytest
 from ros_helpers import assert_same, read_bag, REPO, typestore
 from sensor_msgs.msg import JointState
@@ -93,23 +93,17 @@ RECORDS = [
 ]
 
 
-def _tree_digest(root: Path) -> dict[str, str]:
-    """sha256 of every file under root, by relative path."""
-    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(root.rglob('*')) if p.is_file()}
+def _earlier_bag(root: Path) -> str:
+    """Write a small bag ``root/earlier``; return the digest of everything in ``root``."""
+    write_plan_bag(root / 'earlier', [(T0 + i, '/chatter', String(data=f'hello {i}'), VOLATILE)
+                                      for i in range(3)], {})
+    return tree_digest(root)
 
 
-def _earlier_bag(root: Path) -> tuple[Path, dict[str, str]]:
-    """Write a small bag ``root/earlier``; return it and the digest of everything in ``root``."""
-    bag = write_plan_bag(root / 'earlier', [(T0 + i, '/chatter', String(data=f'hello {i}'),
-                                             VOLATILE) for i in range(3)], {})
-    return bag, _tree_digest(root)
-
-
-def _assert_only_earlier(root: Path, digest: dict[str, str]) -> None:
+def _assert_only_earlier(root: Path, digest: str) -> None:
     """Nothing but the earlier bag, byte-identical and readable to the end."""
     assert sorted(p.name for p in root.iterdir()) == ['earlier']
-    assert _tree_digest(root) == digest
+    assert tree_digest(root) == digest
     assert len(read_bag(root / 'earlier')['/chatter']) == 3
 
 
@@ -130,8 +124,10 @@ def bag_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 # -- round trip -------------------------------------------------------------------------------
 
 
-def _assert_read_back(records: list[tuple[int, str, Any]]) -> None:
-    """Read (stamp, topic, message) equal RECORDS, in log-time order."""
+def _assert_read_back(messages: dict[str, list[tuple[int, Any]]]) -> None:
+    """Messages read back (topic -> [(stamp, message)]) equal RECORDS, in log-time order."""
+    records = sorted(((s, t, m) for t, items in messages.items() for s, m in items),
+                     key=lambda record: record[0])
     expected = sorted(RECORDS, key=lambda record: record[0])
     assert [(s, t) for s, t, _ in records] == [(s, t) for s, t, _, _ in expected]
     for (_, topic, got), (_, _, written, _) in zip(records, expected):
@@ -144,15 +140,11 @@ def _assert_read_back(records: list[tuple[int, str, Any]]) -> None:
 
 
 def test_any_reader_reads_every_message_with_the_bags_own_types(bag_dir: Path) -> None:
-    messages = read_bag(bag_dir)  # AnyReader: the definitions stored in the bag, nothing else
-    _assert_read_back(sorted(((s, t, m) for t, items in messages.items() for s, m in items),
-                             key=lambda record: record[0]))
+    _assert_read_back(read_bag(bag_dir))  # AnyReader: the definitions in the bag, nothing else
 
 
 def test_an_independent_typestore_reads_the_same(bag_dir: Path) -> None:
-    messages = read_bag(bag_dir, typestore())  # types from msg_defs/, not from the bag
-    _assert_read_back(sorted(((s, t, m) for t, items in messages.items() for s, m in items),
-                             key=lambda record: record[0]))
+    _assert_read_back(read_bag(bag_dir, typestore()))  # types from msg_defs/, not the bag
 
 
 def test_mcap_reader_decodes_from_the_schemas_alone(bag_dir: Path) -> None:
@@ -255,12 +247,12 @@ def test_only_the_message_bytes_are_recorded() -> None:
     ((T0, '/t', PlanGait.Request(), VOLATILE), 'not a ROS 2 message.*PlanGait_Request'),
     ((T0, '/t', {'data': 'x'}, VOLATILE), 'not a ROS 2 message.*dict'),
     ((T0, '/t', String(), 'sometimes'), "'sometimes'"),
-    ((-1, '/t', String(), VOLATILE), r'stamp.*\(-1\)'),
-    ((1.5, '/t', String(), VOLATILE), r'stamp.*\(1.5\)'),
+    ((-1, '/t', String(), VOLATILE), r'stamp.*\(got -1\)'),
+    ((1.5, '/t', String(), VOLATILE), r'stamp.*\(got 1.5\)'),
 ])
 def test_invalid_record_aborts_with_offending_value(tmp_path: Path, record: tuple,
                                                     match: str) -> None:
-    earlier, digest = _earlier_bag(tmp_path)
+    digest = _earlier_bag(tmp_path)
     with pytest.raises(RecordingError, match=match):
         write_plan_bag(tmp_path / 'bad', [(T0, '/ok', String(), VOLATILE), record], {})
     _assert_only_earlier(tmp_path, digest)
@@ -283,7 +275,7 @@ def test_custom_data_must_be_strings(tmp_path: Path) -> None:
 
 
 def test_failure_midway_leaves_nothing_and_keeps_other_bags(tmp_path: Path) -> None:
-    earlier, digest = _earlier_bag(tmp_path)
+    digest = _earlier_bag(tmp_path)
 
     def records() -> Iterator[tuple[int, str, Any, str]]:
         yield from RECORDS[:3]
@@ -319,19 +311,16 @@ def test_unwritable_location_raises_with_path(tmp_path: Path) -> None:
 
 
 def test_failure_while_flushing_aborts(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    earlier, digest = _earlier_bag(tmp_path)
+    digest = _earlier_bag(tmp_path)
 
-    def full_disk(*paths: Path) -> None:
-        raise OSError(28, 'No space left on device', str(paths[0]))
-
-    monkeypatch.setattr(recording, '_sync', full_disk)
+    monkeypatch.setattr(recording, '_sync', no_space_left)
     with pytest.raises(RecordingError, match='No space left'):
         write_plan_bag(tmp_path / 'late', RECORDS, {})
     _assert_only_earlier(tmp_path, digest)
 
 
 def test_file_size_limit_midway_raises_and_keeps_earlier_bags(tmp_path: Path) -> None:
-    earlier, digest = _earlier_bag(tmp_path)
+    digest = _earlier_bag(tmp_path)
     script = textwrap.dedent("""
         import os, resource, signal, sys
         from pathlib import Path

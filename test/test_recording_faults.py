@@ -57,46 +57,35 @@ def _limit_file_size() -> None:
 
 
 @pytest.fixture()
-def node_factory():
-    """Start node processes for one test; kill those still running at its end."""
-    started: list[NodeProcess] = []
+def serve():
+    """Start node processes (each with a test side and a client) for one test.
 
-    def make(*args: Any, **kwargs: Any) -> NodeProcess:
-        started.append(NodeProcess(*args, **kwargs))
-        return started[-1]
+    At the end of the test the sides are closed and the nodes still running are killed.
+    """
+    started: list[tuple[NodeProcess, RosSide]] = []
 
-    yield make
-    for process in started:
-        if process.alive():
-            process.kill()
+    def start(directory: Path, parameters: dict[str, Any],
+              **kwargs: Any) -> tuple[NodeProcess, RosSide, Any]:
+        node = NodeProcess(directory, new_domain_id(), parameters, **kwargs)
+        started.append((node, RosSide(node)))
+        return node, started[-1][1], started[-1][1].client()
 
-
-@pytest.fixture()
-def side_factory():
-    """Open test sides (private contexts) and close them at the end of the test."""
-    sides: list[RosSide] = []
-
-    def make(target: NodeProcess) -> RosSide:
-        sides.append(RosSide(target))
-        return sides[-1]
-
-    yield make
-    for side in sides:
+    yield start
+    for node, side in started:
         side.close()
+        if node.alive():
+            node.kill()
 
 
 # -- unwritable bag directory -----------------------------------------------------------------
 
 
 @pytest.mark.slow
-def test_unwritable_bag_directory_still_returns_the_plan(tmp_path: Path, node_factory,
-                                                         side_factory) -> None:
+def test_unwritable_bag_directory_still_returns_the_plan(tmp_path: Path, serve) -> None:
     bags = tmp_path / 'bags'
     blocker = tmp_path / 'a_file'
     blocker.write_text('not a directory')
-    node = node_factory(tmp_path, new_domain_id(), {'bag_directory': bags}, stub_planner=True)
-    side = side_factory(node)
-    client = side.client()
+    node, side, client = serve(tmp_path, {'bag_directory': bags}, stub_planner=True)
     first = side.call(client, GOOD, 30.0)
     second = side.call(client, REFUSED, 30.0)
     assert first.success and first.bag_path and second.bag_path
@@ -115,8 +104,7 @@ def test_unwritable_bag_directory_still_returns_the_plan(tmp_path: Path, node_fa
     third = side.call(client, GOOD, 30.0)
     assert third.success and Path(third.bag_path).parent == bags
     assert len(assert_bag_directory_sound(bags)) == 3
-    code = node.stop()
-    node.assert_no_crash(code)
+    node.assert_no_crash(node.stop())
     _FIGURES['bag directory under a regular file'] = reasons[0].replace(str(tmp_path), '<tmp>')
     _FIGURES['bag directory is a regular file'] = reasons[1].replace(str(tmp_path), '<tmp>')
 
@@ -125,13 +113,10 @@ def test_unwritable_bag_directory_still_returns_the_plan(tmp_path: Path, node_fa
 
 
 @pytest.mark.slow
-def test_file_size_limit_midway_keeps_earlier_bags(tmp_path: Path, node_factory,
-                                                   side_factory) -> None:
+def test_file_size_limit_midway_keeps_earlier_bags(tmp_path: Path, serve) -> None:
     bags = tmp_path / 'bags'
-    node = node_factory(tmp_path, new_domain_id(), {'bag_directory': bags}, stub_planner=True,
-                        preexec_fn=_limit_file_size)
-    side = side_factory(node)
-    client = side.client()
+    node, side, client = serve(tmp_path, {'bag_directory': bags}, stub_planner=True,
+                               preexec_fn=_limit_file_size)
     small = side.call(client, REFUSED, 30.0)
     assert not small.success and Path(small.bag_path).parent == bags, small.message
     before = bag_digests(bags)
@@ -143,8 +128,7 @@ def test_file_size_limit_midway_keeps_earlier_bags(tmp_path: Path, node_factory,
     again = side.call(client, REFUSED, 30.0)  # the node keeps serving and recording
     assert again.bag_path and Path(again.bag_path).parent == bags
     assert len(assert_bag_directory_sound(bags)) == 2
-    code = node.stop()
-    node.assert_no_crash(code)
+    node.assert_no_crash(node.stop())
     _FIGURES['write fails midway (RLIMIT_FSIZE 40 kB)'] = reason.replace(str(tmp_path), '<tmp>')
 
 
@@ -152,13 +136,10 @@ def test_file_size_limit_midway_keeps_earlier_bags(tmp_path: Path, node_factory,
 
 
 @pytest.mark.slow
-def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, node_factory,
-                                                            side_factory) -> None:
+def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, serve) -> None:
     bags = tmp_path / 'bags'
     parameters = {'bag_directory': bags, 'gait_config': write_fast_gait_config(tmp_path)}
-    first = node_factory(tmp_path / 'first', new_domain_id(), parameters)
-    side = side_factory(first)
-    client = side.client()
+    first, side, client = serve(tmp_path / 'first', parameters)
     for request in (PlanGait.Request(record=True, max_iterations=1), REFUSED,
                     PlanGait.Request(record=True, max_iterations=2)):
         assert side.call(client, request, 60.0).bag_path
@@ -167,10 +148,9 @@ def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, node
     counts = assert_bag_directory_sound(bags)
     assert len(before) == 3 and min(counts.values()) > 0
 
-    slow = node_factory(tmp_path / 'slow', new_domain_id(), parameters,
-                        env={TEST_RECORD_DELAY_ENV: '0.5'})
-    slow_side = side_factory(slow)
-    slow_side.client().call_async(PlanGait.Request(record=True, max_iterations=1))
+    slow, _, slow_client = serve(tmp_path / 'slow', parameters,
+                                 env={TEST_RECORD_DELAY_ENV: '0.5'})
+    slow_client.call_async(PlanGait.Request(record=True, max_iterations=1))
 
     def in_progress() -> bool:  # the writer has opened its MCAP file in a partial directory
         return any(p.name.startswith('.') and any(p.rglob('*.mcap')) for p in bags.iterdir())
@@ -198,9 +178,7 @@ def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, node
         path.mkdir()
     for path in decoys + [link]:
         os.utime(path, (old, old), follow_symlinks=False)
-    third = node_factory(tmp_path / 'third', new_domain_id(), parameters)
-    third_side = side_factory(third)
-    client = third_side.client()
+    third, third_side, client = serve(tmp_path / 'third', parameters)
     assert not partial.exists()
     assert young.is_dir() and link.is_symlink() and all(p.is_dir() for p in decoys)
     assert (outside / 'precious').read_text() == 'keep me'

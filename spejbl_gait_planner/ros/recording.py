@@ -258,75 +258,40 @@ def serialized(message: Any) -> tuple[str, bytes]:
 def write_plan_bag(bag_dir: Path, records: Sequence[Record], custom: dict[str, str]) -> Path:
     """Write ``records`` to the bag ``bag_dir`` atomically; return ``bag_dir``.
 
-    If ``bag_dir`` already holds a bag (a directory with ``metadata.yaml``, or an empty one)
-    it is replaced by an atomic exchange of the two directories (or, where the file system
-    cannot exchange, two renames that restore the old bag on failure).
+    An older bag at ``bag_dir`` (a directory with ``metadata.yaml``, or an empty one) is
+    replaced by an atomic exchange of the two directories (where the file system cannot
+    exchange: two renames that restore the old bag on failure).
 
     Args:
         bag_dir: the final bag directory; its parent is created.
         records: (stamp [ns], topic, rclpy or rosbags message, ``LATCHED`` or ``VOLATILE``);
             a topic's type and QoS are those of its first record.
-        custom: ``custom_data`` of ``metadata.yaml`` (strings).
+        custom: ``custom_data`` of ``metadata.yaml``.
 
     Raises:
         RecordingError: a record is invalid, the bag cannot be written, or ``bag_dir`` exists
-            and is not a bag (then nothing is changed).
+            and is not a bag; then nothing on disk has changed.
     """
     bag_dir = Path(bag_dir)
-    if not (bag_dir.exists() or bag_dir.is_symlink()):
-        return _write(bag_dir, records, custom)
-    _check_replaceable(bag_dir)
-    try:
-        bag_dir.parent.mkdir(parents=True, exist_ok=True)
-        staging = bag_dir.with_name(f'.{bag_dir.name}.{secrets.token_hex(4)}.replace')
-        staging.mkdir()
-    except OSError as error:
-        raise RecordingError(f'cannot prepare the replacement of {bag_dir}: {error}') from error
-    try:
-        _swap(_write(staging / bag_dir.name, records, custom), bag_dir, staging)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
-    return bag_dir
-
-
-def _write(bag_dir: Path, records: Sequence[Record], custom: dict[str, str]) -> Path:
-    """Write a new bag in a partial directory, then rename it to ``bag_dir``."""
+    replace = bag_dir.exists() or bag_dir.is_symlink()
+    if replace:
+        _check_replaceable(bag_dir)
     try:
         bag_dir.parent.mkdir(parents=True, exist_ok=True)
         partial = bag_dir.with_name(f'.{bag_dir.name}.{secrets.token_hex(4)}.partial')
         partial.mkdir()
     except OSError as error:
         raise RecordingError(f'cannot create bag {bag_dir}: {error}') from error
-    delay = _test_record_delay()
-    inner = partial / f'{bag_dir.name}_0'  # rosbags names the MCAP file after its directory
+    fresh = partial / f'{bag_dir.name}_0'  # rosbags names the MCAP file after its directory
     try:
-        writer = Writer(inner, version=9, storage_plugin=StoragePlugin.MCAP)
-        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        for key, value in custom.items():
-            writer.set_custom_data(key, value)
-        with writer:
-            connections: dict[str, Any] = {}
-            for stamp, topic, message, qos in records:
-                type_name, data = serialized(message)
-                if topic not in connections:
-                    if qos not in QOS_PROFILES:
-                        raise RecordingError(f'{topic}: QoS must be one of {sorted(QOS_PROFILES)}'
-                                             f' (got {qos!r})')
-                    connections[topic] = writer.add_connection(
-                        topic, type_name, typestore=interface_typestore(),
-                        offered_qos_profiles=[QOS_PROFILES[qos]])
-                if connections[topic].msgtype != type_name:
-                    raise RecordingError(f'{topic} is recorded as '
-                                         f'{connections[topic].msgtype}, not {type_name}')
-                if isinstance(stamp, bool) or not isinstance(stamp, int) or stamp < 0:
-                    raise RecordingError(f'{topic}: stamp must be an int >= 0 [ns] ({stamp!r})')
-                writer.write(connections[topic], stamp, data)
-                if delay:
-                    time.sleep(delay)
-        _sync(*inner.iterdir(), inner)
-        if bag_dir.exists() or bag_dir.is_symlink():
+        _write(fresh, records, custom)
+        _sync(*fresh.iterdir(), fresh)
+        if replace:
+            _swap(fresh, bag_dir)  # the old bag ends up in the partial directory
+        elif bag_dir.exists() or bag_dir.is_symlink():
             raise RecordingError('bag directory appeared while recording, not overwriting')
-        os.rename(inner, bag_dir)
+        else:
+            os.rename(fresh, bag_dir)
     except RecordingError as error:
         raise RecordingError(f'bag {bag_dir} aborted: {error}') from error
     except Exception as error:  # noqa: BLE001 - any failure means no bag
@@ -336,6 +301,34 @@ def _write(bag_dir: Path, records: Sequence[Record], custom: dict[str, str]) -> 
     with suppress(OSError):  # the bag is complete; this only hastens its directory entry
         _sync(bag_dir.parent)
     return bag_dir
+
+
+def _write(bag_dir: Path, records: Sequence[Record], custom: dict[str, str]) -> None:
+    """Write a new bag with rosbags' rosbag2 Writer (MCAP storage, zstd chunks)."""
+    delay = _test_record_delay()
+    writer = Writer(bag_dir, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    for key, value in custom.items():
+        writer.set_custom_data(key, value)
+    with writer:
+        connections: dict[str, Any] = {}
+        for stamp, topic, message, qos in records:
+            type_name, data = serialized(message)
+            if topic not in connections:
+                if qos not in QOS_PROFILES:
+                    raise RecordingError(
+                        f'{topic}: QoS must be one of {sorted(QOS_PROFILES)} (got {qos!r})')
+                connections[topic] = writer.add_connection(
+                    topic, type_name, typestore=interface_typestore(),
+                    offered_qos_profiles=[QOS_PROFILES[qos]])
+            if connections[topic].msgtype != type_name:
+                raise RecordingError(
+                    f'{topic} is recorded as {connections[topic].msgtype}, not {type_name}')
+            if isinstance(stamp, bool) or not isinstance(stamp, int) or stamp < 0:
+                raise RecordingError(f'{topic}: stamp must be an int >= 0 [ns] (got {stamp!r})')
+            writer.write(connections[topic], stamp, data)
+            if delay:
+                time.sleep(delay)
 
 
 def _sync(*paths: Path) -> None:
@@ -379,20 +372,17 @@ def _exchange(first: Path, second: Path) -> bool:
     raise OSError(code, os.strerror(code), str(second))
 
 
-def _swap(fresh: Path, bag_dir: Path, staging: Path) -> None:
-    """Put the complete bag ``fresh`` at ``bag_dir``; the old bag ends up in ``staging``."""
+def _swap(fresh: Path, bag_dir: Path) -> None:
+    """Put the bag ``fresh`` at ``bag_dir`` and the old bag at ``fresh``."""
+    if _exchange(fresh, bag_dir):
+        return
+    old = fresh.with_name('previous')
+    os.rename(bag_dir, old)
     try:
-        if _exchange(fresh, bag_dir):
-            return
-        old = staging / '.previous'
-        os.rename(bag_dir, old)
-        try:
-            os.rename(fresh, bag_dir)
-        except OSError:
-            os.rename(old, bag_dir)
-            raise
-    except OSError as error:
-        raise RecordingError(f'cannot replace the bag {bag_dir}: {error}') from error
+        os.rename(fresh, bag_dir)
+    except OSError:
+        os.rename(old, bag_dir)
+        raise
 
 
 # -- a plan's bag -----------------------------------------------------------------------------
