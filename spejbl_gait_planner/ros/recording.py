@@ -38,6 +38,7 @@ from typing import Any, Sequence
 
 from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 from geometry_msgs.msg import TransformStamped
+from rclpy.duration import Duration
 from rclpy.serialization import serialize_message
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                 QosTime)
@@ -399,44 +400,6 @@ def gait_request_message(request: PlanRequest) -> GaitRequest:
                           for name in GaitRequest.get_fields_and_field_types()})
 
 
-def plan_records(request: PlanRequest, outcome: PlanOutcome, robot: RobotModel, stamp: int,
-                 playback_steps: int = 4, *, sample_rate: float = 100.0,
-                 playback_rate: float = 100.0, stance_frame_id: str = 'r_sole',
-                 odom_frame_id: str = 'odom', base_frame_id: str = 'pelvis') -> list[Record]:
-    """Everything :func:`record_plan` writes, in log-time order (see the module docstring).
-
-    Raises:
-        ValueError, TypeError: an argument the messages cannot be built from.
-    """
-    records = [
-        (stamp, TOPIC_ROBOT_DESCRIPTION, String(data=robot_to_urdf(robot)), LATCHED),
-        (stamp, TOPIC_REQUEST, gait_request_message(request), VOLATILE),
-        (stamp, TOPIC_STATUS, String(data=outcome.message), LATCHED),
-        (stamp, TOPIC_METRICS, gait_metrics(outcome, stamp, stance_frame_id), LATCHED),
-    ]
-    solution = outcome.solution
-    if solution is None:
-        return records
-    records += [
-        (stamp, TOPIC_TRAJECTORY, joint_trajectory(solution, stance_frame_id, stamp,
-                                                   sample_rate), LATCHED),
-        (stamp, TOPIC_GROUND_REACTION, ground_reaction_profile(solution, stamp, stance_frame_id,
-                                                               sample_rate), LATCHED)]
-    for reaction in ground_reactions(solution, stance_frame_id, sample_rate):
-        offset = reaction.time_from_start.sec * 1_000_000_000 + reaction.time_from_start.nanosec
-        records.append((stamp + offset, TOPIC_GROUND_REACTION_SAMPLES, reaction, VOLATILE))
-    samples = playback_samples(solution, playback_steps, playback_rate)
-    states = joint_states_for_playback(solution, playback_steps, playback_rate, stamp,
-                                       samples=samples)
-    poses = pelvis_poses_for_playback(solution, playback_steps, playback_rate, stamp,
-                                      odom_frame_id, base_frame_id, samples=samples)
-    for (state_stamp, state), (pose_stamp, pose) in zip(states, poses):
-        records.append((state_stamp, TOPIC_JOINT_STATES, state, VOLATILE))
-        records.append((pose_stamp, TOPIC_TF, tf_message([pose]), VOLATILE))
-    records.sort(key=lambda record: record[0])  # stable: equal stamps keep the order above
-    return records
-
-
 def record_plan(bag_dir: Path, request: PlanRequest, outcome: PlanOutcome, robot: RobotModel,
                 stamp_ns: int | None = None, playback_steps: int = 4, *,
                 sample_rate: float = 100.0, playback_rate: float = 100.0,
@@ -454,20 +417,39 @@ def record_plan(bag_dir: Path, request: PlanRequest, outcome: PlanOutcome, robot
         sample_rate: sampling rate of the trajectory and the ground reaction [Hz].
         playback_rate: sampling rate of the joint states and transforms [Hz].
         stance_frame_id: frame of the trajectory, the ground reaction and the metrics.
-        odom_frame_id: parent frame of the pelvis transforms.
-        base_frame_id: child frame of the pelvis transforms (the URDF root link).
+        odom_frame_id, base_frame_id: parent and child frames of the pelvis transforms.
 
     Raises:
         RecordingError: the messages cannot be built or the bag cannot be written.
     """
     stamp = time.time_ns() if stamp_ns is None else int(stamp_ns)
+    solution = outcome.solution
     try:
-        records = plan_records(request, outcome, robot, stamp, playback_steps,
-                               sample_rate=sample_rate, playback_rate=playback_rate,
-                               stance_frame_id=stance_frame_id, odom_frame_id=odom_frame_id,
-                               base_frame_id=base_frame_id)
+        records = [
+            (stamp, TOPIC_ROBOT_DESCRIPTION, String(data=robot_to_urdf(robot)), LATCHED),
+            (stamp, TOPIC_REQUEST, gait_request_message(request), VOLATILE),
+            (stamp, TOPIC_STATUS, String(data=outcome.message), LATCHED),
+            (stamp, TOPIC_METRICS, gait_metrics(outcome, stamp, stance_frame_id), LATCHED)]
+        if solution is not None:
+            records += [
+                (stamp, TOPIC_TRAJECTORY,
+                 joint_trajectory(solution, stance_frame_id, stamp, sample_rate), LATCHED),
+                (stamp, TOPIC_GROUND_REACTION,
+                 ground_reaction_profile(solution, stamp, stance_frame_id, sample_rate), LATCHED)]
+            for reaction in ground_reactions(solution, stance_frame_id, sample_rate):
+                offset = Duration.from_msg(reaction.time_from_start).nanoseconds
+                records.append((stamp + offset, TOPIC_GROUND_REACTION_SAMPLES, reaction, VOLATILE))
+            samples = playback_samples(solution, playback_steps, playback_rate)
+            states = joint_states_for_playback(solution, playback_steps, playback_rate, stamp,
+                                               samples=samples)
+            poses = pelvis_poses_for_playback(solution, playback_steps, playback_rate, stamp,
+                                              odom_frame_id, base_frame_id, samples=samples)
+            for (state_stamp, state), (pose_stamp, pose) in zip(states, poses):
+                records.append((state_stamp, TOPIC_JOINT_STATES, state, VOLATILE))
+                records.append((pose_stamp, TOPIC_TF, tf_message([pose]), VOLATILE))
     except (ValueError, TypeError, AssertionError) as error:
         raise RecordingError(f'cannot build the messages of bag {bag_dir}: {error}') from error
+    records.sort(key=lambda record: record[0])  # stable: equal stamps keep the order above
     custom = {'spejbl_gait_planner.success': str(bool(outcome.success)).lower(),
               'spejbl_gait_planner.message': outcome.message}
     return write_plan_bag(Path(bag_dir), records, custom)
