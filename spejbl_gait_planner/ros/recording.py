@@ -4,8 +4,8 @@ rosbags' rosbag2 ``Writer`` (version 9, MCAP storage) writes zstd-compressed chu
 and message indexes, statistics and a summary, and ``metadata.yaml`` with each topic's
 ``offered_qos_profiles`` and ``type_description_hash``. Schemas and hashes come from a rosbags
 typestore (the Jazzy types rosbags ships plus the installed ``spejbl_gait_msgs`` ``.msg``
-files); rclpy messages are serialised by ``rclpy.serialization`` (CDR as published), rosbags
-messages (``tf2_msgs/msg/TFMessage``, which has no rclpy package here) by the typestore.
+files); rclpy messages are serialised by ``rclpy.serialization`` (the CDR of the middleware),
+rosbags messages (``tf2_msgs/msg/TFMessage``, which has no rclpy package here) by the typestore.
 
 A plan's bag (:func:`record_plan`) holds, at the plan's stamp, ``/robot_description`` (URDF),
 ``/gait_planner/plan_gait/request`` (``spejbl_gait_msgs/msg/GaitRequest``; volatile),
@@ -244,9 +244,9 @@ def serialized(message: Any) -> tuple[str, bytes]:
         raise RecordingError(f'not a ROS 2 message (bags record pkg/msg types): '
                              f'{cls.__module__}.{cls.__qualname__} ({message!r:.80})')
     type_name, data = f'{parts[0]}/msg/{cls.__name__}', bytes(serialize_message(message))
-    # rmw_fastrtps gives its size estimate as the length: after an empty float64 sequence the
-    # buffer ends with 8 bytes that are no part of the message (and not zeroed), which strict
-    # readers (rosbags) refuse. Keep the bytes the message's definition decodes.
+    # rmw_fastrtps gives its size estimate as the length (after an empty float64 sequence, 8
+    # bytes more than the message, not zeroed), and strict readers (rosbags) refuse the extra
+    # bytes: keep those the message's definition decodes.
     msgdef = interface_typestore().get_msgdef(type_name)
     decode = msgdef.deserialize_cdr_le if data[1] else msgdef.deserialize_cdr_be
     _, end = decode(memoryview(data)[4:], 0, msgdef.cls, interface_typestore())
