@@ -16,12 +16,14 @@ import os
 from pathlib import Path
 import resource
 import signal
+import subprocess
+import sys
 import time
 from typing import Any
 
 from hardening_helpers import (assert_bag_directory_sound, bag_digests, BAG_NAME,
-                               new_domain_id, NodeProcess, PARTIAL_NAME,
-                               record_figures, RosSide, wait_for, write_fast_gait_config)
+                               new_domain_id, NodeProcess, PARTIAL_NAME, record_figures, REPO,
+                               RosSide, wait_for, write_fast_gait_config)
 import pytest
 from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner.errors import RecordingError
@@ -286,3 +288,12 @@ def test_record_delay_hook_is_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
         assert recording._test_record_delay() == expected, value
     monkeypatch.delenv(TEST_RECORD_DELAY_ENV)
     assert recording._test_record_delay() == 0.0
+
+
+def test_bag_directory_is_ros_free() -> None:
+    code = ('import sys; import spejbl_gait_planner.bag_directory; '
+            'ros = [m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosbags")]; '
+            'print(ros); sys.exit(bool(ros))')
+    result = subprocess.run([sys.executable, '-c', code], cwd=REPO, capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stdout + result.stderr

@@ -16,7 +16,9 @@ the walk: ``/gait_planner/ground_reaction_samples`` at ``stamp + time_from_start
 ``/joint_states`` with ``/tf`` (odom -> pelvis) along ``playback_steps`` half steps.
 
 A bag is written in a hidden sibling ``.<name>.<random>.partial`` and renamed to ``<name>``
-when complete; a failure removes the partial directory and raises ``RecordingError``.
+when complete; a failure removes the partial directory and raises ``RecordingError``. The
+node's bag names and partial-directory clean-up (``spejbl_gait_planner.bag_directory``)
+are re-exported here.
 Test hook: a positive number of seconds in ``SPEJBL_GAIT_TEST_RECORD_DELAY`` makes the writer
 sleep that long after each message (at most 60 s), so that tests can kill it mid-recording.
 """
@@ -29,8 +31,6 @@ import errno
 from functools import cache
 import os
 from pathlib import Path
-import re
-import secrets
 import shutil
 import sys
 import time
@@ -47,6 +47,9 @@ from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from spejbl_gait_msgs.msg import GaitRequest
 from std_msgs.msg import String
 
+from ..bag_directory import (BAG_NAME_RE, bag_path_in, MAX_BAG_SEQUENCE, PARTIAL_NAME_RE,
+                             partial_path, plan_bag_name, remove_stale_partials,
+                             resolve_bag_directory)
 from ..errors import RecordingError
 from ..model import RobotModel
 from ..planning import PlanOutcome, PlanRequest
@@ -77,12 +80,6 @@ QOS_PROFILES = {
                                     (VOLATILE, 10, QosDurability.VOLATILE))}
 
 METADATA_FILE = 'metadata.yaml'
-#: Names of the bags the node writes: ``plan_<YYYYmmdd>_<HHMMSS>_<seq>`` (UTC, seq >= 1).
-BAG_NAME_RE = re.compile(r'plan_\d{8}_\d{6}_\d{4,9}')
-#: Hidden partial directories of such bags.
-PARTIAL_NAME_RE = re.compile(r'\.plan_\d{8}_\d{6}_\d{4,9}\.[0-9a-f]{8}\.partial')
-#: Largest bag sequence number (nine digits).
-MAX_BAG_SEQUENCE = 999_999_999
 #: Environment variable of the recording test hook (see the module docstring).
 TEST_RECORD_DELAY_ENV = 'SPEJBL_GAIT_TEST_RECORD_DELAY'
 #: Longest accepted delay of the test hook [s].
@@ -92,97 +89,6 @@ _RENAME_EXCHANGE = 2  # linux/fs.h
 
 #: One message to record: (log time [ns since the epoch], topic, message, QoS name).
 Record = tuple[int, str, Any, str]
-
-
-# -- bag names and the bag directory ----------------------------------------------------------
-
-
-def plan_bag_name(sequence: int, when: float | None = None) -> str:
-    """Generate the name of a node bag: ``plan_<YYYYmmdd>_<HHMMSS>_<seq>`` (UTC).
-
-    Args:
-        sequence: the node's bag counter, in [1, :data:`MAX_BAG_SEQUENCE`].
-        when: time of the plan [s since the epoch]; now if None.
-
-    Raises:
-        RecordingError: ``sequence`` is not an int in range or ``when`` is not a finite time.
-    """
-    if (isinstance(sequence, bool) or not isinstance(sequence, int)
-            or not 1 <= sequence <= MAX_BAG_SEQUENCE):
-        raise RecordingError(
-            f'bag sequence must be an int in [1, {MAX_BAG_SEQUENCE}] (got {sequence!r})')
-    try:
-        stamp = time.strftime('%Y%m%d_%H%M%S', time.gmtime(time.time() if when is None else when))
-    except (TypeError, ValueError, OverflowError, OSError) as error:
-        raise RecordingError(f'bag time must be a time since the epoch (got {when!r})') from error
-    name = f'plan_{stamp}_{sequence:04d}'
-    if not BAG_NAME_RE.fullmatch(name):  # e.g. a year beyond 9999
-        raise RecordingError(f'bag time out of range (got {when!r})')
-    return name
-
-
-def resolve_bag_directory(directory: str | os.PathLike) -> Path:
-    """Return the bag directory as an absolute real path (``~``, ``..``, links resolved).
-
-    Raises:
-        RecordingError: the value is not a non-empty path or holds a NUL character.
-    """
-    try:
-        text = os.fspath(directory)
-    except TypeError:
-        raise RecordingError(f'bag directory must be a path (got {directory!r})') from None
-    if not isinstance(text, str) or not text.strip() or '\0' in text:
-        raise RecordingError(
-            f'bag directory must be a non-empty path without NUL characters (got {text!r})')
-    try:
-        return Path(os.path.expanduser(text)).resolve()
-    except (OSError, RuntimeError, ValueError) as error:
-        raise RecordingError(f'cannot resolve the bag directory {text!r}: {error}') from error
-
-
-def bag_path_in(directory: str | os.PathLike, name: str) -> Path:
-    """Place the generated bag name ``name`` (:data:`BAG_NAME_RE`) directly inside ``directory``.
-
-    Raises:
-        RecordingError: ``name`` is not a generated bag name, or ``directory`` is invalid.
-    """
-    if not isinstance(name, str) or not BAG_NAME_RE.fullmatch(name):
-        raise RecordingError(f'not a generated bag name: {name!r:.300}')
-    return resolve_bag_directory(directory) / name
-
-
-def remove_stale_partials(directory: str | os.PathLike, max_age: float,
-                          now: float | None = None) -> list[Path]:
-    """Remove the partial bag directories older than ``max_age`` [s] from ``directory``.
-
-    Only real directories whose names match :data:`PARTIAL_NAME_RE` are removed; complete
-    bags, younger partials, symbolic links and everything else stay. A missing directory is
-    not an error. Returns the directories removed.
-
-    Raises:
-        RecordingError: ``directory`` exists but cannot be listed.
-    """
-    root = resolve_bag_directory(directory)
-    now = time.time() if now is None else now
-    try:
-        entries = list(os.scandir(root))
-    except FileNotFoundError:
-        return []
-    except OSError as error:
-        raise RecordingError(f'cannot list the bag directory {root}: {error}') from error
-    removed = []
-    for entry in entries:
-        try:
-            if (not PARTIAL_NAME_RE.fullmatch(entry.name)
-                    or not entry.is_dir(follow_symlinks=False)
-                    or now - entry.stat(follow_symlinks=False).st_mtime < max_age):
-                continue
-        except OSError:
-            continue
-        shutil.rmtree(entry.path, ignore_errors=True)
-        if not os.path.lexists(entry.path):
-            removed.append(Path(entry.path))
-    return removed
 
 
 def _test_record_delay() -> float:
@@ -279,7 +185,7 @@ def write_plan_bag(bag_dir: Path, records: Sequence[Record], custom: dict[str, s
         _check_replaceable(bag_dir)
     try:
         bag_dir.parent.mkdir(parents=True, exist_ok=True)
-        partial = bag_dir.with_name(f'.{bag_dir.name}.{secrets.token_hex(4)}.partial')
+        partial = partial_path(bag_dir)
         partial.mkdir()
     except OSError as error:
         raise RecordingError(f'cannot create bag {bag_dir}: {error}') from error
@@ -453,3 +359,12 @@ def record_plan(bag_dir: Path, request: PlanRequest, outcome: PlanOutcome, robot
     custom = {'spejbl_gait_planner.success': str(bool(outcome.success)).lower(),
               'spejbl_gait_planner.message': outcome.message}
     return write_plan_bag(Path(bag_dir), records, custom)
+
+
+__all__ = ['BAG_NAME_RE', 'LATCHED', 'MAX_BAG_SEQUENCE', 'PARTIAL_NAME_RE', 'QOS_PROFILES',
+           'Record', 'TOPIC_GROUND_REACTION', 'TOPIC_GROUND_REACTION_SAMPLES',
+           'TOPIC_JOINT_STATES', 'TOPIC_METRICS', 'TOPIC_REQUEST', 'TOPIC_ROBOT_DESCRIPTION',
+           'TOPIC_STATUS', 'TOPIC_TF', 'TOPIC_TRAJECTORY', 'VOLATILE', 'bag_path_in',
+           'gait_request_message', 'interface_typestore', 'plan_bag_name', 'record_plan',
+           'remove_stale_partials', 'resolve_bag_directory', 'serialized', 'tf_message',
+           'write_plan_bag']
