@@ -4,7 +4,7 @@ Faults are injected into a node running in a child process: a bag directory that
 created (under a regular file, or a regular file itself), a file-size limit
 (RLIMIT_FSIZE, SIGXFSZ ignored) that makes a write fail in the middle of a bag, and SIGKILL
 in the middle of a recording (slowed down by the test hook ``SPEJBL_GAIT_TEST_RECORD_DELAY``
-of :mod:`spejbl_gait_planner.plan_recording`). Where a successful plan is needed in
+of :mod:`spejbl_gait_planner.ros.recording`). Where a successful plan is needed in
 milliseconds the node runs with the stub planner of ``test/stub_plan_node.py``; the rest of
 the node (service, conversion, recording) is the real one. The bag naming and the clean-up
 of stale partial directories are also tested directly with hostile input.
@@ -16,20 +16,23 @@ import os
 from pathlib import Path
 import resource
 import signal
+import subprocess
+import sys
 import time
 from typing import Any
 
 from hardening_helpers import (assert_bag_directory_sound, bag_digests, BAG_NAME,
-                               new_domain_id, NodeProcess, PARTIAL_NAME,
-                               record_figures, RosSide, wait_for, write_fast_gait_config)
+                               new_domain_id, NodeProcess, PARTIAL_NAME, record_figures, REPO,
+                               RosSide, wait_for, write_fast_gait_config)
 import pytest
 from spejbl_gait_msgs.srv import PlanGait
-from spejbl_gait_planner import plan_recording
 from spejbl_gait_planner.errors import RecordingError
-from spejbl_gait_planner.plan_recording import (bag_path_in, BAG_NAME_RE, PARTIAL_NAME_RE,
-                                                plan_bag_name, remove_stale_partials,
-                                                resolve_bag_directory, TEST_RECORD_DELAY_ENV)
-from spejbl_gait_planner.recorder import BagWriter
+from spejbl_gait_planner.ros import recording
+from spejbl_gait_planner.ros.recording import (bag_path_in, BAG_NAME_RE, PARTIAL_NAME_RE,
+                                               plan_bag_name, remove_stale_partials,
+                                               resolve_bag_directory, TEST_RECORD_DELAY_ENV,
+                                               write_plan_bag)
+from std_msgs.msg import String
 from stub_plan_node import STUB_MESSAGE
 
 #: File-size limit of the node in the mid-write test [bytes]: a bag of a refused request
@@ -56,46 +59,35 @@ def _limit_file_size() -> None:
 
 
 @pytest.fixture()
-def node_factory():
-    """Start node processes for one test; kill those still running at its end."""
-    started: list[NodeProcess] = []
+def serve():
+    """Start node processes (each with a test side and a client) for one test.
 
-    def make(*args: Any, **kwargs: Any) -> NodeProcess:
-        started.append(NodeProcess(*args, **kwargs))
-        return started[-1]
+    At the end of the test the sides are closed and the nodes still running are killed.
+    """
+    started: list[tuple[NodeProcess, RosSide]] = []
 
-    yield make
-    for process in started:
-        if process.alive():
-            process.kill()
+    def start(directory: Path, parameters: dict[str, Any],
+              **kwargs: Any) -> tuple[NodeProcess, RosSide, Any]:
+        node = NodeProcess(directory, new_domain_id(), parameters, **kwargs)
+        started.append((node, RosSide(node)))
+        return node, started[-1][1], started[-1][1].client()
 
-
-@pytest.fixture()
-def side_factory():
-    """Open test sides (private contexts) and close them at the end of the test."""
-    sides: list[RosSide] = []
-
-    def make(target: NodeProcess) -> RosSide:
-        sides.append(RosSide(target))
-        return sides[-1]
-
-    yield make
-    for side in sides:
+    yield start
+    for node, side in started:
         side.close()
+        if node.alive():
+            node.kill()
 
 
 # -- unwritable bag directory -----------------------------------------------------------------
 
 
 @pytest.mark.slow
-def test_unwritable_bag_directory_still_returns_the_plan(tmp_path: Path, node_factory,
-                                                         side_factory) -> None:
+def test_unwritable_bag_directory_still_returns_the_plan(tmp_path: Path, serve) -> None:
     bags = tmp_path / 'bags'
     blocker = tmp_path / 'a_file'
     blocker.write_text('not a directory')
-    node = node_factory(tmp_path, new_domain_id(), {'bag_directory': bags}, stub_planner=True)
-    side = side_factory(node)
-    client = side.client()
+    node, side, client = serve(tmp_path, {'bag_directory': bags}, stub_planner=True)
     first = side.call(client, GOOD, 30.0)
     second = side.call(client, REFUSED, 30.0)
     assert first.success and first.bag_path and second.bag_path
@@ -114,8 +106,7 @@ def test_unwritable_bag_directory_still_returns_the_plan(tmp_path: Path, node_fa
     third = side.call(client, GOOD, 30.0)
     assert third.success and Path(third.bag_path).parent == bags
     assert len(assert_bag_directory_sound(bags)) == 3
-    code = node.stop()
-    node.assert_no_crash(code)
+    node.assert_no_crash(node.stop())
     _FIGURES['bag directory under a regular file'] = reasons[0].replace(str(tmp_path), '<tmp>')
     _FIGURES['bag directory is a regular file'] = reasons[1].replace(str(tmp_path), '<tmp>')
 
@@ -124,13 +115,10 @@ def test_unwritable_bag_directory_still_returns_the_plan(tmp_path: Path, node_fa
 
 
 @pytest.mark.slow
-def test_file_size_limit_midway_keeps_earlier_bags(tmp_path: Path, node_factory,
-                                                   side_factory) -> None:
+def test_file_size_limit_midway_keeps_earlier_bags(tmp_path: Path, serve) -> None:
     bags = tmp_path / 'bags'
-    node = node_factory(tmp_path, new_domain_id(), {'bag_directory': bags}, stub_planner=True,
-                        preexec_fn=_limit_file_size)
-    side = side_factory(node)
-    client = side.client()
+    node, side, client = serve(tmp_path, {'bag_directory': bags}, stub_planner=True,
+                               preexec_fn=_limit_file_size)
     small = side.call(client, REFUSED, 30.0)
     assert not small.success and Path(small.bag_path).parent == bags, small.message
     before = bag_digests(bags)
@@ -142,8 +130,7 @@ def test_file_size_limit_midway_keeps_earlier_bags(tmp_path: Path, node_factory,
     again = side.call(client, REFUSED, 30.0)  # the node keeps serving and recording
     assert again.bag_path and Path(again.bag_path).parent == bags
     assert len(assert_bag_directory_sound(bags)) == 2
-    code = node.stop()
-    node.assert_no_crash(code)
+    node.assert_no_crash(node.stop())
     _FIGURES['write fails midway (RLIMIT_FSIZE 40 kB)'] = reason.replace(str(tmp_path), '<tmp>')
 
 
@@ -151,13 +138,10 @@ def test_file_size_limit_midway_keeps_earlier_bags(tmp_path: Path, node_factory,
 
 
 @pytest.mark.slow
-def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, node_factory,
-                                                            side_factory) -> None:
+def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, serve) -> None:
     bags = tmp_path / 'bags'
     parameters = {'bag_directory': bags, 'gait_config': write_fast_gait_config(tmp_path)}
-    first = node_factory(tmp_path / 'first', new_domain_id(), parameters)
-    side = side_factory(first)
-    client = side.client()
+    first, side, client = serve(tmp_path / 'first', parameters)
     for request in (PlanGait.Request(record=True, max_iterations=1), REFUSED,
                     PlanGait.Request(record=True, max_iterations=2)):
         assert side.call(client, request, 60.0).bag_path
@@ -166,19 +150,18 @@ def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, node
     counts = assert_bag_directory_sound(bags)
     assert len(before) == 3 and min(counts.values()) > 0
 
-    slow = node_factory(tmp_path / 'slow', new_domain_id(), parameters,
-                        env={TEST_RECORD_DELAY_ENV: '0.5'})
-    slow_side = side_factory(slow)
-    slow_side.client().call_async(PlanGait.Request(record=True, max_iterations=1))
+    slow, _, slow_client = serve(tmp_path / 'slow', parameters,
+                                 env={TEST_RECORD_DELAY_ENV: '0.5'})
+    slow_client.call_async(PlanGait.Request(record=True, max_iterations=1))
 
-    def recording() -> bool:  # the writer has opened its MCAP file in a partial directory
-        return any(p.name.startswith('.') and any(p.glob('*.mcap')) for p in bags.iterdir())
+    def in_progress() -> bool:  # the writer has opened its MCAP file in a partial directory
+        return any(p.name.startswith('.') and any(p.rglob('*.mcap')) for p in bags.iterdir())
 
-    wait_for(recording, 60.0, 'a recording in progress')
+    wait_for(in_progress, 60.0, 'a recording in progress')
     time.sleep(1.2)  # a few messages written, hundreds to go (0.5 s after each)
     assert slow.kill() == -signal.SIGKILL
     (partial,) = [p for p in bags.iterdir() if p.name.startswith('.')]
-    assert PARTIAL_NAME.fullmatch(partial.name) and not (partial / 'metadata.yaml').exists()
+    assert PARTIAL_NAME.fullmatch(partial.name) and not list(partial.rglob('metadata.yaml'))
     assert bag_digests(bags) == before
     assert assert_bag_directory_sound(bags) == counts  # every earlier bag reads to the end
 
@@ -197,9 +180,7 @@ def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, node
         path.mkdir()
     for path in decoys + [link]:
         os.utime(path, (old, old), follow_symlinks=False)
-    third = node_factory(tmp_path / 'third', new_domain_id(), parameters)
-    third_side = side_factory(third)
-    client = third_side.client()
+    third, third_side, client = serve(tmp_path / 'third', parameters)
     assert not partial.exists()
     assert young.is_dir() and link.is_symlink() and all(p.is_dir() for p in decoys)
     assert (outside / 'precious').read_text() == 'keep me'
@@ -267,10 +248,16 @@ def test_bag_directory_is_resolved(tmp_path: Path, monkeypatch: pytest.MonkeyPat
 
 def test_partial_pattern_matches_the_writer_and_cleanup_is_selective(tmp_path: Path) -> None:
     name = plan_bag_name(12, 1.7e9)
-    writer = BagWriter(tmp_path / name)
-    (partial,) = list(tmp_path.iterdir())
+    seen = []
+
+    def records():  # looks at the writer's directory, then makes it abort
+        seen.extend(tmp_path.iterdir())
+        yield (0, '/t', String(), 'no such qos')
+
+    with pytest.raises(RecordingError, match='no such qos'):
+        write_plan_bag(tmp_path / name, records(), {})
+    (partial,) = seen
     assert PARTIAL_NAME_RE.fullmatch(partial.name) and PARTIAL_NAME.fullmatch(partial.name)
-    writer.abort()
     assert list(tmp_path.iterdir()) == []
 
     now = time.time()
@@ -296,8 +283,17 @@ def test_partial_pattern_matches_the_writer_and_cleanup_is_selective(tmp_path: P
 
 def test_record_delay_hook_is_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
     for value, expected in (('', 0.0), ('abc', 0.0), ('-1', 0.0), ('nan', 0.0), ('0.25', 0.25),
-                            ('1e9', plan_recording.MAX_TEST_RECORD_DELAY)):
+                            ('1e9', recording.MAX_TEST_RECORD_DELAY)):
         monkeypatch.setenv(TEST_RECORD_DELAY_ENV, value)
-        assert plan_recording._test_record_delay() == expected, value
+        assert recording._test_record_delay() == expected, value
     monkeypatch.delenv(TEST_RECORD_DELAY_ENV)
-    assert plan_recording._test_record_delay() == 0.0
+    assert recording._test_record_delay() == 0.0
+
+
+def test_bag_directory_is_ros_free() -> None:
+    code = ('import sys; import spejbl_gait_planner.bag_directory; '
+            'ros = [m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosbags")]; '
+            'print(ros); sys.exit(bool(ros))')
+    result = subprocess.run([sys.executable, '-c', code], cwd=REPO, capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stdout + result.stderr

@@ -1,0 +1,370 @@
+"""Record a planning request and its outcome to a rosbag2 bag (MCAP storage) with rosbags.
+
+rosbags' rosbag2 ``Writer`` (version 9, MCAP storage) writes zstd-compressed chunks with chunk
+and message indexes, statistics and a summary, and ``metadata.yaml`` with each topic's
+``offered_qos_profiles`` and ``type_description_hash``. Schemas and hashes come from a rosbags
+typestore (the Jazzy types rosbags ships plus the installed ``spejbl_gait_msgs`` ``.msg``
+files); rclpy messages are serialised by ``rclpy.serialization`` (the CDR of the middleware),
+rosbags messages (``tf2_msgs/msg/TFMessage``, which has no rclpy package here) by the typestore.
+
+A plan's bag (:func:`record_plan`) holds, at the plan's stamp, ``/robot_description`` (URDF),
+``/gait_planner/plan_gait/request`` (``spejbl_gait_msgs/msg/GaitRequest``; volatile),
+``/gait_planner/status`` (``std_msgs/msg/String``), ``/gait_planner/gait_metrics`` and, when
+the outcome has a solution (also an infeasible one, for review), ``.../joint_trajectory`` and
+``.../ground_reaction``; these are latched (reliable, transient local, depth 1). Volatile, along
+the walk: ``/gait_planner/ground_reaction_samples`` at ``stamp + time_from_start``, and
+``/joint_states`` with ``/tf`` (odom -> pelvis) along ``playback_steps`` half steps.
+
+A bag is written in a hidden sibling ``.<name>.<random>.partial`` and renamed to ``<name>``
+when complete; a failure removes the partial directory and raises ``RecordingError``. The
+node's bag names and partial-directory clean-up (``spejbl_gait_planner.bag_directory``)
+are re-exported here.
+Test hook: a positive number of seconds in ``SPEJBL_GAIT_TEST_RECORD_DELAY`` makes the writer
+sleep that long after each message (at most 60 s), so that tests can kill it mid-recording.
+"""
+
+from __future__ import annotations
+
+from contextlib import suppress
+import ctypes
+import errno
+from functools import cache
+import os
+from pathlib import Path
+import shutil
+import sys
+import time
+from typing import Any, Sequence
+
+from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
+from geometry_msgs.msg import TransformStamped
+from rclpy.duration import Duration
+from rclpy.serialization import serialize_message
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+from spejbl_gait_msgs.msg import GaitRequest
+from std_msgs.msg import String
+
+from ..bag_directory import (BAG_NAME_RE, bag_path_in, MAX_BAG_SEQUENCE, PARTIAL_NAME_RE,
+                             partial_path, plan_bag_name, remove_stale_partials,
+                             resolve_bag_directory)
+from ..errors import RecordingError
+from ..model import RobotModel
+from ..planning import PlanOutcome, PlanRequest
+from ..ros_messages import (gait_metrics, ground_reaction_profile, ground_reactions,
+                            joint_states_for_playback, joint_trajectory,
+                            pelvis_poses_for_playback, plan_request_message, playback_samples)
+from ..urdf_export import robot_to_urdf
+
+#: Topic names of a recorded plan.
+TOPIC_ROBOT_DESCRIPTION = '/robot_description'
+TOPIC_REQUEST = '/gait_planner/plan_gait/request'
+TOPIC_STATUS = '/gait_planner/status'
+TOPIC_METRICS = '/gait_planner/gait_metrics'
+TOPIC_TRAJECTORY = '/gait_planner/joint_trajectory'
+TOPIC_GROUND_REACTION = '/gait_planner/ground_reaction'
+TOPIC_GROUND_REACTION_SAMPLES = '/gait_planner/ground_reaction_samples'
+TOPIC_JOINT_STATES = '/joint_states'
+TOPIC_TF = '/tf'
+
+LATCHED = 'reliable_transient_local'
+VOLATILE = 'reliable_volatile'
+_INFINITE = QosTime(9223372036, 854775807)  # rmw's RMW_DURATION_INFINITE as rosbag2 writes it
+#: Offered QoS recorded per topic: latched (TRANSIENT_LOCAL, depth 1) or reliable volatile.
+QOS_PROFILES = {
+    name: Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE, durability, _INFINITE,
+              _INFINITE, QosLiveliness.AUTOMATIC, _INFINITE, False)
+    for name, depth, durability in ((LATCHED, 1, QosDurability.TRANSIENT_LOCAL),
+                                    (VOLATILE, 10, QosDurability.VOLATILE))}
+
+METADATA_FILE = 'metadata.yaml'
+#: Environment variable of the recording test hook (see the module docstring).
+TEST_RECORD_DELAY_ENV = 'SPEJBL_GAIT_TEST_RECORD_DELAY'
+#: Longest accepted delay of the test hook [s].
+MAX_TEST_RECORD_DELAY = 60.0
+_CUSTOM_PACKAGES = ('spejbl_gait_msgs',)
+_RENAME_EXCHANGE = 2  # linux/fs.h
+
+#: One message to record: (log time [ns since the epoch], topic, message, QoS name).
+Record = tuple[int, str, Any, str]
+
+
+def _test_record_delay() -> float:
+    """Delay of the test hook [s]: the variable's value, 0 when unset or invalid."""
+    try:
+        delay = float(os.environ.get(TEST_RECORD_DELAY_ENV, '') or 0.0)
+    except ValueError:
+        return 0.0
+    return min(delay, MAX_TEST_RECORD_DELAY) if delay > 0 else 0.0
+
+
+# -- types and serialisation ------------------------------------------------------------------
+
+
+@cache
+def interface_typestore() -> Any:
+    """Rosbags typestore: Jazzy's types plus ``spejbl_gait_msgs`` from its installed files.
+
+    Raises:
+        RecordingError: the interface files are not installed.
+    """
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types: dict[str, Any] = {}
+    for package in _CUSTOM_PACKAGES:
+        try:
+            share = Path(get_package_share_directory(package))
+        except (PackageNotFoundError, LookupError, ValueError):  # no ament index
+            share = Path(sys.prefix) / 'share' / package
+        files = sorted((share / 'msg').glob('*.msg'))
+        if not files:
+            raise RecordingError(f'no .msg files of {package} in {share}')
+        for path in files:
+            types.update(get_types_from_msg(path.read_text(), f'{package}/msg/{path.stem}'))
+    store.register(types)
+    return store
+
+
+def tf_message(transforms: Sequence[TransformStamped]) -> Any:
+    """``tf2_msgs/msg/TFMessage`` of rclpy transforms, as a rosbags message (exact copies)."""
+    store = interface_typestore()
+    return store.types['tf2_msgs/msg/TFMessage'](transforms=[
+        store.deserialize_cdr(serialize_message(t), 'geometry_msgs/msg/TransformStamped')
+        for t in transforms])
+
+
+def serialized(message: Any) -> tuple[str, bytes]:
+    """``pkg/msg/Type`` and CDR bytes of an rclpy message (as published) or a rosbags message.
+
+    Raises:
+        RecordingError: ``message`` is neither, e.g. a service's ``_Request`` (bags carry
+            message types only, which every reader resolves).
+    """
+    cls = type(message)
+    if hasattr(cls, '__msgtype__'):
+        return cls.__msgtype__, bytes(interface_typestore().serialize_cdr(message,
+                                                                          cls.__msgtype__))
+    parts = cls.__module__.split('.')
+    if len(parts) < 2 or parts[1] != 'msg' or not hasattr(cls, 'get_fields_and_field_types'):
+        raise RecordingError(f'not a ROS 2 message (bags record pkg/msg types): '
+                             f'{cls.__module__}.{cls.__qualname__} ({message!r:.80})')
+    type_name, data = f'{parts[0]}/msg/{cls.__name__}', bytes(serialize_message(message))
+    # rmw_fastrtps gives its size estimate as the length (after an empty float64 sequence, 8
+    # bytes more than the message, not zeroed), and strict readers (rosbags) refuse the extra
+    # bytes: keep those the message's definition decodes.
+    msgdef = interface_typestore().get_msgdef(type_name)
+    decode = msgdef.deserialize_cdr_le if data[1] else msgdef.deserialize_cdr_be
+    _, end = decode(memoryview(data)[4:], 0, msgdef.cls, interface_typestore())
+    return type_name, data[:4 + end]
+
+
+# -- writing ----------------------------------------------------------------------------------
+
+
+def write_plan_bag(bag_dir: Path, records: Sequence[Record], custom: dict[str, str]) -> Path:
+    """Write ``records`` to the bag ``bag_dir`` atomically; return ``bag_dir``.
+
+    An older bag at ``bag_dir`` (a directory with ``metadata.yaml``, or an empty one) is
+    replaced by an atomic exchange of the two directories (where the file system cannot
+    exchange: two renames that restore the old bag on failure).
+
+    Args:
+        bag_dir: the final bag directory; its parent is created.
+        records: (stamp [ns], topic, rclpy or rosbags message, ``LATCHED`` or ``VOLATILE``);
+            a topic's type and QoS are those of its first record.
+        custom: ``custom_data`` of ``metadata.yaml``.
+
+    Raises:
+        RecordingError: a record is invalid, the bag cannot be written, or ``bag_dir`` exists
+            and is not a bag; then nothing on disk has changed.
+    """
+    bag_dir = Path(bag_dir)
+    replace = bag_dir.exists() or bag_dir.is_symlink()
+    if replace:
+        _check_replaceable(bag_dir)
+    try:
+        bag_dir.parent.mkdir(parents=True, exist_ok=True)
+        partial = partial_path(bag_dir)
+        partial.mkdir()
+    except OSError as error:
+        raise RecordingError(f'cannot create bag {bag_dir}: {error}') from error
+    fresh = partial / f'{bag_dir.name}_0'  # rosbags names the MCAP file after its directory
+    try:
+        _write(fresh, records, custom)
+        _sync(*fresh.iterdir(), fresh)
+        if replace:
+            _swap(fresh, bag_dir)  # the old bag ends up in the partial directory
+        elif bag_dir.exists() or bag_dir.is_symlink():
+            raise RecordingError('bag directory appeared while recording, not overwriting')
+        else:
+            os.rename(fresh, bag_dir)
+    except RecordingError as error:
+        raise RecordingError(f'bag {bag_dir} aborted: {error}') from error
+    except Exception as error:  # noqa: BLE001 - any failure means no bag
+        raise RecordingError(f'bag {bag_dir} aborted: {type(error).__name__}: {error}') from error
+    finally:
+        shutil.rmtree(partial, ignore_errors=True)
+    with suppress(OSError):  # the bag is complete; this only hastens its directory entry
+        _sync(bag_dir.parent)
+    return bag_dir
+
+
+def _write(bag_dir: Path, records: Sequence[Record], custom: dict[str, str]) -> None:
+    """Write a new bag with rosbags' rosbag2 Writer (MCAP storage, zstd chunks)."""
+    delay = _test_record_delay()
+    writer = Writer(bag_dir, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    for key, value in custom.items():
+        writer.set_custom_data(key, value)
+    with writer:
+        connections: dict[str, Any] = {}
+        for stamp, topic, message, qos in records:
+            type_name, data = serialized(message)
+            if topic not in connections:
+                if qos not in QOS_PROFILES:
+                    raise RecordingError(
+                        f'{topic}: QoS must be one of {sorted(QOS_PROFILES)} (got {qos!r})')
+                connections[topic] = writer.add_connection(
+                    topic, type_name, typestore=interface_typestore(),
+                    offered_qos_profiles=[QOS_PROFILES[qos]])
+            if connections[topic].msgtype != type_name:
+                raise RecordingError(
+                    f'{topic} is recorded as {connections[topic].msgtype}, not {type_name}')
+            if isinstance(stamp, bool) or not isinstance(stamp, int) or stamp < 0:
+                raise RecordingError(f'{topic}: stamp must be an int >= 0 [ns] (got {stamp!r})')
+            writer.write(connections[topic], stamp, data)
+            if delay:
+                time.sleep(delay)
+
+
+def _sync(*paths: Path) -> None:
+    """Flush files and directories (their entries) to the disk."""
+    for path in paths:
+        descriptor = os.open(path, os.O_RDONLY)
+        try:
+            os.fsync(descriptor)
+        finally:
+            os.close(descriptor)
+
+
+def _check_replaceable(bag_dir: Path) -> None:
+    """Raise unless ``bag_dir`` is a real directory holding a bag (or nothing)."""
+    if bag_dir.is_symlink() or not bag_dir.is_dir():
+        raise RecordingError(f'{bag_dir} exists and is not a bag directory; not replacing it')
+    try:
+        entries = [entry.name for entry in bag_dir.iterdir()]
+    except OSError as error:
+        raise RecordingError(f'cannot inspect {bag_dir}: {error}') from error
+    if entries and METADATA_FILE not in entries:
+        raise RecordingError(f'{bag_dir} exists and holds no {METADATA_FILE} (not a rosbag2 '
+                             f'bag); not replacing it')
+
+
+def _exchange(first: Path, second: Path) -> bool:
+    """Atomically exchange two paths with renameat2(RENAME_EXCHANGE); False if unsupported."""
+    try:
+        renameat2 = ctypes.CDLL(None, use_errno=True).renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                          ctypes.c_uint]
+    at_fdcwd = -100
+    if renameat2(at_fdcwd, os.fsencode(first), at_fdcwd, os.fsencode(second),
+                 _RENAME_EXCHANGE) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP, errno.ENOTSUP):
+        return False
+    raise OSError(code, os.strerror(code), str(second))
+
+
+def _swap(fresh: Path, bag_dir: Path) -> None:
+    """Put the bag ``fresh`` at ``bag_dir`` and the old bag at ``fresh``."""
+    if _exchange(fresh, bag_dir):
+        return
+    old = fresh.with_name('previous')
+    os.rename(bag_dir, old)
+    try:
+        os.rename(fresh, bag_dir)
+    except OSError:
+        os.rename(old, bag_dir)
+        raise
+
+
+# -- a plan's bag -----------------------------------------------------------------------------
+
+
+def gait_request_message(request: PlanRequest) -> GaitRequest:
+    """``spejbl_gait_msgs/msg/GaitRequest`` holding the fields of a request unchanged.
+
+    Raises:
+        ValueError: a field the message cannot carry (see ``plan_request_message``).
+    """
+    service_request = plan_request_message(request)
+    return GaitRequest(**{name: getattr(service_request, name)
+                          for name in GaitRequest.get_fields_and_field_types()})
+
+
+def record_plan(bag_dir: Path, request: PlanRequest, outcome: PlanOutcome, robot: RobotModel,
+                stamp_ns: int | None = None, playback_steps: int = 4, *,
+                sample_rate: float = 100.0, playback_rate: float = 100.0,
+                stance_frame_id: str = 'r_sole', odom_frame_id: str = 'odom',
+                base_frame_id: str = 'pelvis') -> Path:
+    """Write a request and its outcome to the bag ``bag_dir`` (see :func:`write_plan_bag`).
+
+    Args:
+        bag_dir: the final bag directory, e.g. ``out/bag``; an older bag there is replaced.
+        request: the request as received.
+        outcome: what :func:`~spejbl_gait_planner.planning.plan` returned for it.
+        robot: the robot the plan was made for (its URDF is recorded).
+        stamp_ns: stamp of the plan [ns since the epoch]; now if None.
+        playback_steps: half steps of joint states and transforms, >= 1.
+        sample_rate: sampling rate of the trajectory and the ground reaction [Hz].
+        playback_rate: sampling rate of the joint states and transforms [Hz].
+        stance_frame_id: frame of the trajectory, the ground reaction and the metrics.
+        odom_frame_id, base_frame_id: parent and child frames of the pelvis transforms.
+
+    Raises:
+        RecordingError: the messages cannot be built or the bag cannot be written.
+    """
+    stamp = time.time_ns() if stamp_ns is None else int(stamp_ns)
+    solution = outcome.solution
+    try:
+        records = [
+            (stamp, TOPIC_ROBOT_DESCRIPTION, String(data=robot_to_urdf(robot)), LATCHED),
+            (stamp, TOPIC_REQUEST, gait_request_message(request), VOLATILE),
+            (stamp, TOPIC_STATUS, String(data=outcome.message), LATCHED),
+            (stamp, TOPIC_METRICS, gait_metrics(outcome, stamp, stance_frame_id), LATCHED)]
+        if solution is not None:
+            records += [
+                (stamp, TOPIC_TRAJECTORY,
+                 joint_trajectory(solution, stance_frame_id, stamp, sample_rate), LATCHED),
+                (stamp, TOPIC_GROUND_REACTION,
+                 ground_reaction_profile(solution, stamp, stance_frame_id, sample_rate), LATCHED)]
+            for reaction in ground_reactions(solution, stance_frame_id, sample_rate):
+                offset = Duration.from_msg(reaction.time_from_start).nanoseconds
+                records.append((stamp + offset, TOPIC_GROUND_REACTION_SAMPLES, reaction, VOLATILE))
+            samples = playback_samples(solution, playback_steps, playback_rate)
+            states = joint_states_for_playback(solution, playback_steps, playback_rate, stamp,
+                                               samples=samples)
+            poses = pelvis_poses_for_playback(solution, playback_steps, playback_rate, stamp,
+                                              odom_frame_id, base_frame_id, samples=samples)
+            for (state_stamp, state), (pose_stamp, pose) in zip(states, poses):
+                records.append((state_stamp, TOPIC_JOINT_STATES, state, VOLATILE))
+                records.append((pose_stamp, TOPIC_TF, tf_message([pose]), VOLATILE))
+    except (ValueError, TypeError, AssertionError) as error:
+        raise RecordingError(f'cannot build the messages of bag {bag_dir}: {error}') from error
+    records.sort(key=lambda record: record[0])  # stable: equal stamps keep the order above
+    custom = {'spejbl_gait_planner.success': str(bool(outcome.success)).lower(),
+              'spejbl_gait_planner.message': outcome.message}
+    return write_plan_bag(Path(bag_dir), records, custom)
+
+
+__all__ = ['BAG_NAME_RE', 'LATCHED', 'MAX_BAG_SEQUENCE', 'PARTIAL_NAME_RE', 'QOS_PROFILES',
+           'Record', 'TOPIC_GROUND_REACTION', 'TOPIC_GROUND_REACTION_SAMPLES',
+           'TOPIC_JOINT_STATES', 'TOPIC_METRICS', 'TOPIC_REQUEST', 'TOPIC_ROBOT_DESCRIPTION',
+           'TOPIC_STATUS', 'TOPIC_TF', 'TOPIC_TRAJECTORY', 'VOLATILE', 'bag_path_in',
+           'gait_request_message', 'interface_typestore', 'plan_bag_name', 'record_plan',
+           'remove_stale_partials', 'resolve_bag_directory', 'serialized', 'tf_message',
+           'write_plan_bag']
