@@ -23,7 +23,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'gait_planner_node = spejbl_gait_planner.node:main',
+            'gait_planner_node = spejbl_gait_planner.ros.node:main',
             'spejbl-gait = spejbl_gait_planner.cli:main',
         ],
     },

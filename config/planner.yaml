@@ -1,7 +1,7 @@
-# Parameters of the gait_planner node (spejbl_gait_planner/node.py). SI units.
+# Parameters of the gait_planner node (spejbl_gait_planner/ros/node.py). SI units.
 #   ros2 run spejbl_gait_planner gait_planner_node --ros-args --params-file config/planner.yaml
 # A zero (or '') in a planning default defers to the configuration files, the same way a zero
-# field of a PlanGait request defers to these defaults.
+# field of a GaitRequest defers to these defaults.
 gait_planner:
   ros__parameters:
     robot_config: ""                 # robot YAML; "" = packaged config/spejbl.yaml (read only)
@@ -11,12 +11,15 @@ gait_planner:
     max_iterations: 0                # SQP iterations when a request has 0; 0 = gait config
     max_solve_time: 0.0              # solve time limit [s] when a request has 0; 0 = gait config
     gradient: ""                     # exact | finite-difference; "" = gait config
+    default_half_steps: 1            # half steps of the walk when a request has half_steps 0
+    trajectory_effort: false         # efforts in ~/joint_trajectory (effort-commanded joints only)
+    trajectory_plan_stamp: false     # stamp ~/joint_trajectory with the plan time (false: 0 = now)
     record: true                     # record plans whose request has record: true
     bag_directory: "~/.ros/spejbl_gait_planner/bags"   # one bag per plan, ~ expanded
     stance_frame_id: "r_sole"        # frame of trajectory, ground reaction and metrics
     odom_frame_id: "odom"            # fixed frame of the played-back pelvis pose
     base_frame_id: "pelvis"          # URDF root link
     trajectory_sample_rate: 100.0    # trajectory and ground-reaction samples [Hz]
-    playback: false                  # play published plans back on /joint_states (+ pose)
-    playback_steps: 4                # half steps per playback and per recorded bag
+    playback: false                  # play published walks back on /joint_states (+ pose; read only)
+    playback_loop: false             # repeat the last published walk until the next plan
     playback_rate: 100.0             # playback and recorded joint-state rate [Hz] (read only)

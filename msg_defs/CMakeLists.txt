@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GroundReaction.msg"
   "msg/GroundReactionProfile.msg"
   "msg/GaitMetrics.msg"
+  "msg/GaitRequest.msg"
   "srv/PlanGait.srv"
   DEPENDENCIES builtin_interfaces geometry_msgs std_msgs trajectory_msgs
 )

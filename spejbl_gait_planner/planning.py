@@ -15,17 +15,51 @@ from .model import RobotModel
 from .options import GaitOptions
 from .solver import GaitSolution, Progress, solve
 
-#: Accepted ranges of the request fields (a zero always means "default").
-STEP_DURATION_RANGE = (0.1, 3.0)        # [s]
-TARGET_VELOCITY_RANGE = (0.01, 3.0)     # [m/s]
-FRICTION_RANGE = (0.01, 5.0)            # [1]
-MAX_ITERATIONS_RANGE = (1, 100000)
-MAX_SOLVE_TIME_RANGE = (0.05, 3600.0)   # [s]
+
+@dataclass(frozen=True)
+class FieldRange:
+    """Accepted values of a numeric request field: 0 (= the default) or [low, high].
+
+    Attributes:
+        low, high: bounds, in ``unit``.
+        unit: SI unit shown in messages and descriptions ('' for a pure number).
+        integer: the field holds an integer.
+    """
+
+    low: float
+    high: float
+    unit: str = ""
+    integer: bool = False
+
+    def describe(self) -> str:
+        """Return the rule as the README and the messages state it."""
+        unit = f" {self.unit}" if self.unit else ""
+        return f"0 (default) or in [{self.low:g}, {self.high:g}]{unit}"
+
+
+#: The one table of the numeric request fields' ranges. Request validation and the node's
+#: parameter descriptors (its defaults for these fields) are derived from it.
+REQUEST_RANGES: dict[str, FieldRange] = {
+    "step_duration": FieldRange(0.1, 3.0, "s"),
+    "step_duration_min": FieldRange(0.1, 3.0, "s"),
+    "step_duration_max": FieldRange(0.1, 3.0, "s"),
+    "target_velocity": FieldRange(0.01, 3.0, "m/s"),
+    "friction_coefficient": FieldRange(0.01, 5.0),
+    "max_iterations": FieldRange(1, 100000, integer=True),
+    "max_solve_time": FieldRange(0.05, 3600.0, "s"),
+    "half_steps": FieldRange(1, 100, integer=True),
+}
 
 
 @dataclass(frozen=True)
 class PlanRequest:
-    """The fields of a PlanGait request (0 = default), in SI units."""
+    """The fields of a GaitRequest (0 = default), in SI units.
+
+    ``step_duration_min``/``step_duration_max`` (a variable Ts) and
+    ``validate_in_simulation`` are reserved: a request that sets them is refused until the
+    planner supports them. ``half_steps`` is the length of the walk made of the plan (0 =
+    the caller's default); it does not change the plan.
+    """
 
     step_duration: float = 0.0
     constrain_velocity: bool = False
@@ -35,6 +69,10 @@ class PlanRequest:
     max_solve_time: float = 0.0
     publish: bool = True
     record: bool = True
+    half_steps: int = 0
+    step_duration_min: float = 0.0
+    step_duration_max: float = 0.0
+    validate_in_simulation: bool = False
 
 
 @dataclass
@@ -54,46 +92,80 @@ class PlanOutcome:
     options: GaitOptions | None
 
 
-def _number(name: str, value: float, bounds: tuple[float, float]) -> float | None:
+def check_field(name: str, value: float) -> float | None:
+    """Check one numeric request field against :data:`REQUEST_RANGES`.
+
+    Returns:
+        The value as a float, or None for 0 (the default).
+
+    Raises:
+        RequestError: naming the field, the rule and the value.
+    """
+    bounds = REQUEST_RANGES[name]
     if isinstance(value, bool):
         raise RequestError(name, value, "must be a number")
     try:
         number = float(value)
     except OverflowError:  # an int beyond the float range
-        raise RequestError(name, value, f"must be 0 (default) or in [{bounds[0]:g}, "
-                                        f"{bounds[1]:g}]") from None
+        raise RequestError(name, value, f"must be {bounds.describe()}") from None
     except (TypeError, ValueError):
         raise RequestError(name, value, "must be a number") from None
     if not math.isfinite(number):
         raise RequestError(name, value, "must be finite")
     if number == 0.0:
         return None
-    if not bounds[0] <= number <= bounds[1]:
-        raise RequestError(name, value, f"must be 0 (default) or in [{bounds[0]:g}, "
-                                        f"{bounds[1]:g}]")
+    if not bounds.low <= number <= bounds.high:
+        raise RequestError(name, value, f"must be {bounds.describe()}")
+    if bounds.integer and number != int(number):
+        raise RequestError(name, value, "must be an integer")
     return number
 
 
+def resolve_half_steps(request: PlanRequest, default: int) -> int:
+    """Return the request's number of half steps, ``default`` when it is 0.
+
+    Raises:
+        RequestError: the field (or ``default``) is out of range.
+    """
+    half_steps = check_field("half_steps", request.half_steps)
+    if half_steps is None:
+        half_steps = check_field("half_steps", default)
+    if half_steps is None:
+        raise RequestError("half_steps", default, "the default must not be 0")
+    return int(half_steps)
+
+
+def _check_reserved(request: PlanRequest) -> None:
+    """Refuse the reserved fields that this planner does not support yet."""
+    for name in ("step_duration_min", "step_duration_max"):
+        if check_field(name, getattr(request, name)) is not None:
+            raise RequestError(name, getattr(request, name),
+                               "must be 0: a variable step duration is not supported yet")
+    if request.validate_in_simulation not in (False, 0):
+        raise RequestError("validate_in_simulation", request.validate_in_simulation,
+                           "must be false: no simulator is available yet")
+
+
 def resolve_options(request: PlanRequest, defaults: GaitOptions) -> GaitOptions:
-    """Combine a request with the default options.
+    """Combine a request with the default options (after checking every field).
 
     Raises:
         RequestError: naming the first invalid field.
     """
-    duration = _number("step_duration", request.step_duration, STEP_DURATION_RANGE)
-    friction = _number("friction_coefficient", request.friction_coefficient, FRICTION_RANGE)
+    duration = check_field("step_duration", request.step_duration)
+    _check_reserved(request)
+    friction = check_field("friction_coefficient", request.friction_coefficient)
     target = None
     if request.constrain_velocity:
-        target = _number("target_velocity", request.target_velocity, TARGET_VELOCITY_RANGE)
+        target = check_field("target_velocity", request.target_velocity)
         if target is None:
             raise RequestError("target_velocity", request.target_velocity,
                                "must be > 0 when constrain_velocity is true")
     elif request.target_velocity not in (0, 0.0):
-        _number("target_velocity", request.target_velocity, TARGET_VELOCITY_RANGE)
-    iterations = _number("max_iterations", request.max_iterations, MAX_ITERATIONS_RANGE)
-    if iterations is not None and iterations != int(iterations):
-        raise RequestError("max_iterations", request.max_iterations, "must be an integer")
-    solve_time = _number("max_solve_time", request.max_solve_time, MAX_SOLVE_TIME_RANGE)
+        check_field("target_velocity", request.target_velocity)
+    iterations = check_field("max_iterations", request.max_iterations)
+    solve_time = check_field("max_solve_time", request.max_solve_time)
+    check_field("half_steps", request.half_steps)
     options = defaults.with_overrides(
         step_duration=duration if duration is not None else defaults.step_duration,
         target_velocity=target,

@@ -1,6 +1,6 @@
 """Building blocks of the hardening tests: node processes, ROS clients, bag checks, figures.
 
-The node under test always runs in a child process (``python -m spejbl_gait_planner.node``,
+The node under test always runs in a child process (``python -m spejbl_gait_planner.ros.node``,
 or ``test/stub_plan_node.py`` where a plan must succeed in milliseconds) on a DDS domain id
 drawn at random from a range that the other test modules do not use, and in a namespace of
 its own (so that even a test run sharing the domain, e.g. another checkout on this machine,
@@ -106,21 +106,26 @@ class NodeProcess:
             returns a verified-looking solution at once) instead of the real module.
         env: extra environment variables.
         preexec_fn: run in the child before exec (resource limits, signal dispositions).
+        command: the node's command line up to and including ``--ros-args`` (default: the
+            module, or the stub launcher).
     """
 
     def __init__(self, directory: Path, domain_id: int, parameters: dict[str, Any],
                  stub_planner: bool = False, env: dict[str, str] | None = None,
-                 preexec_fn: Callable[[], None] | None = None) -> None:
+                 preexec_fn: Callable[[], None] | None = None,
+                 command: list[str] | None = None) -> None:
         directory.mkdir(parents=True, exist_ok=True)
         self.domain_id = domain_id
         self.namespace = f'/hardening_{os.getpid()}_{secrets.token_hex(4)}'
         self.parameters = dict(parameters)
         self.stdout_path = directory / 'node.stdout'
         self.stderr_path = directory / 'node.stderr'
-        if stub_planner:
+        if command is not None:
+            arguments = list(command)
+        elif stub_planner:
             arguments = [sys.executable, str(STUB_LAUNCHER), '--ros-args']
         else:
-            arguments = [sys.executable, '-m', 'spejbl_gait_planner.node', '--ros-args']
+            arguments = [sys.executable, '-m', 'spejbl_gait_planner.ros.node', '--ros-args']
         arguments += ['-r', f'__ns:={self.namespace}']
         for name, value in parameters.items():
             text = str(value).lower() if isinstance(value, bool) else str(value)

@@ -15,6 +15,7 @@ import math
 import random
 from typing import Any
 
+from spejbl_gait_msgs.msg import GaitRequest
 from spejbl_gait_msgs.srv import PlanGait
 
 #: Documented ranges of the request fields (0 = default).
@@ -78,7 +79,7 @@ class GeneratedRequest:
 
     def message(self) -> PlanGait.Request:
         """Return the PlanGait request message."""
-        return PlanGait.Request(**self.fields)
+        return PlanGait.Request(request=GaitRequest(**self.fields))
 
 
 def generate(count: int, seed: int, max_valid: int) -> list[GeneratedRequest]:

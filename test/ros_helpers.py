@@ -8,8 +8,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, get_types_from_msg, Stores
+from spejbl_gait_msgs.msg import GaitRequest
+from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner.gait import build_half_step
 from spejbl_gait_planner.guess import initial_parameters
 from spejbl_gait_planner.model import RobotModel
@@ -48,18 +51,35 @@ def guess_solution(robot: RobotModel, options: GaitOptions | None = None) -> Gai
 
 
 def typestore() -> Any:
-    """Build a rosbags Jazzy typestore with spejbl_gait_msgs parsed from msg_defs/."""
+    """Build a rosbags Jazzy typestore with spejbl_gait_msgs parsed from msg_defs/msg."""
     store = get_typestore(Stores.ROS2_JAZZY)
     types: dict[str, Any] = {}
-    for name in ('GroundReaction', 'GroundReactionProfile', 'GaitMetrics'):
-        text = (MSG_DEFS / 'msg' / f'{name}.msg').read_text()
-        types.update(get_types_from_msg(text, f'spejbl_gait_msgs/msg/{name}'))
-    request = (MSG_DEFS / 'srv' / 'PlanGait.srv').read_text().split('\n---\n')[0]
-    # rosbags files a name with 'srv/' under 'pkg/srv/msg/Type'; register it under its own name.
-    (fields,) = get_types_from_msg(request, 'spejbl_gait_msgs/srv/PlanGait_Request').values()
+    for path in sorted((MSG_DEFS / 'msg').glob('*.msg')):
+        types.update(get_types_from_msg(path.read_text(), f'spejbl_gait_msgs/msg/{path.stem}'))
+    # Transitional, for the bags of plan_recording (the CLI), which still record the request
+    # as 'spejbl_gait_msgs/srv/PlanGait_Request'; the node's bags record GaitRequest.
+    (fields,) = get_types_from_msg('spejbl_gait_msgs/GaitRequest request',
+                                   'spejbl_gait_msgs/srv/PlanGait_Request').values()
     types['spejbl_gait_msgs/srv/PlanGait_Request'] = fields
     store.register(types)
     return store
+
+
+def plan_gait_request(**fields: Any) -> PlanGait.Request:
+    """Return a PlanGait request whose GaitRequest holds ``fields``."""
+    return PlanGait.Request(request=GaitRequest(**fields))
+
+
+def read_bag_any(bag_dir: Path) -> dict[str, list[tuple[int, Any]]]:
+    """Every message of a bag, deserialised by rosbags' AnyReader with the bag's own types."""
+    messages: dict[str, list[tuple[int, Any]]] = {}
+    with AnyReader([Path(bag_dir)]) as reader:
+        for connection in reader.connections:
+            messages.setdefault(connection.topic, [])
+        for connection, stamp, raw in reader.messages():
+            messages[connection.topic].append((stamp,
+                                               reader.deserialize(raw, connection.msgtype)))
+    return messages
 
 
 def read_bag(bag_dir: Path, store: Any) -> dict[str, list[tuple[int, Any]]]:

@@ -1,7 +1,7 @@
 """Run the real gait_planner node with a stub planner (for the recording-fault tests).
 
-``python test/stub_plan_node.py --ros-args ...`` runs :func:`spejbl_gait_planner.node.main`
-unchanged except that the node's ``plan`` is replaced: the request is validated as usual
+``python test/stub_plan_node.py --ros-args ...`` runs :func:`spejbl_gait_planner.ros.node.main`
+with a stub planner injected: the request is validated as usual
 (:func:`spejbl_gait_planner.planning.resolve_options`; invalid requests get the real
 message), and a valid one is answered at once with ``success`` true and the deterministic
 initial walk as its solution (see ``ros_helpers.guess_solution``). That exercises the whole
@@ -15,11 +15,11 @@ import sys
 from typing import Any
 
 from ros_helpers import guess_solution
-from spejbl_gait_planner import node as node_module
 from spejbl_gait_planner.errors import GaitPlannerError
 from spejbl_gait_planner.model import RobotModel
 from spejbl_gait_planner.options import GaitOptions
 from spejbl_gait_planner.planning import PlanOutcome, PlanRequest, resolve_options
+from spejbl_gait_planner.ros.node import main
 
 STUB_MESSAGE = 'verified feasible gait (stub planner of the fault tests)'
 _CACHE: dict[Any, Any] = {}
@@ -38,5 +38,4 @@ def stub_plan(robot: RobotModel, request: PlanRequest, defaults: GaitOptions,
 
 
 if __name__ == '__main__':
-    node_module.plan = stub_plan
-    sys.exit(node_module.main())
+    sys.exit(main(planner=stub_plan))

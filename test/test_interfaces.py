@@ -4,7 +4,7 @@ from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, Vector3, Wrench
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
-from spejbl_gait_msgs.msg import GaitMetrics, GroundReaction, GroundReactionProfile
+from spejbl_gait_msgs.msg import GaitMetrics, GaitRequest, GroundReaction, GroundReactionProfile
 from spejbl_gait_msgs.srv import PlanGait
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -41,7 +41,8 @@ def _metrics():
         max_abs_joint_velocity=3.2, min_torque_margin=0.05, min_velocity_margin=0.3,
         min_joint_limit_margin=0.2, min_cop_margin=0.004, min_friction_margin=1.5,
         min_impact_friction_margin=0.01, min_clearance=0.002, cyclic_residual=1e-9,
-        iterations=42, solve_time_s=3.25)
+        iterations=42, solve_time_s=3.25, simulated=True, simulation_walked=True,
+        simulation_message='walked 6 half steps')
 
 
 def _trajectory():
@@ -58,10 +59,15 @@ def _trajectory():
     return trajectory
 
 
+def _gait_request():
+    return GaitRequest(step_duration=0.58, step_duration_min=0.4, step_duration_max=0.7,
+                       constrain_velocity=True, target_velocity=0.2, friction_coefficient=0.7,
+                       max_iterations=200, max_solve_time=60.0, half_steps=6,
+                       validate_in_simulation=True, publish=True, record=True)
+
+
 def _request():
-    return PlanGait.Request(step_duration=0.58, constrain_velocity=True, target_velocity=0.2,
-                            friction_coefficient=0.7, max_iterations=200, max_solve_time=60.0,
-                            publish=True, record=True)
+    return PlanGait.Request(request=_gait_request())
 
 
 def _response():
@@ -74,6 +80,7 @@ CASES = {
     'GroundReaction': (GroundReaction, lambda: _ground_reaction(3)),
     'GroundReactionProfile': (GroundReactionProfile, _profile),
     'GaitMetrics': (GaitMetrics, _metrics),
+    'GaitRequest': (GaitRequest, _gait_request),
     'PlanGait.Request': (PlanGait.Request, _request),
     'PlanGait.Response': (PlanGait.Response, _response),
 }
@@ -107,8 +114,16 @@ def test_nested_arrays_survive():
 def test_service_type_names():
     assert PlanGait.Request.__module__.startswith('spejbl_gait_msgs.srv')
     assert GaitMetrics.__module__.startswith('spejbl_gait_msgs.msg')
-    assert {'step_duration', 'constrain_velocity', 'target_velocity', 'friction_coefficient',
-            'max_iterations', 'max_solve_time', 'publish', 'record'} <= set(
-                PlanGait.Request.get_fields_and_field_types())
+    assert GaitRequest.__module__.startswith('spejbl_gait_msgs.msg')
+    # The service embeds the request message (as moveit_msgs/GetMotionPlan does), so that
+    # bags record a msg type that every reader resolves.
+    assert PlanGait.Request.get_fields_and_field_types() == {
+        'request': 'spejbl_gait_msgs/GaitRequest'}
+    assert {'step_duration', 'step_duration_min', 'step_duration_max', 'constrain_velocity',
+            'target_velocity', 'friction_coefficient', 'max_iterations', 'max_solve_time',
+            'half_steps', 'validate_in_simulation', 'publish', 'record'} == set(
+                GaitRequest.get_fields_and_field_types())
+    assert {'simulated', 'simulation_walked', 'simulation_message'} <= set(
+        GaitMetrics.get_fields_and_field_types())
     assert set(PlanGait.Response.get_fields_and_field_types()) == {
         'success', 'message', 'trajectory', 'ground_reaction', 'metrics', 'bag_path'}

@@ -154,7 +154,7 @@ def test_failed_request_is_recorded_without_trajectory(tmp_path: Path, robot, st
     assert set(messages) == {'/robot_description', '/gait_planner/plan_gait/request',
                              '/gait_planner/status', '/gait_planner/gait_metrics'}
     assert messages['/gait_planner/status'][0][1].data == outcome.message
-    assert messages['/gait_planner/plan_gait/request'][0][1].friction_coefficient == -1.0
+    assert messages['/gait_planner/plan_gait/request'][0][1].request.friction_coefficient == -1.0
     metrics = messages['/gait_planner/gait_metrics'][0][1]
     assert metrics.feasible is False and math.isnan(metrics.step_length)
     assert _metadata(bag_dir)['custom_data']['spejbl_gait_planner.success'] == 'false'

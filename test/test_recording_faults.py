@@ -23,6 +23,7 @@ from hardening_helpers import (assert_bag_directory_sound, bag_digests, BAG_NAME
                                new_domain_id, NodeProcess, PARTIAL_NAME,
                                record_figures, RosSide, wait_for, write_fast_gait_config)
 import pytest
+from ros_helpers import plan_gait_request
 from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner import plan_recording
 from spejbl_gait_planner.errors import RecordingError
@@ -35,8 +36,8 @@ from stub_plan_node import STUB_MESSAGE
 #: File-size limit of the node in the mid-write test [bytes]: a bag of a refused request
 #: (about 14 kB of MCAP) fits, a bag with a trajectory (about 100 kB) does not.
 FILE_SIZE_LIMIT = 40_000
-GOOD = PlanGait.Request(record=True, publish=True)
-REFUSED = PlanGait.Request(record=True, step_duration=-1.0)
+GOOD = plan_gait_request(record=True, publish=True)
+REFUSED = plan_gait_request(record=True, step_duration=-1.0)
 _FIGURES: dict[str, str] = {}
 
 
@@ -158,8 +159,8 @@ def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, node
     first = node_factory(tmp_path / 'first', new_domain_id(), parameters)
     side = side_factory(first)
     client = side.client()
-    for request in (PlanGait.Request(record=True, max_iterations=1), REFUSED,
-                    PlanGait.Request(record=True, max_iterations=2)):
+    for request in (plan_gait_request(record=True, max_iterations=1), REFUSED,
+                    plan_gait_request(record=True, max_iterations=2)):
         assert side.call(client, request, 60.0).bag_path
     first.assert_no_crash(first.stop())
     before = bag_digests(bags)
@@ -169,7 +170,7 @@ def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, node
     slow = node_factory(tmp_path / 'slow', new_domain_id(), parameters,
                         env={TEST_RECORD_DELAY_ENV: '0.5'})
     slow_side = side_factory(slow)
-    slow_side.client().call_async(PlanGait.Request(record=True, max_iterations=1))
+    slow_side.client().call_async(plan_gait_request(record=True, max_iterations=1))
 
     def recording() -> bool:  # the writer has opened its MCAP file in a partial directory
         return any(p.name.startswith('.') and any(p.glob('*.mcap')) for p in bags.iterdir())

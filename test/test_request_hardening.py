@@ -22,15 +22,15 @@ from hardening_helpers import (assert_bag_directory_sound, BAG_NAME, new_domain_
                                write_fast_gait_config)
 import pytest
 from request_fuzz import generate, GeneratedRequest, invalid_fields
-from ros_helpers import assert_same, FAST_GAIT_YAML, read_bag, typestore
+from ros_helpers import assert_same, FAST_GAIT_YAML, plan_gait_request, read_bag_any
 from spejbl_gait_msgs.srv import PlanGait
-from spejbl_gait_planner import node as node_module
 from spejbl_gait_planner.config import load_robot_config
 from spejbl_gait_planner.model import build_robot_model
 from spejbl_gait_planner.options import gait_options_from_mapping
 from spejbl_gait_planner.plan_recording import bag_path_in, plan_bag_name
 from spejbl_gait_planner.planning import plan, PlanRequest
-from spejbl_gait_planner.ros_messages import gait_metrics
+from spejbl_gait_planner.ros import node as node_module
+from spejbl_gait_planner.ros.messages import gait_metrics
 import yaml
 
 FUZZ_REQUESTS = 1000
@@ -187,22 +187,22 @@ def test_generated_requests_are_all_answered(fast_node: NodeProcess, fast_side: 
     fast_side.set_parameters(record=True)
     sample = [r for r in requests if not r.invalid][:RECORDED_SAMPLE // 2]
     sample += [r for r in requests if r.invalid][:RECORDED_SAMPLE - len(sample)]
-    store = typestore()
     for case in sample:
         message = case.message()
-        message.record = True
+        message.request.record = True
         response = fast_side.call(client, message, timeout=30.0)
         _assert_answer(case, response)
         bag = Path(response.bag_path)
         assert bag.parent == fast_dir / 'bags' and BAG_NAME.fullmatch(bag.name), bag
-        recorded = read_bag(bag, store)
+        recorded = read_bag_any(bag)
         assert recorded['/gait_planner/status'][0][1].data == response.message
-        assert_same(message, recorded['/gait_planner/plan_gait/request'][0][1], 'request')
+        assert_same(message.request, recorded['/gait_planner/plan_gait/request'][0][1],
+                    'request')
     assert len(assert_bag_directory_sound(fast_dir / 'bags')) == len(sample)
     fast_side.set_parameters(record=False)
 
     # Then a good request is served correctly: exactly what the core answers in-process.
-    response = fast_side.call(client, PlanGait.Request(**GOOD_REQUEST), timeout=60.0)
+    response = fast_side.call(client, plan_gait_request(**GOOD_REQUEST), timeout=60.0)
     assert response.message == core_reference.message
     _assert_same_metrics(_stable_metrics(response.metrics),
                          _stable_metrics(gait_metrics(core_reference, 0)),
@@ -221,12 +221,13 @@ def test_generated_requests_are_all_answered(fast_node: NodeProcess, fast_side: 
 
 def _client_requests(index: int) -> list[tuple[str, PlanGait.Request]]:
     """Return the 5 requests of client ``index``: good and refused ones, interleaved."""
-    bad = [PlanGait.Request(step_duration=-1.0), PlanGait.Request(friction_coefficient=math.nan),
-           PlanGait.Request(max_solve_time=math.inf), PlanGait.Request(max_iterations=-7)]
+    bad = [plan_gait_request(step_duration=-1.0),
+           plan_gait_request(friction_coefficient=math.nan),
+           plan_gait_request(max_solve_time=math.inf), plan_gait_request(max_iterations=-7)]
     requests = []
     for k in range(REQUESTS_PER_CLIENT):
         if (index + k) % 2 == 0:
-            requests.append(('good', PlanGait.Request(**GOOD_REQUEST)))
+            requests.append(('good', plan_gait_request(**GOOD_REQUEST)))
         else:
             requests.append(('bad', bad[(index + k) % len(bad)]))
     return requests
@@ -286,7 +287,7 @@ def test_memory_growth_over_consecutive_plans(fast_node: NodeProcess, fast_side:
     """RSS of the node over 200 plans after a warm-up of 10, recording on (into tmp)."""
     fast_side.set_parameters(record=True)
     client = fast_side.client()
-    request = PlanGait.Request(max_iterations=1, publish=True, record=True)
+    request = plan_gait_request(max_iterations=1, publish=True, record=True)
     bags_before = list((fast_dir / 'bags').glob('plan_*'))
     for _ in range(WARM_UP_PLANS):
         fast_side.call(client, request, timeout=30.0)
@@ -325,7 +326,7 @@ def test_every_write_stays_inside_the_resolved_bag_directory(fast_node: NodeProc
     """The '..' of the bag_directory parameter is resolved: bags only in <dir>/bags."""
     fast_side.set_parameters(record=True)
     client = fast_side.client()
-    response = fast_side.call(client, PlanGait.Request(record=True, step_duration=-1.0), 30.0)
+    response = fast_side.call(client, plan_gait_request(record=True, step_duration=-1.0), 30.0)
     fast_side.set_parameters(record=False)
     bag = Path(response.bag_path)
     assert bag.parent == fast_dir / 'bags' and BAG_NAME.fullmatch(bag.name), bag
@@ -371,7 +372,7 @@ def test_max_solve_time_is_honoured_through_the_node(default_node: tuple, limit:
     process, side = default_node
     client = side.client()
     started = time.monotonic()
-    response = side.call(client, PlanGait.Request(max_solve_time=limit), timeout=120.0)
+    response = side.call(client, plan_gait_request(max_solve_time=limit), timeout=120.0)
     round_trip = time.monotonic() - started
     stopped = f'time limit of {limit:g} s' in response.message
     assert stopped or (limit > 0.5 and response.metrics.solve_time_s < limit), response.message
@@ -389,8 +390,8 @@ def test_max_solve_time_is_honoured_through_the_node(default_node: tuple, limit:
 def test_infeasible_request_lists_the_violated_constraints(default_node: tuple) -> None:
     """An unreachable velocity ends with success false and the worst violations, quantified."""
     process, side = default_node
-    request = PlanGait.Request(constrain_velocity=True, target_velocity=2.5, max_solve_time=3.0,
-                               record=True, publish=True)
+    request = plan_gait_request(constrain_velocity=True, target_velocity=2.5,
+                                max_solve_time=3.0, record=True, publish=True)
     started = time.monotonic()
     response = side.call(side.client(), request, timeout=120.0)
     round_trip = time.monotonic() - started
@@ -402,7 +403,7 @@ def test_infeasible_request_lists_the_violated_constraints(default_node: tuple) 
     assert listed and all(float(amount) > 0 for _, amount in listed), response.message
     assert 'target_velocity' in dict(listed), response.message
     bag = Path(response.bag_path)  # an infeasible plan is recorded for review
-    messages = read_bag(bag, typestore())
+    messages = read_bag_any(bag)
     assert messages['/gait_planner/status'][0][1].data == response.message
     assert messages['/gait_planner/joint_trajectory']
     process.assert_no_crash(process.stop())

@@ -1,4 +1,4 @@
-"""ROS messages of a planned gait carry the core's numbers and a physically consistent walk."""
+"""ROS messages of a planned gait carry the core's numbers; a plan's bag records are complete."""
 
 from __future__ import annotations
 
@@ -8,16 +8,16 @@ from builtin_interfaces.msg import Time
 import numpy as np
 import pytest
 from ros_helpers import guess_solution
-from spejbl_gait_msgs.srv import PlanGait
-from spejbl_gait_planner import ros_messages as rm
+from spejbl_gait_msgs.msg import GaitRequest
+from spejbl_gait_planner.ros import messages as rm
 from spejbl_gait_planner.config import load_robot_config
 from spejbl_gait_planner.dynamics import inverse_dynamics_batch
-from spejbl_gait_planner.frames import invert
-from spejbl_gait_planner.kinematics import frame_placements
 from spejbl_gait_planner.model import build_robot_model, JOINT_NAMES
 from spejbl_gait_planner.options import load_gait_options
 from spejbl_gait_planner.planning import PlanOutcome, PlanRequest
 from spejbl_gait_planner.results import summary
+from spejbl_gait_planner.walk import sample_times, walk_samples
+from std_msgs.msg import String
 
 STAMP_NS = 1_700_000_000_250_000_000
 
@@ -48,20 +48,6 @@ def test_time_and_duration_conversions() -> None:
         rm.duration_message(-0.1)
 
 
-def test_sample_times_include_both_ends_and_increase() -> None:
-    times = rm.sample_times(0.58, 100.0)
-    assert times[0] == 0.0 and times[-1] == 0.58 and times.size == 59
-    np.testing.assert_allclose(np.diff(times), 0.01, atol=1e-12)
-    uneven = rm.sample_times(0.585, 100.0)  # 0, 0.01, ..., 0.58, then the end 0.585
-    assert uneven.size == 60 and uneven[-2] == pytest.approx(0.58) and uneven[-1] == 0.585
-    merged = rm.sample_times(0.5800004, 100.0)  # a sample 0.4 us before the end is the end
-    assert merged.size == 59 and merged[-1] == 0.5800004
-    assert np.all(np.diff(rm.sample_times(0.05, 3.0)) > 0)  # rate below 1 / duration
-    for rate in (0.0, -5.0, math.nan, math.inf, 2e4):
-        with pytest.raises(ValueError, match='rate'):
-            rm.sample_times(0.58, rate)
-
-
 def test_transform_round_trip_and_unit_quaternions() -> None:
     rng = np.random.default_rng(7)
     for _ in range(20):
@@ -79,29 +65,32 @@ def test_transform_round_trip_and_unit_quaternions() -> None:
         np.testing.assert_allclose(rm.transform_matrix(message), pose, atol=1e-12)
 
 
-def test_plan_request_message_round_trip_keeps_bad_values() -> None:
+def test_gait_request_message_round_trip_keeps_bad_values() -> None:
     request = PlanRequest(step_duration=math.nan, constrain_velocity=True, target_velocity=2.5,
                           friction_coefficient=-1.0, max_iterations=-5, max_solve_time=1e9,
-                          publish=False, record=True)
-    message = rm.plan_request_message(request)
-    assert isinstance(message, PlanGait.Request)
+                          publish=False, record=True, half_steps=-3, step_duration_min=0.2,
+                          step_duration_max=0.9, validate_in_simulation=True)
+    message = rm.gait_request_message(request)
+    assert isinstance(message, GaitRequest)
     back = rm.plan_request_from_message(message)
     assert math.isnan(back.step_duration)
     assert back == PlanRequest(step_duration=back.step_duration, constrain_velocity=True,
                                target_velocity=2.5, friction_coefficient=-1.0,
                                max_iterations=-5, max_solve_time=1e9, publish=False,
-                               record=True)
+                               record=True, half_steps=-3, step_duration_min=0.2,
+                               step_duration_max=0.9, validate_in_simulation=True)
+    assert set(GaitRequest.get_fields_and_field_types()) == set(PlanRequest.__dataclass_fields__)
     with pytest.raises(ValueError, match='max_iterations'):
-        rm.plan_request_message(PlanRequest(max_iterations=2.5))
+        rm.gait_request_message(PlanRequest(max_iterations=2.5))
     with pytest.raises(ValueError, match='int32'):
-        rm.plan_request_message(PlanRequest(max_iterations=2**40))
+        rm.gait_request_message(PlanRequest(half_steps=2**40))
 
 
 # -- one half step ----------------------------------------------------------------------------
 
 
 def test_joint_trajectory_holds_the_planned_half_step(solution) -> None:
-    message = rm.joint_trajectory(solution, 'r_sole', STAMP_NS, sample_rate=100.0)
+    message = rm.joint_trajectory(walk_samples(solution, 1, 100.0), 'r_sole', STAMP_NS)
     step = solution.half_step
     assert message.header.frame_id == 'r_sole'
     assert rm.stamp_nanoseconds(message.header.stamp) == STAMP_NS
@@ -109,7 +98,7 @@ def test_joint_trajectory_holds_the_planned_half_step(solution) -> None:
     times = _times(message)
     assert times[0] == 0.0 and abs(times[-1] - step.duration) < 1e-9
     assert np.all(np.diff(times) > 0) and len(times) == 59
-    q, dq, ddq = step.sample(rm.sample_times(step.duration, 100.0))
+    q, dq, ddq = step.sample(sample_times(step.duration, 100.0))
     torque, _ = inverse_dynamics_batch(solution.robot, q, dq, ddq)
     for i, point in enumerate(message.points):
         for field, expected in (('positions', q), ('velocities', dq),
@@ -126,15 +115,34 @@ def test_joint_trajectory_holds_the_planned_half_step(solution) -> None:
 
 def test_trajectory_efforts_equal_the_verified_torques(solution) -> None:
     ev = solution.report.evaluation  # the 1 kHz verification grid
-    message = rm.joint_trajectory(solution, 'r_sole', 0, sample_rate=1000.0)
+    message = rm.joint_trajectory(walk_samples(solution, 1, 1000.0), 'r_sole')
+    assert rm.stamp_nanoseconds(message.header.stamp) == 0  # "start now"
     np.testing.assert_allclose(_times(message), ev.times, atol=1e-9)
     efforts = np.array([p.effort for p in message.points])
     np.testing.assert_allclose(efforts, ev.torque, rtol=0, atol=1e-9)
+    bare = rm.without_effort(message)
+    assert all(len(p.effort) == 0 and len(p.accelerations) == 12 for p in bare.points)
+    assert [p.positions for p in bare.points] == [p.positions for p in message.points]
+    assert all(len(p.effort) == 12 for p in message.points)  # the original keeps them
+
+
+def test_walk_trajectory_of_six_half_steps(solution) -> None:
+    walk = walk_samples(solution, 6, 100.0)
+    message = rm.joint_trajectory(walk, 'r_sole', effort=False)
+    times = _times(message)
+    assert len(message.points) == walk.times.size == 1 + 6 * 58
+    assert times[-1] == pytest.approx(6 * solution.half_step.duration, abs=1e-9)
+    assert np.all(np.diff([rm.duration_nanoseconds(p.time_from_start)
+                           for p in message.points]) > 0)
+    np.testing.assert_allclose([p.velocities for p in message.points], walk.velocity,
+                               rtol=0, atol=0)
+    assert all(not p.effort for p in message.points)
 
 
 def test_ground_reaction_profile_is_the_stance_wrench(solution) -> None:
     ev = solution.report.evaluation
-    profile = rm.ground_reaction_profile(solution, STAMP_NS, 'r_sole', sample_rate=1000.0)
+    profile = rm.ground_reaction_profile(walk_samples(solution, 1, 1000.0).half_step, STAMP_NS,
+                                         'r_sole')
     assert profile.header.frame_id == 'r_sole' and len(profile.samples) == ev.times.size
     wrench = np.array([[s.wrench.force.x, s.wrench.force.y, s.wrench.force.z,
                         s.wrench.torque.x, s.wrench.torque.y, s.wrench.torque.z]
@@ -156,7 +164,10 @@ def test_gait_metrics_fill_every_field_from_the_summary(solution) -> None:
     metrics = rm.gait_metrics(solution, STAMP_NS)
     assert metrics.header.frame_id == 'r_sole'
     fields = set(metrics.get_fields_and_field_types()) - {'header', 'feasible', 'iterations'}
-    assert fields == set(rm._FLOAT_METRICS)
+    assert fields == set(rm.FLOAT_METRICS) | {'simulated', 'simulation_walked',
+                                              'simulation_message'}
+    assert metrics.simulated is False and metrics.simulation_message == ''
+    fields = set(rm.FLOAT_METRICS)
     for name in fields:
         assert getattr(metrics, name) == pytest.approx(float(data[name]), rel=0, abs=0), name
     assert metrics.feasible is False and metrics.iterations == 0
@@ -168,98 +179,68 @@ def test_gait_metrics_fill_every_field_from_the_summary(solution) -> None:
 def test_gait_metrics_of_a_rejected_request() -> None:
     metrics = rm.gait_metrics(PlanOutcome(False, 'invalid request', None, None), STAMP_NS)
     assert metrics.feasible is False and metrics.iterations == 0
-    for name in rm._FLOAT_METRICS:
+    for name in rm.FLOAT_METRICS:
         assert math.isnan(getattr(metrics, name)), name
     options = load_gait_options().with_overrides(step_duration=0.4)
     resolved = rm.gait_metrics(PlanOutcome(False, 'solver crashed', None, options), 0)
     assert resolved.step_duration == 0.4 and math.isnan(resolved.cost)
 
 
-# -- several half steps -----------------------------------------------------------------------
+# -- the messages of one plan -----------------------------------------------------------------
 
 
-def test_playback_joint_states_are_continuous_and_mirrored(solution) -> None:
-    steps, rate = 4, 200.0
-    step = solution.half_step
-    exchange = solution.robot.exchange
-    states = rm.joint_states_for_playback(solution, steps, rate, start_ns=STAMP_NS)
-    stamps = np.array([s for s, _ in states])
-    assert stamps[0] == STAMP_NS and np.all(np.diff(stamps) > 0)
-    assert stamps[-1] - STAMP_NS == round(steps * step.duration * 1e9)
-    assert all(rm.stamp_nanoseconds(m.header.stamp) == s for s, m in states)
-    assert all(list(m.name) == list(JOINT_NAMES) for _, m in states)
-    position = np.array([m.position for _, m in states])
-    velocity = np.array([m.velocity for _, m in states])
-    effort = np.array([m.effort for _, m in states])
-    assert position.shape == velocity.shape == effort.shape == (len(states), 12)
-
-    # No jump anywhere, in particular not at the half-step boundaries.
-    dt = 1.0 / rate
-    assert np.abs(np.diff(position, axis=0)).max() <= 1.05 * np.abs(velocity).max() * dt
-    times = (stamps - STAMP_NS) * 1e-9
-    q_end, dq_end, _ = step.sample(np.array([step.duration]))
-    for k in range(1, steps):
-        i = int(np.argmin(np.abs(times - k * step.duration)))
-        previous = q_end[0] if k % 2 == 1 else exchange @ q_end[0]  # end of half step k - 1
-        np.testing.assert_allclose(position[i], previous, atol=1e-12)
-        # Right after the impact the joints move with the impact map's velocities.
-        after = step.impact.dq_after if k % 2 == 1 else exchange @ step.impact.dq_after
-        np.testing.assert_allclose(velocity[i], after, atol=1e-12)
-    # A left-stance half step is the mirror image: E q, E dq, E tau.
-    i = int(np.argmin(np.abs(times - 1.3 * step.duration)))
-    q, dq, ddq = step.sample(np.array([times[i] - step.duration]))
-    tau, _ = inverse_dynamics_batch(solution.robot, q, dq, ddq)
-    np.testing.assert_allclose(position[i], exchange @ q[0], atol=1e-12)
-    np.testing.assert_allclose(velocity[i], exchange @ dq[0], atol=1e-12)
-    np.testing.assert_allclose(effort[i], exchange @ tau[0], atol=1e-12)
+def _tf(transforms):
+    return {'transforms': list(transforms)}
 
 
-def test_playback_pelvis_walks_forward_on_fixed_stance_feet(solution) -> None:
-    steps, rate = 4, 100.0
-    robot, step = solution.robot, solution.half_step
-    states = rm.joint_states_for_playback(solution, steps, rate, start_ns=STAMP_NS)
-    poses = rm.pelvis_poses_for_playback(solution, steps, rate, start_ns=STAMP_NS,
-                                         odom_frame_id='odom', base_frame_id='pelvis')
-    assert [s for s, _ in poses] == [s for s, _ in states]
-    assert all(p.header.frame_id == 'odom' and p.child_frame_id == 'pelvis' for _, p in poses)
-    pelvis = np.array([rm.transform_matrix(p.transform) for _, p in poses])
-    times = np.array([(s - STAMP_NS) * 1e-9 for s, _ in poses])
+@pytest.mark.parametrize('effort', [False, True])
+def test_plan_messages_are_built_once_and_recorded_as_built(solution, effort: bool) -> None:
+    settings = rm.MessageSettings(trajectory_effort=effort)
+    outcome = PlanOutcome(True, 'verified feasible gait (test)', solution, solution.options)
+    walk = walk_samples(solution, 2, 100.0)
+    request = GaitRequest(half_steps=2, publish=True, record=True)
+    messages = rm.plan_messages(request, outcome, STAMP_NS, settings, walk, walk)
+    assert messages.request is request and messages.status.data == outcome.message
+    assert rm.stamp_nanoseconds(messages.metrics.header.stamp) == STAMP_NS
+    assert all(len(p.effort) == 12 for p in messages.trajectory.points)  # the response's
+    assert (messages.published_trajectory is messages.trajectory) is effort
+    assert all(bool(p.effort) is effort for p in messages.published_trajectory.points)
+    assert rm.stamp_nanoseconds(messages.published_trajectory.header.stamp) == 0
+    description = String(data='<robot/>')
+    records = rm.bag_records(messages, description, settings, _tf)
+    stamps = [stamp for stamp, *_ in records]
+    assert stamps == sorted(stamps) and stamps[0] == STAMP_NS
+    by_topic: dict[str, list] = {}
+    for stamp, topic, message, qos in records:
+        by_topic.setdefault(topic, []).append((stamp, message, qos))
+    for topic, built in ((rm.TOPIC_ROBOT_DESCRIPTION, description),
+                         (rm.TOPIC_REQUEST, request), (rm.TOPIC_METRICS, messages.metrics),
+                         (rm.TOPIC_TRAJECTORY, messages.published_trajectory),
+                         (rm.TOPIC_GROUND_REACTION, messages.ground_reaction)):
+        (entry,) = by_topic[topic]
+        assert entry[1] is built, topic  # the very object, not a rebuilt one
+    assert {topic: entries[0][2] for topic, entries in by_topic.items()} == {
+        rm.TOPIC_ROBOT_DESCRIPTION: rm.LATCHED, rm.TOPIC_REQUEST: rm.VOLATILE,
+        rm.TOPIC_STATUS: rm.LATCHED, rm.TOPIC_METRICS: rm.LATCHED,
+        rm.TOPIC_TRAJECTORY: rm.LATCHED, rm.TOPIC_GROUND_REACTION: rm.LATCHED,
+        rm.TOPIC_GROUND_REACTION_SAMPLES: rm.VOLATILE, rm.TOPIC_JOINT_STATES: rm.VOLATILE,
+        rm.TOPIC_TF: rm.VOLATILE}
+    states = by_topic[rm.TOPIC_JOINT_STATES]
+    assert len(states) == len(by_topic[rm.TOPIC_TF]) == walk.times.size
+    assert [s for s, _, _ in states] == rm.walk_stamps(walk, STAMP_NS)
+    np.testing.assert_array_equal([m.effort for _, m, _ in states], walk.effort)
+    (pose,) = by_topic[rm.TOPIC_TF][-1][1]['transforms']
+    np.testing.assert_allclose(rm.transform_matrix(pose.transform), walk.pelvis[-1], atol=1e-12)
+    samples = by_topic[rm.TOPIC_GROUND_REACTION_SAMPLES]
+    assert [m for _, m, _ in samples] == list(messages.ground_reaction.samples)
+    assert samples[-1][0] == STAMP_NS + round(solution.half_step.duration * 1e9)
 
-    # One cycle (two half steps) moves the pelvis by twice the step length, forward, and
-    # brings it back to the same height and orientation.
-    for cycle in range(1, steps // 2 + 1):
-        i = int(np.argmin(np.abs(times - 2 * cycle * step.duration)))
-        displacement = pelvis[i][:3, 3] - pelvis[0][:3, 3]
-        assert np.linalg.norm(displacement) == pytest.approx(
-            2 * cycle * step.step_length, abs=1e-9)
-        assert displacement[0] > 0.9 * np.linalg.norm(displacement)
-        np.testing.assert_allclose(pelvis[i][:3, :3], pelvis[0][:3, :3], atol=1e-9)
 
-    # What RViz would show (odom -> pelvis, then the joint states through the URDF): the
-    # stance sole of each half step stays put, flat on the ground, and the swing sole lands
-    # where the next half step stands.
-    stance_positions = {}
-    for i, (_, state) in enumerate(states):
-        k = min(int(times[i] / step.duration + 1e-9), steps - 1)
-        frames = frame_placements(robot, np.asarray(state.position),
-                                  ['pelvis', 'r_sole', 'l_sole'])
-        to_odom = pelvis[i] @ invert(frames['pelvis'])
-        sole = to_odom @ frames['r_sole' if k % 2 == 0 else 'l_sole']
-        assert abs(sole[2, 3]) < 1e-9 and np.allclose(sole[:3, 2], [0, 0, 1], atol=1e-9)
-        stance_positions.setdefault(k, []).append(sole[:3, 3])
-        if abs(times[i] - (k + 1) * step.duration) < 1e-9 and k + 1 < steps:
-            landing = to_odom @ frames['l_sole' if k % 2 == 0 else 'r_sole']
-            stance_positions.setdefault(k + 1, []).append(landing[:3, 3])
-    for k, positions in stance_positions.items():
-        spread = np.ptp(np.array(positions), axis=0).max()
-        assert spread < 1e-9, f'stance sole of half step {k} moves by {spread} m'
-    assert sorted(stance_positions) == list(range(steps))
-
-
-def test_playback_validates_its_arguments(solution) -> None:
-    with pytest.raises(ValueError, match='steps'):
-        rm.playback_samples(solution, 0, 100.0)
-    with pytest.raises(ValueError, match='rate'):
-        rm.playback_samples(solution, 2, 0.0)
-    with pytest.raises(ValueError, match='times'):
-        rm.sample_half_step(solution, np.array([-0.1]))
+def test_plan_messages_of_a_refused_request() -> None:
+    outcome = PlanOutcome(False, 'invalid request: x', None, None)
+    messages = rm.plan_messages(GaitRequest(), outcome, STAMP_NS, rm.MessageSettings())
+    assert messages.trajectory is None and messages.ground_reaction is None
+    assert math.isnan(messages.metrics.cost)
+    records = rm.bag_records(messages, String(data=''), rm.MessageSettings(), _tf)
+    assert [topic for _, topic, _, _ in records] == [
+        rm.TOPIC_ROBOT_DESCRIPTION, rm.TOPIC_REQUEST, rm.TOPIC_STATUS, rm.TOPIC_METRICS]

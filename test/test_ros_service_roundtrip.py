@@ -7,6 +7,7 @@ import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import MultiThreadedExecutor
+from spejbl_gait_msgs.msg import GaitRequest
 from spejbl_gait_msgs.srv import PlanGait
 
 TIMEOUT_S = 20.0
@@ -15,19 +16,20 @@ TIMEOUT_S = 20.0
 def _echo_handler(request, response):
     """Answer with the request's fields echoed into message, metrics and ground reaction."""
     response.success = True
-    response.message = (f'step_duration={request.step_duration:.3f} '
-                        f'mu={request.friction_coefficient:.2f}')
-    response.metrics.step_duration = request.step_duration
-    response.metrics.iterations = request.max_iterations
+    fields = request.request
+    response.message = (f'step_duration={fields.step_duration:.3f} '
+                        f'mu={fields.friction_coefficient:.2f}')
+    response.metrics.step_duration = fields.step_duration
+    response.metrics.iterations = fields.max_iterations
     response.trajectory.joint_names = ['r_ankle_roll', 'l_ankle_roll']
     response.ground_reaction.header.frame_id = 'r_sole'
-    response.bag_path = 'recorded' if request.record else ''
+    response.bag_path = 'recorded' if fields.record else ''
     return response
 
 
 def _request():
-    return PlanGait.Request(step_duration=0.58, friction_coefficient=0.7, max_iterations=17,
-                            record=True)
+    return PlanGait.Request(request=GaitRequest(step_duration=0.58, friction_coefficient=0.7,
+                                                max_iterations=17, record=True))
 
 
 def _check_response(response):
@@ -75,7 +77,7 @@ def test_plan_gait_roundtrip_two_nodes_one_context():
 
         _check_response(_call(client, _request()))
         # A second call on the same client works as well.
-        second = _call(client, PlanGait.Request(step_duration=0.4))
+        second = _call(client, PlanGait.Request(request=GaitRequest(step_duration=0.4)))
         assert second.message.startswith('step_duration=0.400')
     finally:
         executor.shutdown(timeout_sec=5.0)

@@ -1,6 +1,7 @@
 # Headline figures and verified margins of one planned cyclic half step. SI units.
 # Every margin is verified on a dense (1 kHz) time grid independent of the optimiser's grid;
 # a margin is >= 0 when the constraint holds and < 0 when it is violated (by that amount).
+# header.stamp: when the plan was made (always, whatever the trajectory's stamp).
 std_msgs/Header header
 
 # True when the solver converged and the dense verification found no violation.
@@ -41,3 +42,10 @@ float64 cyclic_residual
 # Solver iterations used and wall-clock time of the solve [s].
 int32 iterations
 float64 solve_time_s
+
+# Check in a physics simulation (reserved; false until a simulator is available):
+# simulated: the plan was simulated; simulation_walked: the simulated robot walked the plan
+# without falling; simulation_message: what the simulation found.
+bool simulated
+bool simulation_walked
+string simulation_message

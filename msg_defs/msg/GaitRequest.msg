@@ -1,0 +1,30 @@
+# One planning request: the gait to plan and what to do with the plan.
+# It is the request of the PlanGait service (embedded, as moveit_msgs/MotionPlanRequest is in
+# GetMotionPlan) and the message recorded in the bags, so any bag reader knows its type.
+# Zero in a numeric field means "use the node's default" unless stated otherwise; the
+# accepted ranges are in the README ("0 (default) or in [low, high]").
+
+# Duration of the half step [s]; 0 = the node's default step duration.
+float64 step_duration
+# Bounds of a variable step duration [s] (Ts optimised within them); 0 = not set. Reserved:
+# a request that sets them is refused until the planner supports a variable Ts.
+float64 step_duration_min
+float64 step_duration_max
+# Target average forward velocity [m/s], used only when constrain_velocity is true;
+# otherwise the velocity is free and results from the optimisation.
+bool constrain_velocity
+float64 target_velocity
+# Coulomb friction coefficient between soles and ground [1]; 0 = the robot config's value.
+float64 friction_coefficient
+# Solver limits: maximum SQP iterations (0 = default) and wall-clock time [s] (0 = default).
+int32 max_iterations
+float64 max_solve_time
+# Half steps of the published walk (right stance, then left stance mirrored, ...);
+# 0 = the node's default_half_steps.
+int32 half_steps
+# Check the plan in a physics simulation. Reserved: refused until a simulator is available.
+bool validate_in_simulation
+# Publish the plan on the node's topics (trajectory, ground reaction, metrics).
+bool publish
+# Record the request and the plan to a rosbag2 (MCAP) bag in the node's bag directory.
+bool record
