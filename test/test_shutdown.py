@@ -20,6 +20,7 @@ import time
 from hardening_helpers import new_domain_id, NodeProcess, record_figures, RosSide, wait_for
 import pytest
 from ros_helpers import plan_gait_request
+from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner.ros.node import CANCELLED_MESSAGE
 
 TRIES = 20
@@ -37,7 +38,7 @@ def _try(directory: Path, domain: int, side: RosSide | None, sig: int, mid_solve
     """One start, (solve,) signal and exit; (seconds to exit, side, stderr, response)."""
     process = NodeProcess(directory, domain, {'bag_directory': directory / 'bags'})
     side = side if side is not None else RosSide(process)
-    client = side.node.create_client(type(plan_gait_request()), process.service)
+    client = side.node.create_client(PlanGait, process.service)
     try:
         assert client.wait_for_service(timeout_sec=60.0), 'the service never appeared'
         answered = threading.Event()

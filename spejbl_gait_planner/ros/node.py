@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+import os
 from pathlib import Path
 import signal
 import sys
@@ -546,12 +547,15 @@ class GaitPlannerNode(Node):
 
 
 def main(args: list[str] | None = None, planner: Planner = plan,
-         recorder: Recorder = write_plan_bag) -> int:
+         recorder: Recorder = write_plan_bag, exit_process: bool = True) -> int:
     """Run the node until SIGINT (Ctrl-C) or SIGTERM; returns the exit code (0 = clean).
 
     The signals only set a flag (rclpy's own handlers are off): the main thread waits for
     it while the executor spins in another thread, then cancels a running solve, lets its
-    answer go out and shuts down, all while the context is still valid.
+    answer go out and shuts down, all while the context is still valid (so nothing logs to
+    an invalid rosout). With ``exit_process`` the process then ends at once with the exit
+    code: everything is closed and the ROS logging finalised by then, and the interpreter's
+    own teardown (the DDS participant and the imported libraries) would take about a second.
     """
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set())
@@ -579,11 +583,17 @@ def main(args: list[str] | None = None, planner: Planner = plan,
             node.stop()
         if executor is not None:
             executor.shutdown(timeout_sec=0.5)
+        if spinner is not None:
+            spinner.join(timeout=0.5)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+    if exit_process:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
     return code
 
 
