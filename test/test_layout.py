@@ -64,6 +64,6 @@ def test_importing_the_whole_core_loads_no_rclpy() -> None:
 
 def test_ros_adapters_are_in_the_ros_subpackage() -> None:
     assert {p.name for p in (PACKAGE / 'ros').glob('*.py')} >= {
-        '__init__.py', 'node.py', 'messages.py', 'playback.py'}
+        '__init__.py', 'node.py', 'parameters.py', 'messages.py', 'playback.py'}
     assert not (PACKAGE / 'node.py').exists()
     assert Path(PACKAGE / 'walk.py').exists()  # the ROS-free playback kinematics

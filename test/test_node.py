@@ -41,6 +41,7 @@ from spejbl_gait_msgs.msg import GaitMetrics, GroundReactionProfile
 from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner.ros import messages as rm
 from spejbl_gait_planner.ros import node as node_module
+from spejbl_gait_planner.ros.parameters import parameter_specs
 from spejbl_gait_planner.config import load_robot_config
 from spejbl_gait_planner.model import build_robot_model, JOINT_NAMES
 from spejbl_gait_planner.options import load_gait_options
@@ -521,7 +522,7 @@ def test_parameters_have_descriptors_and_match_planner_yaml(inprocess) -> None:
     node = inprocess()
     configured = yaml.safe_load((REPO / 'config' / 'planner.yaml').read_text())
     values = configured['gait_planner']['ros__parameters']
-    names = set(node_module.parameter_specs())
+    names = set(parameter_specs())
     assert set(values) == names
     for name in sorted(names):
         assert node.get_parameter(name).value == values[name], name

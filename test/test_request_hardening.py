@@ -29,8 +29,8 @@ from spejbl_gait_planner.model import build_robot_model
 from spejbl_gait_planner.options import gait_options_from_mapping
 from spejbl_gait_planner.plan_recording import bag_path_in, plan_bag_name
 from spejbl_gait_planner.planning import plan, PlanRequest
-from spejbl_gait_planner.ros import node as node_module
 from spejbl_gait_planner.ros.messages import gait_metrics
+from spejbl_gait_planner.ros.parameters import validate_parameter
 import yaml
 
 FUZZ_REQUESTS = 1000
@@ -97,6 +97,8 @@ def _assert_same_metrics(got: dict[str, Any], want: dict[str, Any], where: str) 
         other = got[name]
         if isinstance(value, float) and math.isnan(value):
             assert math.isnan(other), f'{where}: {name} {other!r} != NaN'
+        elif isinstance(value, (str, bool)):
+            assert other == value, f'{where}: {name} {other!r} != {value!r}'
         else:
             assert other == pytest.approx(value, rel=1e-9, abs=1e-12), (
                 f'{where}: {name} {other!r} != {value!r}')
@@ -336,7 +338,7 @@ def test_every_write_stays_inside_the_resolved_bag_directory(fast_node: NodeProc
     for entry in (fast_dir / 'bags').iterdir():
         assert entry.is_dir() and not entry.is_symlink() and BAG_NAME.fullmatch(entry.name)
     # A NUL cannot reach the file system: the parameter is refused.
-    assert node_module.validate_parameter('bag_directory', f'{fast_dir}/a\0b') is not None
+    assert validate_parameter('bag_directory', f'{fast_dir}/a\0b') is not None
     assert bag_path_in(f'{fast_dir}/x/../bags', plan_bag_name(1, 0.0)) == (
         fast_dir / 'bags' / 'plan_19700101_000000_0001')
 

@@ -27,8 +27,6 @@ a failure) and end the node with exit code 0.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-import math
 import os
 from pathlib import Path
 import signal
@@ -39,8 +37,7 @@ import traceback
 from typing import Any, Callable, Sequence
 
 from geometry_msgs.msg import TransformStamped
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.exceptions import ParameterException
@@ -59,21 +56,21 @@ from trajectory_msgs.msg import JointTrajectory
 from ..config import load_robot_config
 from ..errors import GaitPlannerError, RecordingError, RequestError
 from ..model import build_robot_model, RobotModel
-from ..options import GaitOptions, GRADIENT_MODES, load_gait_options
-from ..planning import (check_field, plan, PlanOutcome, PlanRequest, REQUEST_RANGES,
-                        resolve_half_steps, resolve_options)
+from ..options import GaitOptions, load_gait_options
+from ..planning import plan, PlanOutcome, PlanRequest, resolve_half_steps
 from ..solver import GaitSolution, Progress
 from ..urdf_export import robot_to_urdf
-from ..walk import MAX_SAMPLE_RATE, walk_samples
-from .messages import (bag_records, gait_metrics, joint_state, LATCHED_QOS, MessageSettings,
-                       pelvis_pose, plan_messages, plan_request_from_message, PlanMessages,
-                       Record, STREAM_QOS, TFMessage)
+from ..walk import walk_samples
+from .messages import (bag_records, gait_metrics, joint_state, LATCHED_QOS, pelvis_pose,
+                       plan_messages, plan_request_from_message, PlanMessages, Record,
+                       STREAM_QOS, TFMessage)
+from .parameters import (descriptor, parameter_specs, Settings, settings_from_values,
+                         validate_parameter)
 from .playback import WalkPlayer
 from .recording_bridge import (bag_path_in, plan_bag_name, remove_stale_partials,
                                resolve_bag_directory, tf_message, write_plan_bag)
 
 NODE_NAME = 'gait_planner'
-DEFAULT_BAG_DIRECTORY = '~/.ros/spejbl_gait_planner/bags'
 #: Longest wait for a running solve to stop when the node shuts down [s].
 SHUTDOWN_TIMEOUT = 1.2
 #: Pause after the last service callback returned, so that its response is sent before the
@@ -101,134 +98,6 @@ class PlanCancelled(Exception):
     """Raised from the solver's progress callback when the node shuts down."""
 
 
-@dataclass(frozen=True)
-class _Spec:
-    """A declared parameter: default, description, range, mutability, request field."""
-
-    default: Any
-    description: str
-    low: float | int | None = None
-    high: float | int | None = None
-    read_only: bool = False
-    constraints: str = ''
-    field: str = ''  # the request field whose range (REQUEST_RANGES) the value follows
-
-
-def _request_default(field: str, description: str, allow_zero: bool = True) -> _Spec:
-    """Return the parameter of a request field's default (its range: REQUEST_RANGES)."""
-    bounds = REQUEST_RANGES[field]
-    zero = 0 if bounds.integer else 0.0
-    if not allow_zero:
-        rule = f'in [{bounds.low:g}, {bounds.high:g}]'
-        return _Spec(int(bounds.low) if bounds.integer else bounds.low, description,
-                     bounds.low, bounds.high, constraints=rule, field=field)
-    return _Spec(zero, description, zero, bounds.high, constraints=bounds.describe(),
-                 field=field)
-
-
-def parameter_specs() -> dict[str, _Spec]:
-    """Return the node's parameters (name -> spec); config/planner.yaml lists the same."""
-    return {
-        'robot_config': _Spec('', "robot description YAML; '' = the packaged SPEJBL "
-                                  "(config/spejbl.yaml)", read_only=True),
-        'gait_config': _Spec('', "gait options YAML; '' = the packaged config/gait.yaml",
-                             read_only=True),
-        'default_step_duration': _request_default(
-            'step_duration', 'Ts [s] of requests with step_duration 0; 0 = the gait config'),
-        'friction_coefficient': _request_default(
-            'friction_coefficient', "mu [1] of requests with friction_coefficient 0; 0 = the "
-                                    "robot config's"),
-        'max_iterations': _request_default(
-            'max_iterations', 'SQP iteration limit of requests with max_iterations 0; 0 = '
-                              'the gait config'),
-        'max_solve_time': _request_default(
-            'max_solve_time', 'wall-clock limit [s] of requests with max_solve_time 0; 0 = '
-                              'the gait config'),
-        'gradient': _Spec('', "derivatives of the SQP: exact | finite-difference; '' = the "
-                              'gait config value',
-                          constraints="'', 'exact' or 'finite-difference'"),
-        'default_half_steps': _request_default(
-            'half_steps', 'half steps of the walk of requests with half_steps 0',
-            allow_zero=False),
-        'trajectory_effort': _Spec(False, 'fill the effort fields of ~/joint_trajectory (for '
-                                          'effort-commanded joints only)'),
-        'trajectory_plan_stamp': _Spec(False, 'stamp ~/joint_trajectory with the plan time '
-                                              '(false: 0, "start now")'),
-        'bag_directory': _Spec(DEFAULT_BAG_DIRECTORY, 'directory of the recorded bags (~ is '
-                                                      'expanded; created when needed)'),
-        'record': _Spec(True, 'record plans whose request asks for it (false: never record)'),
-        'stance_frame_id': _Spec('r_sole', 'frame of the trajectory, ground reaction and '
-                                           'metrics (the first stance sole)'),
-        'odom_frame_id': _Spec('odom', 'fixed frame of the playback pelvis pose'),
-        'base_frame_id': _Spec('pelvis', 'child frame of the playback pelvis pose (URDF '
-                                         'root link)'),
-        'trajectory_sample_rate': _Spec(100.0, 'sampling rate of the trajectory and the '
-                                               'ground reaction [Hz]', 1.0, MAX_SAMPLE_RATE),
-        'playback': _Spec(False, 'play published walks back on /joint_states and the pelvis '
-                                 'pose topic (creates those publishers and ~/replay)',
-                          read_only=True),
-        'playback_loop': _Spec(False, 'repeat the last published walk until the next plan'),
-        'playback_rate': _Spec(100.0, 'rate of the playback and of the recorded joint states '
-                                      '[Hz]', 1.0, 1000.0, read_only=True),
-    }
-
-
-def _descriptor(name: str, spec: _Spec) -> ParameterDescriptor:
-    descriptor = ParameterDescriptor(name=name, description=spec.description,
-                                     read_only=spec.read_only,
-                                     additional_constraints=spec.constraints)
-    if isinstance(spec.default, bool) or spec.low is None:
-        return descriptor
-    if isinstance(spec.default, int):
-        descriptor.integer_range = [IntegerRange(from_value=int(spec.low),
-                                                 to_value=int(spec.high), step=1)]
-    else:
-        descriptor.floating_point_range = [FloatingPointRange(
-            from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
-    return descriptor
-
-
-def validate_parameter(name: str, value: Any) -> str | None:
-    """Check one parameter value beyond its descriptor's range; the reason if invalid."""
-    spec = parameter_specs().get(name)
-    if spec is not None and spec.field:
-        try:
-            if check_field(spec.field, value) is None and spec.low != 0:
-                return f'{name} must be {spec.constraints}, got {value!r}'
-        except RequestError as error:
-            return f'{name} must be {spec.constraints}, got {value!r} ({error.reason})'
-    if name == 'gradient' and value not in ('',) + GRADIENT_MODES:
-        return f"gradient must be '', {' or '.join(repr(m) for m in GRADIENT_MODES)}, " \
-               f'got {value!r}'
-    if name in ('stance_frame_id', 'odom_frame_id', 'base_frame_id', 'bag_directory') and (
-            not isinstance(value, str) or not value.strip()):
-        return f'{name} must be a non-empty string, got {value!r}'
-    if name == 'bag_directory' and '\0' in value:
-        return f'{name} must not contain NUL characters, got {value!r}'
-    if isinstance(value, float) and not math.isfinite(value):
-        return f'{name} must be finite, got {value!r}'
-    return None
-
-
-@dataclass(frozen=True)
-class Settings:
-    """One snapshot of the node's parameters, taken when a request is served.
-
-    Attributes:
-        options: the request defaults (gait config + parameters), or None when invalid.
-        options_error: why ``options`` is None.
-    """
-
-    options: GaitOptions | None
-    options_error: str
-    default_half_steps: int
-    record: bool
-    bag_directory: str
-    trajectory_sample_rate: float
-    playback_rate: float
-    messages: MessageSettings
-
-
 class GaitPlannerNode(Node):
     """The ``gait_planner`` node (see the module docstring).
 
@@ -250,7 +119,7 @@ class GaitPlannerNode(Node):
         self._recorder = recorder
         self.add_on_set_parameters_callback(self._check_parameters)
         for name, spec in parameter_specs().items():
-            self.declare_parameter(name, spec.default, _descriptor(name, spec))
+            self.declare_parameter(name, spec.default, descriptor(name, spec))
         robot_config = self._param('robot_config')
         gait_config = self._param('gait_config')
         self._robot = build_robot_model(load_robot_config(robot_config or None))
@@ -323,28 +192,7 @@ class GaitPlannerNode(Node):
         """Take one snapshot of the parameters (what a request is served with)."""
         names = list(parameter_specs())
         values = {p.name: p.value for p in self.get_parameters(names)}
-        defaults = PlanRequest(step_duration=values['default_step_duration'],
-                               friction_coefficient=values['friction_coefficient'],
-                               max_iterations=values['max_iterations'],
-                               max_solve_time=values['max_solve_time'])
-        options, error = None, ''
-        try:
-            options = resolve_options(defaults, self._gait_options)
-            if values['gradient']:
-                options = options.with_solver(gradient=values['gradient'])
-        except GaitPlannerError as failure:
-            options, error = None, str(failure)
-        return Settings(
-            options=options, options_error=error,
-            default_half_steps=int(values['default_half_steps']),
-            record=bool(values['record']), bag_directory=values['bag_directory'],
-            trajectory_sample_rate=float(values['trajectory_sample_rate']),
-            playback_rate=float(values['playback_rate']),
-            messages=MessageSettings(
-                stance_frame_id=values['stance_frame_id'],
-                odom_frame_id=values['odom_frame_id'], base_frame_id=values['base_frame_id'],
-                trajectory_effort=bool(values['trajectory_effort']),
-                trajectory_plan_stamp=bool(values['trajectory_plan_stamp'])))
+        return settings_from_values(values, self._gait_options)
 
     def default_options(self) -> GaitOptions:
         """Return the options of a request whose fields are all 0 (gait config + parameters).
@@ -410,7 +258,8 @@ class GaitPlannerNode(Node):
         outcome, half_steps = self._plan(request, settings)
         stamp_ns = self.get_clock().now().nanoseconds
         walk = recorded = None
-        if half_steps:
+        recording = request.record and settings.record and outcome.message != CANCELLED_MESSAGE
+        if half_steps and (outcome.success or recording):  # someone will use the walk
             walk = walk_samples(outcome.solution, half_steps, settings.trajectory_sample_rate)
             recorded = walk if settings.playback_rate == settings.trajectory_sample_rate \
                 else walk_samples(outcome.solution, half_steps, settings.playback_rate)
@@ -424,7 +273,7 @@ class GaitPlannerNode(Node):
             if request.publish:
                 self._publish(messages, outcome.solution, half_steps)
         response.bag_path = ''
-        if request.record and settings.record and outcome.message != CANCELLED_MESSAGE:
+        if recording:
             response.bag_path, note = self._record(messages, outcome, settings)
             if note:
                 response.message += f'; {note}'
