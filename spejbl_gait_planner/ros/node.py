@@ -73,9 +73,9 @@ from .recording_bridge import (bag_path_in, plan_bag_name, remove_stale_partials
 NODE_NAME = 'gait_planner'
 #: Longest wait for a running solve to stop when the node shuts down [s].
 SHUTDOWN_TIMEOUT = 1.2
-#: Pause after the last service callback returned, so that its response is sent before the
-#: node is destroyed [s].
-RESPONSE_GRACE = 0.1
+#: Pause after a service callback that the shutdown cancelled returned, so that its response
+#: is sent and delivered before the node is destroyed [s].
+RESPONSE_GRACE = 0.3
 #: Hidden partial bag directories older than this are removed at start-up [s].
 STALE_PARTIAL_AGE = 600.0
 #: Depth hint of the service queue; with KEEP_ALL history only the middleware's resource
@@ -389,8 +389,9 @@ class GaitPlannerNode(Node):
         self._stopping.set()
         if self._playback_enabled:
             self._playback_timer.cancel()
+        busy = not self._idle.is_set()
         idle = self._idle.wait(timeout)
-        if idle:
+        if idle and busy:  # the executor sends the cancelled request's answer meanwhile
             time.sleep(RESPONSE_GRACE)
         return idle
 
