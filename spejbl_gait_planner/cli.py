@@ -147,8 +147,11 @@ def _run_plan(args: argparse.Namespace) -> int:
         plot_solution(solution, out / "figures")
     if not args.no_bag:
         try:
+            from .ros.messages import MessageSettings
             from .ros.recording import record_plan
-            bag = record_plan(out / "bag", request, outcome, robot)
+            # For review: the recorded trajectory keeps the planned torques as efforts.
+            bag = record_plan(out / "bag", request, outcome, robot,
+                              settings=MessageSettings(trajectory_effort=True))
             print(f"bag: {bag}", file=sys.stderr)
         except ImportError as error:
             print(f"bag not written (ROS message support unavailable: {error})",

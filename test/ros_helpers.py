@@ -11,6 +11,8 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, get_types_from_msg, Stores
+from spejbl_gait_msgs.msg import GaitRequest
+from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner.gait import build_half_step
 from spejbl_gait_planner.guess import initial_parameters
 from spejbl_gait_planner.model import RobotModel
@@ -49,13 +51,23 @@ def guess_solution(robot: RobotModel, options: GaitOptions | None = None) -> Gai
 
 
 def typestore() -> Any:
-    """Build a rosbags Jazzy typestore with spejbl_gait_msgs parsed from msg_defs/."""
+    """Build a rosbags Jazzy typestore with spejbl_gait_msgs parsed from msg_defs/msg."""
     store = get_typestore(Stores.ROS2_JAZZY)
     types: dict[str, Any] = {}
     for path in sorted((MSG_DEFS / 'msg').glob('*.msg')):
         types.update(get_types_from_msg(path.read_text(), f'spejbl_gait_msgs/msg/{path.stem}'))
     store.register(types)
     return store
+
+
+def plan_gait_request(**fields: Any) -> PlanGait.Request:
+    """Return a PlanGait request whose GaitRequest holds ``fields``."""
+    return PlanGait.Request(request=GaitRequest(**fields))
+
+
+def read_bag_any(bag_dir: Path) -> dict[str, list[tuple[int, Any]]]:
+    """Every message of a bag, deserialised by rosbags' AnyReader with the bag's own types."""
+    return read_bag(bag_dir)
 
 
 def read_bag(bag_dir: Path, store: Any = None) -> dict[str, list[tuple[int, Any]]]:

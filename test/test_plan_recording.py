@@ -20,14 +20,16 @@ from hardening_helpers import no_space_left, tree_digest
 from mcap.reader import make_reader
 from ros_helpers import (assert_same, bag_connections, FAST_GAIT_YAML, guess_solution,
                          read_bag, REPO)
-from spejbl_gait_planner import ros_messages as rm
 from spejbl_gait_planner.config import load_robot_config
 from spejbl_gait_planner.errors import RecordingError
 from spejbl_gait_planner.model import build_robot_model, JOINT_NAMES
 from spejbl_gait_planner.planning import PlanOutcome, PlanRequest
 from spejbl_gait_planner.ros import recording
-from spejbl_gait_planner.ros.recording import gait_request_message, record_plan
+from spejbl_gait_planner.ros import messages as rm
+from spejbl_gait_planner.ros.messages import gait_request_message
+from spejbl_gait_planner.ros.recording import record_plan
 from spejbl_gait_planner.urdf_export import robot_to_urdf
+from spejbl_gait_planner.walk import sample_times, walk_samples
 import yaml
 
 STAMP_NS = 1_700_000_123_000_000_000
@@ -86,7 +88,7 @@ def test_recorded_plan_reads_back_with_its_own_types(tmp_path: Path, robot, solu
     outcome = PlanOutcome(True, 'verified feasible gait (test)', solution, solution.options)
     bag_dir = tmp_path / 'out' / 'bag'
     assert record_plan(bag_dir, REQUEST, outcome, robot, stamp_ns=STAMP_NS,
-                       playback_steps=3) == bag_dir
+                       half_steps=3) == bag_dir
     messages = read_bag(bag_dir)
     info = _check_metadata_agrees(bag_dir, messages)
     assert info['custom_data'] == {'spejbl_gait_planner.success': 'true',
@@ -107,11 +109,13 @@ def test_recorded_plan_reads_back_with_its_own_types(tmp_path: Path, robot, solu
     ((stamp, request),) = messages['/gait_planner/plan_gait/request']
     assert stamp == STAMP_NS
     assert_same(gait_request_message(REQUEST), request, 'request')
-    assert_same(rm.plan_request_message(REQUEST), request, 'request')  # the same fields
+    walk = walk_samples(solution, 3, 100.0)
     for topic, expected in (
-            ('/gait_planner/joint_trajectory', rm.joint_trajectory(solution, 'r_sole',
-                                                                   STAMP_NS)),
-            ('/gait_planner/ground_reaction', rm.ground_reaction_profile(solution, STAMP_NS)),
+            # as a controller gets it by default: no efforts, stamped 0 ("start now")
+            ('/gait_planner/joint_trajectory', rm.joint_trajectory(walk, 'r_sole', 0,
+                                                                   effort=False)),
+            ('/gait_planner/ground_reaction', rm.ground_reaction_profile(walk.half_step,
+                                                                         STAMP_NS)),
             ('/gait_planner/gait_metrics', rm.gait_metrics(outcome, STAMP_NS))):
         ((stamp, message),) = messages[topic]
         assert stamp == STAMP_NS
@@ -119,9 +123,11 @@ def test_recorded_plan_reads_back_with_its_own_types(tmp_path: Path, robot, solu
     ((_, trajectory),) = messages['/gait_planner/joint_trajectory']
     assert list(trajectory.joint_names) == list(JOINT_NAMES)
     np.testing.assert_array_equal(trajectory.points[0].positions, step.q_initial)
+    assert rm.duration_seconds(trajectory.points[-1].time_from_start) == pytest.approx(
+        3 * step.duration)
 
     samples = messages['/gait_planner/ground_reaction_samples']
-    expected_samples = rm.ground_reactions(solution)
+    expected_samples = rm.ground_reactions(walk.half_step)
     assert len(samples) == len(expected_samples) == 59
     for (stamp, message), expected in zip(samples, expected_samples):
         offset = round(rm.duration_seconds(expected.time_from_start) * 1e9)
@@ -129,13 +135,14 @@ def test_recorded_plan_reads_back_with_its_own_types(tmp_path: Path, robot, solu
         assert_same(expected, message, 'ground_reaction_sample')
 
     states = messages['/joint_states']
-    expected_states = rm.joint_states_for_playback(solution, 3, 100.0, STAMP_NS)
-    assert len(states) == len(expected_states) == 175
-    for (stamp, message), (expected_stamp, expected) in zip(states, expected_states):
+    stamps = rm.walk_stamps(walk, STAMP_NS)
+    assert len(states) == len(stamps) == 175
+    for index, ((stamp, message), expected_stamp) in enumerate(zip(states, stamps)):
         assert stamp == expected_stamp
-        assert_same(expected, message, 'joint_state')
+        assert_same(rm.joint_state(walk, index, stamp), message, 'joint_state')
     transforms = messages['/tf']
-    expected_poses = rm.pelvis_poses_for_playback(solution, 3, 100.0, STAMP_NS)
+    expected_poses = [(stamp, rm.pelvis_pose(walk, index, stamp))
+                      for index, stamp in enumerate(stamps)]
     assert [s for s, _ in transforms] == [s for s, _ in expected_poses]
     for (_, message), (_, expected) in zip(transforms, expected_poses):
         (transform,) = message.transforms
@@ -163,7 +170,7 @@ def test_failed_request_is_recorded_without_trajectory(tmp_path: Path, robot) ->
 def test_existing_bag_is_replaced_atomically(tmp_path: Path, robot, solution) -> None:
     outcome = PlanOutcome(False, 'first', solution, solution.options)
     bag_dir = record_plan(tmp_path / 'bag', REQUEST, outcome, robot, stamp_ns=STAMP_NS,
-                          playback_steps=1)
+                          half_steps=1)
     record_plan(bag_dir, REQUEST, PlanOutcome(False, 'second', None, None), robot,
                 stamp_ns=STAMP_NS + 5)
     assert sorted(p.name for p in tmp_path.iterdir()) == ['bag']  # no temporary left
@@ -215,8 +222,8 @@ def test_directory_that_is_not_a_bag_is_never_replaced(tmp_path: Path, robot) ->
 
 def test_invalid_arguments_raise_recording_error(tmp_path: Path, robot, solution) -> None:
     outcome = PlanOutcome(False, 'x', solution, solution.options)
-    with pytest.raises(RecordingError, match='steps'):
-        record_plan(tmp_path / 'bag', REQUEST, outcome, robot, playback_steps=0)
+    with pytest.raises(RecordingError, match='half_steps'):
+        record_plan(tmp_path / 'bag', REQUEST, outcome, robot, half_steps=0)
     with pytest.raises(RecordingError, match='rate'):
         record_plan(tmp_path / 'bag', REQUEST, outcome, robot, sample_rate=-1.0)
     assert list(tmp_path.iterdir()) == []
@@ -263,4 +270,4 @@ def test_cli_plan_bag_matches_its_csv_and_summary(tmp_path: Path) -> None:
     assert metrics.iterations == data['iterations'] and metrics.feasible == data['success']
     ((_, status),) = messages['/gait_planner/status']
     assert status.data in result.stderr  # the message the CLI printed
-    assert len(messages['/joint_states']) == len(rm.sample_times(4 * 0.58, 100.0))
+    assert len(messages['/joint_states']) == len(sample_times(0.58, 100.0))  # one half step

@@ -25,6 +25,7 @@ from hardening_helpers import (assert_bag_directory_sound, bag_digests, BAG_NAME
                                new_domain_id, NodeProcess, PARTIAL_NAME, record_figures, REPO,
                                RosSide, wait_for, write_fast_gait_config)
 import pytest
+from ros_helpers import plan_gait_request
 from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner.errors import RecordingError
 from spejbl_gait_planner.ros import recording
@@ -38,8 +39,8 @@ from stub_plan_node import STUB_MESSAGE
 #: File-size limit of the node in the mid-write test [bytes]: a bag of a refused request
 #: (about 14 kB of MCAP) fits, a bag with a trajectory (about 100 kB) does not.
 FILE_SIZE_LIMIT = 40_000
-GOOD = PlanGait.Request(record=True, publish=True)
-REFUSED = PlanGait.Request(record=True, step_duration=-1.0)
+GOOD = plan_gait_request(record=True, publish=True)
+REFUSED = plan_gait_request(record=True, step_duration=-1.0)
 _FIGURES: dict[str, str] = {}
 
 
@@ -142,8 +143,8 @@ def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, serv
     bags = tmp_path / 'bags'
     parameters = {'bag_directory': bags, 'gait_config': write_fast_gait_config(tmp_path)}
     first, side, client = serve(tmp_path / 'first', parameters)
-    for request in (PlanGait.Request(record=True, max_iterations=1), REFUSED,
-                    PlanGait.Request(record=True, max_iterations=2)):
+    for request in (plan_gait_request(record=True, max_iterations=1), REFUSED,
+                    plan_gait_request(record=True, max_iterations=2)):
         assert side.call(client, request, 60.0).bag_path
     first.assert_no_crash(first.stop())
     before = bag_digests(bags)
@@ -152,7 +153,7 @@ def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, serv
 
     slow, _, slow_client = serve(tmp_path / 'slow', parameters,
                                  env={TEST_RECORD_DELAY_ENV: '0.5'})
-    slow_client.call_async(PlanGait.Request(record=True, max_iterations=1))
+    slow_client.call_async(plan_gait_request(record=True, max_iterations=1))
 
     def in_progress() -> bool:  # the writer has opened its MCAP file in a partial directory
         return any(p.name.startswith('.') and any(p.rglob('*.mcap')) for p in bags.iterdir())

@@ -1,1 +1,4 @@
-"""ROS 2 adapters of the planner: the only modules of the package that import rclpy."""
+"""The ROS 2 adapters of the planner: the node, its messages and its recording.
+
+Nothing outside this subpackage imports rclpy (``test/test_layout.py`` checks it).
+"""

@@ -13,7 +13,7 @@ A plan's bag (:func:`record_plan`) holds, at the plan's stamp, ``/robot_descript
 the outcome has a solution (also an infeasible one, for review), ``.../joint_trajectory`` and
 ``.../ground_reaction``; these are latched (reliable, transient local, depth 1). Volatile, along
 the walk: ``/gait_planner/ground_reaction_samples`` at ``stamp + time_from_start``, and
-``/joint_states`` with ``/tf`` (odom -> pelvis) along ``playback_steps`` half steps.
+``/joint_states`` with ``/tf`` (odom -> pelvis) along the recorded walk's half steps.
 
 A bag is written in a hidden sibling ``.<name>.<random>.partial`` and renamed to ``<name>``
 when complete; a failure removes the partial directory and raises ``RecordingError``. The
@@ -38,13 +38,11 @@ from typing import Any, Sequence
 
 from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 from geometry_msgs.msg import TransformStamped
-from rclpy.duration import Duration
 from rclpy.serialization import serialize_message
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                 QosTime)
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
-from spejbl_gait_msgs.msg import GaitRequest
 from std_msgs.msg import String
 
 from ..bag_directory import (BAG_NAME_RE, bag_path_in, MAX_BAG_SEQUENCE, PARTIAL_NAME_RE,
@@ -53,24 +51,14 @@ from ..bag_directory import (BAG_NAME_RE, bag_path_in, MAX_BAG_SEQUENCE, PARTIAL
 from ..errors import RecordingError
 from ..model import RobotModel
 from ..planning import PlanOutcome, PlanRequest
-from ..ros_messages import (gait_metrics, ground_reaction_profile, ground_reactions,
-                            joint_states_for_playback, joint_trajectory,
-                            pelvis_poses_for_playback, plan_request_message, playback_samples)
+from ..walk import walk_samples
+from .messages import (bag_records, gait_request_message, LATCHED, MessageSettings,
+                       plan_messages, Record, TOPIC_GROUND_REACTION,
+                       TOPIC_GROUND_REACTION_SAMPLES, TOPIC_JOINT_STATES, TOPIC_METRICS,
+                       TOPIC_REQUEST, TOPIC_ROBOT_DESCRIPTION, TOPIC_STATUS, TOPIC_TF,
+                       TOPIC_TRAJECTORY, VOLATILE)
 from ..urdf_export import robot_to_urdf
 
-#: Topic names of a recorded plan.
-TOPIC_ROBOT_DESCRIPTION = '/robot_description'
-TOPIC_REQUEST = '/gait_planner/plan_gait/request'
-TOPIC_STATUS = '/gait_planner/status'
-TOPIC_METRICS = '/gait_planner/gait_metrics'
-TOPIC_TRAJECTORY = '/gait_planner/joint_trajectory'
-TOPIC_GROUND_REACTION = '/gait_planner/ground_reaction'
-TOPIC_GROUND_REACTION_SAMPLES = '/gait_planner/ground_reaction_samples'
-TOPIC_JOINT_STATES = '/joint_states'
-TOPIC_TF = '/tf'
-
-LATCHED = 'reliable_transient_local'
-VOLATILE = 'reliable_volatile'
 _INFINITE = QosTime(9223372036, 854775807)  # rmw's RMW_DURATION_INFINITE as rosbag2 writes it
 #: Offered QoS recorded per topic: latched (TRANSIENT_LOCAL, depth 1) or reliable volatile.
 QOS_PROFILES = {
@@ -86,9 +74,6 @@ TEST_RECORD_DELAY_ENV = 'SPEJBL_GAIT_TEST_RECORD_DELAY'
 MAX_TEST_RECORD_DELAY = 60.0
 _CUSTOM_PACKAGES = ('spejbl_gait_msgs',)
 _RENAME_EXCHANGE = 2  # linux/fs.h
-
-#: One message to record: (log time [ns since the epoch], topic, message, QoS name).
-Record = tuple[int, str, Any, str]
 
 
 def _test_record_delay() -> float:
@@ -295,23 +280,14 @@ def _swap(fresh: Path, bag_dir: Path) -> None:
 # -- a plan's bag -----------------------------------------------------------------------------
 
 
-def gait_request_message(request: PlanRequest) -> GaitRequest:
-    """``spejbl_gait_msgs/msg/GaitRequest`` holding the fields of a request unchanged.
-
-    Raises:
-        ValueError: a field the message cannot carry (see ``plan_request_message``).
-    """
-    service_request = plan_request_message(request)
-    return GaitRequest(**{name: getattr(service_request, name)
-                          for name in GaitRequest.get_fields_and_field_types()})
-
-
 def record_plan(bag_dir: Path, request: PlanRequest, outcome: PlanOutcome, robot: RobotModel,
-                stamp_ns: int | None = None, playback_steps: int = 4, *,
+                stamp_ns: int | None = None, half_steps: int = 1, *,
                 sample_rate: float = 100.0, playback_rate: float = 100.0,
-                stance_frame_id: str = 'r_sole', odom_frame_id: str = 'odom',
-                base_frame_id: str = 'pelvis') -> Path:
+                settings: MessageSettings = MessageSettings()) -> Path:
     """Write a request and its outcome to the bag ``bag_dir`` (see :func:`write_plan_bag`).
+
+    The records are those of a node's plan bag (:func:`~.messages.bag_records`), built by
+    the same code from the same walk (:func:`~spejbl_gait_planner.walk.walk_samples`).
 
     Args:
         bag_dir: the final bag directory, e.g. ``out/bag``; an older bag there is replaced.
@@ -319,43 +295,27 @@ def record_plan(bag_dir: Path, request: PlanRequest, outcome: PlanOutcome, robot
         outcome: what :func:`~spejbl_gait_planner.planning.plan` returned for it.
         robot: the robot the plan was made for (its URDF is recorded).
         stamp_ns: stamp of the plan [ns since the epoch]; now if None.
-        playback_steps: half steps of joint states and transforms, >= 1.
+        half_steps: half steps of the recorded walk (joint states and transforms), >= 1.
         sample_rate: sampling rate of the trajectory and the ground reaction [Hz].
         playback_rate: sampling rate of the joint states and transforms [Hz].
-        stance_frame_id: frame of the trajectory, the ground reaction and the metrics.
-        odom_frame_id, base_frame_id: parent and child frames of the pelvis transforms.
+        settings: frames and trajectory options, as a node's parameters give them.
 
     Raises:
         RecordingError: the messages cannot be built or the bag cannot be written.
     """
     stamp = time.time_ns() if stamp_ns is None else int(stamp_ns)
-    solution = outcome.solution
     try:
-        records = [
-            (stamp, TOPIC_ROBOT_DESCRIPTION, String(data=robot_to_urdf(robot)), LATCHED),
-            (stamp, TOPIC_REQUEST, gait_request_message(request), VOLATILE),
-            (stamp, TOPIC_STATUS, String(data=outcome.message), LATCHED),
-            (stamp, TOPIC_METRICS, gait_metrics(outcome, stamp, stance_frame_id), LATCHED)]
-        if solution is not None:
-            records += [
-                (stamp, TOPIC_TRAJECTORY,
-                 joint_trajectory(solution, stance_frame_id, stamp, sample_rate), LATCHED),
-                (stamp, TOPIC_GROUND_REACTION,
-                 ground_reaction_profile(solution, stamp, stance_frame_id, sample_rate), LATCHED)]
-            for reaction in ground_reactions(solution, stance_frame_id, sample_rate):
-                offset = Duration.from_msg(reaction.time_from_start).nanoseconds
-                records.append((stamp + offset, TOPIC_GROUND_REACTION_SAMPLES, reaction, VOLATILE))
-            samples = playback_samples(solution, playback_steps, playback_rate)
-            states = joint_states_for_playback(solution, playback_steps, playback_rate, stamp,
-                                               samples=samples)
-            poses = pelvis_poses_for_playback(solution, playback_steps, playback_rate, stamp,
-                                              odom_frame_id, base_frame_id, samples=samples)
-            for (state_stamp, state), (pose_stamp, pose) in zip(states, poses):
-                records.append((state_stamp, TOPIC_JOINT_STATES, state, VOLATILE))
-                records.append((pose_stamp, TOPIC_TF, tf_message([pose]), VOLATILE))
+        walk = recorded = None
+        if outcome.solution is not None:
+            walk = walk_samples(outcome.solution, half_steps, sample_rate)
+            recorded = walk if playback_rate == sample_rate else walk_samples(
+                outcome.solution, half_steps, playback_rate)
+        messages = plan_messages(gait_request_message(request), outcome, stamp, settings,
+                                 walk, recorded)
+        records = bag_records(messages, String(data=robot_to_urdf(robot)), settings,
+                              tf_message)
     except (ValueError, TypeError, AssertionError) as error:
         raise RecordingError(f'cannot build the messages of bag {bag_dir}: {error}') from error
-    records.sort(key=lambda record: record[0])  # stable: equal stamps keep the order above
     custom = {'spejbl_gait_planner.success': str(bool(outcome.success)).lower(),
               'spejbl_gait_planner.message': outcome.message}
     return write_plan_bag(Path(bag_dir), records, custom)
@@ -365,6 +325,6 @@ __all__ = ['BAG_NAME_RE', 'LATCHED', 'MAX_BAG_SEQUENCE', 'PARTIAL_NAME_RE', 'QOS
            'Record', 'TOPIC_GROUND_REACTION', 'TOPIC_GROUND_REACTION_SAMPLES',
            'TOPIC_JOINT_STATES', 'TOPIC_METRICS', 'TOPIC_REQUEST', 'TOPIC_ROBOT_DESCRIPTION',
            'TOPIC_STATUS', 'TOPIC_TF', 'TOPIC_TRAJECTORY', 'VOLATILE', 'bag_path_in',
-           'gait_request_message', 'interface_typestore', 'plan_bag_name', 'record_plan',
+           'interface_typestore', 'plan_bag_name', 'record_plan',
            'remove_stale_partials', 'resolve_bag_directory', 'serialized', 'tf_message',
            'write_plan_bag']
