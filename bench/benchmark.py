@@ -107,8 +107,6 @@ def measure_evaluation(robot: RobotModel, problem: GaitProblem) -> dict[str, flo
 
 def measure_gradients(robot: RobotModel, problem: GaitProblem) -> dict[str, float]:
     """Return the exact and the forward-difference derivative times for one candidate."""
-    from spejbl_gait_planner.derivatives import exact_jacobians
-
     pool = candidates(robot, problem.options, 64, seed=7)
     for x in pool:  # values computed before each derivative (as in SLSQP)
         problem.evaluate(x)
@@ -118,7 +116,7 @@ def measure_gradients(robot: RobotModel, problem: GaitProblem) -> dict[str, floa
         state["k"] += 1
         x = pool[state["k"] % len(pool)]
         problem.evaluate(x)
-        exact_jacobians(problem, x)
+        problem.jacobians(x)
 
     def forward() -> None:
         state["k"] += 1

@@ -1,5 +1,9 @@
 """The hard constraints (16)-(25) of the paper plus impact validity, one class per family.
 
+The families are the problem's :class:`~spejbl_gait_planner.terms.InequalityFamily` terms
+(``ConstraintFamily`` is the same class under its former name); the prescribed velocity is
+an :class:`~spejbl_gait_planner.terms.EqualityFamily` (:class:`TargetVelocity`).
+
 Every family maps a :class:`~spejbl_gait_planner.evaluation.GridEvaluation` to a vector of
 scaled values that are >= 0 when the constraint holds (scipy's inequality convention); the
 scale makes each row O(1) (torques / limit, distances in cm, forces / weight, ...). Each also
@@ -11,101 +15,28 @@ the 43 parameters).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import Iterable
 
 import numpy as np
 
 from .evaluation import GridEvaluation
 from .kinematics import hip_ankle_distances
-from .model import RobotModel
-from .options import ConstraintOptions
+from .options import GaitOptions
 from .parameters import PARAMETER_COUNT
+from .terms import (CENTIMETRE, ConstraintContext, EqualityFamily, InequalityFamily,
+                    output_array)
 
-if TYPE_CHECKING:  # pragma: no cover - typing only
-    from .derivatives import CandidateDerivatives
-
-CENTIMETRE = 0.01
 #: Smoothing of the tangential-force norm in the friction cones [N^2] / [N^2 s^2].
 _NORM_SMOOTHING = 1e-12
 
+#: Row scale of the lift-off rows [m/s].
+LIFT_OFF_SCALE = 0.1
 
-@dataclass(frozen=True)
-class ConstraintContext:
-    """What the families need besides the samples.
-
-    Attributes:
-        robot: the biped.
-        options: margins and bounds.
-        friction: Coulomb coefficient mu [1].
-        limit_scale: factor (<= 1) applied to torque, velocity and joint limits (the
-            optimiser uses slightly tightened limits so that the dense verification holds
-            between its samples).
-    """
-
-    robot: RobotModel
-    options: ConstraintOptions
-    friction: float
-    limit_scale: float = 1.0
-
-    @cached_property
-    def weight(self) -> float:
-        """Weight of the robot [N] (cached: the model's masses are summed once)."""
-        return self.robot.weight
-
-    @cached_property
-    def impulse_scale(self) -> float:
-        """Scale of the impact impulse rows [N s]: a tenth of the robot's mass in kg."""
-        return self.robot.total_mass * 0.1
-
-    @cached_property
-    def torque_limit(self) -> np.ndarray:
-        """Tightened torque limits (12,) [N m]."""
-        return self.robot.limits.torque * self.limit_scale
-
-    @cached_property
-    def velocity_limit(self) -> np.ndarray:
-        """Tightened velocity limits (12,) [rad/s]."""
-        return self.robot.limits.velocity * self.limit_scale
-
-    @cached_property
-    def position_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Joint position bounds (12,) [rad] shrunk about their centres by limit_scale."""
-        limits = self.robot.limits
-        centre = 0.5 * (limits.lower + limits.upper)
-        half = 0.5 * (limits.upper - limits.lower) * self.limit_scale
-        return centre - half, centre + half
+#: Today's names of the inequality base class (families written against them plug in).
+ConstraintFamily = InequalityFamily
 
 
-class ConstraintFamily:
-    """Base class: a named group of inequality rows g(x) >= 0."""
-
-    name: str = "constraint"
-    unit: str = ""
-
-    def values(self, ev: GridEvaluation, ctx: ConstraintContext) -> np.ndarray:
-        """Return the scaled rows, flattened (each one >= 0 when satisfied)."""
-        raise NotImplementedError
-
-    def margin(self, ev: GridEvaluation, ctx: ConstraintContext) -> float:
-        """Return the smallest margin in physical units (``unit``); negative when violated."""
-        raise NotImplementedError
-
-    def jacobian(self, ev: GridEvaluation, ctx: ConstraintContext, d: CandidateDerivatives,
-                 out: np.ndarray | None = None) -> np.ndarray:
-        """Return the Jacobian (rows, 43) of ``values`` w.r.t. the 43 parameters.
-
-        Args:
-            ev: the samples of the candidate.
-            ctx: the context ``values`` is evaluated with.
-            d: derivatives of the same candidate's samples.
-            out: optional C-contiguous (rows, 43) array to write into (returned).
-        """
-        raise NotImplementedError
-
-
-class MarginFamily(ConstraintFamily):
+class MarginFamily(InequalityFamily):
     """A family whose rows are physical margins divided by one scale (cm by default)."""
 
     def _margins(self, ev: GridEvaluation, ctx: ConstraintContext) -> np.ndarray:
@@ -126,12 +57,10 @@ class MarginFamily(ConstraintFamily):
 
 
 def _output(out: np.ndarray | None, rows: int) -> np.ndarray:
-    """Return ``out`` (shape-checked) or a new (rows, 43) array."""
+    """Return ``out`` (its row count checked) or a new (rows, 43) array."""
     if out is None:
         return np.empty((rows, PARAMETER_COUNT))
-    if out.shape != (rows, PARAMETER_COUNT):
-        raise ValueError(f"{out.shape=} but the family has {rows} rows")
-    return out
+    return output_array(out, rows, out.shape[1] if out.ndim == 2 else PARAMETER_COUNT)
 
 
 def _symmetric_limit_rows(value: np.ndarray, limit: np.ndarray) -> np.ndarray:
@@ -151,6 +80,18 @@ def _symmetric_limit_jacobian(blocks: list[np.ndarray], limit: np.ndarray,
         start = stop
     np.negative(out[:rows], out=out[rows:])
     return out
+
+
+def _symmetric_limit_jacobian_rows(blocks: list[np.ndarray], limit: np.ndarray,
+                                   rows: np.ndarray) -> np.ndarray:
+    """Compute selected rows of ``_symmetric_limit_jacobian`` (only those rows are computed)."""
+    flat = [block.reshape(-1, block.shape[-1]) for block in blocks]
+    stacked = flat[0] if len(flat) == 1 else np.concatenate(flat)
+    count = stacked.shape[0]
+    rows = np.asarray(rows, dtype=int)
+    index = rows % count
+    sign = np.where(rows < count, -1.0, 1.0) / limit[index % limit.size]
+    return stacked[index] * sign[:, None]
 
 
 def _cone_jacobian(force: np.ndarray, tangential: np.ndarray, d_x: np.ndarray,
@@ -175,7 +116,7 @@ def _cone_jacobian(force: np.ndarray, tangential: np.ndarray, d_x: np.ndarray,
     return out
 
 
-class TorqueLimits(ConstraintFamily):
+class TorqueLimits(InequalityFamily):
     """(16) |Gamma_i| <= Gamma_i,max on the grid."""
 
     name, unit = "torque", "N m"
@@ -189,8 +130,15 @@ class TorqueLimits(ConstraintFamily):
     def jacobian(self, ev, ctx, d, out=None):
         return _symmetric_limit_jacobian([d.torque], ctx.torque_limit, out)
 
+    def jacobian_rows(self, ev, ctx, d, rows):
+        return _symmetric_limit_jacobian_rows([d.torque], ctx.torque_limit, rows)
 
-class VelocityLimits(ConstraintFamily):
+    def scale(self, ctx):
+        """Per joint (repeated over samples and both sides): the tightened limit [N m]."""
+        return ctx.torque_limit
+
+
+class VelocityLimits(InequalityFamily):
     """(17) |q_dot_i| <= q_dot_i,max on the grid (including q_dot^+ and q_dot^-)."""
 
     name, unit = "joint_velocity", "rad/s"
@@ -208,8 +156,16 @@ class VelocityLimits(ConstraintFamily):
     def jacobian(self, ev, ctx, d, out=None):
         return _symmetric_limit_jacobian([d.dq, d.dq_after[None]], ctx.velocity_limit, out)
 
+    def jacobian_rows(self, ev, ctx, d, rows):
+        return _symmetric_limit_jacobian_rows([d.dq, d.dq_after[None]], ctx.velocity_limit,
+                                              rows)
 
-class JointPositionLimits(ConstraintFamily):
+    def scale(self, ctx):
+        """Per joint: the tightened limit [rad/s]."""
+        return ctx.velocity_limit
+
+
+class JointPositionLimits(InequalityFamily):
     """(18) q_i,min <= q_i <= q_i,max on the grid."""
 
     name, unit = "joint_limits", "rad"
@@ -225,9 +181,15 @@ class JointPositionLimits(ConstraintFamily):
     def jacobian(self, ev, ctx, d, out=None):
         rows = d.q.shape[0] * 12
         out = _output(out, 2 * rows)
-        out[:rows] = d.q.reshape(rows, PARAMETER_COUNT)
+        out[:rows] = d.q.reshape(rows, -1)
         np.negative(out[:rows], out=out[rows:])
         return out
+
+    def jacobian_rows(self, ev, ctx, d, rows):
+        flat = d.q.reshape(-1, d.q.shape[-1])
+        rows = np.asarray(rows, dtype=int)
+        sign = np.where(rows < flat.shape[0], 1.0, -1.0)
+        return flat[rows % flat.shape[0]] * sign[:, None]
 
 
 class HipAnkleDistance(MarginFamily):
@@ -277,7 +239,7 @@ class LegCollision(MarginFamily):
         out = _output(out, 4 * count)
         scale = 1.0 / CENTIMETRE
         np.multiply(d.swing_corners[:, [1, 2], 1], scale,
-                    out=out[:2 * count].reshape(count, 2, PARAMETER_COUNT))
+                    out=out[:2 * count].reshape(count, 2, -1))
         for block, (left, right) in enumerate((("l_knee", "r_knee"), ("l_ankle", "r_ankle"))):
             rows = out[(2 + block) * count:(3 + block) * count]
             np.subtract(d.points[left][:, 1], d.points[right][:, 1], out=rows)
@@ -351,7 +313,7 @@ class StanceUnilateral(MarginFamily):
         return ctx.weight
 
 
-class CenterOfPressure(ConstraintFamily):
+class CenterOfPressure(InequalityFamily):
     """(25) CoP inside the stance sole, shrunk by cop_margin; rows linear in the wrench."""
 
     name, unit = "cop", "m"
@@ -384,7 +346,7 @@ class CenterOfPressure(ConstraintFamily):
         x_min, x_max, y_min, y_max = self._polygon(ctx)
         count = ev.times.size
         out = _output(out, 4 * count)
-        blocks = out.reshape(4, count, PARAMETER_COUNT)
+        blocks = out.reshape(4, count, -1)
         fz, mx, my = d.wrench[:, 2], d.wrench[:, 3], d.wrench[:, 4]
         # rows: -my - x_min fz, x_max fz + my, mx - y_min fz, y_max fz - mx
         np.multiply(fz, -x_min, out=blocks[0])
@@ -397,6 +359,21 @@ class CenterOfPressure(ConstraintFamily):
         blocks[3] -= mx
         out *= 1.0 / (ctx.weight * CENTIMETRE)
         return out
+
+    def jacobian_rows(self, ev, ctx, d, rows):
+        x_min, x_max, y_min, y_max = self._polygon(ctx)
+        rows = np.asarray(rows, dtype=int)
+        block, sample = np.divmod(rows, ev.times.size)
+        force = np.array([-x_min, x_max, -y_min, y_max])[block]
+        moment_x = np.array([0.0, 0.0, 1.0, -1.0])[block]
+        moment_y = np.array([-1.0, 1.0, 0.0, 0.0])[block]
+        wrench = d.wrench[sample]
+        result = force[:, None] * wrench[:, 2] + moment_x[:, None] * wrench[:, 3] \
+            + moment_y[:, None] * wrench[:, 4]
+        return result * (1.0 / (ctx.weight * CENTIMETRE))
+
+    def scale(self, ctx):
+        return ctx.weight * CENTIMETRE
 
 
 class ImpactFriction(MarginFamily):
@@ -460,11 +437,11 @@ class LiftOff(MarginFamily):
         np.multiply(corners[:, 1, None], velocity[3], out=out)
         out -= corners[:, 0, None] * velocity[4]
         out += velocity[2]
-        out *= 1.0 / 0.1
+        out *= 1.0 / self.scale(ctx)
         return out
 
     def scale(self, ctx):
-        return 0.1
+        return LIFT_OFF_SCALE
 
 
 class ForwardProgress(MarginFamily):
@@ -481,9 +458,55 @@ class ForwardProgress(MarginFamily):
         return out
 
 
-def default_families() -> list[ConstraintFamily]:
+class TargetVelocity(EqualityFamily):
+    """The prescribed average velocity d / Ts = v*, as the row (d / Ts - v*) / v*."""
+
+    name, unit = "target_velocity", "1"
+
+    def __init__(self, target: float) -> None:
+        if not np.isfinite(target) or target <= 0.0:
+            raise ValueError(f"target velocity must be finite and > 0, got {target!r}")
+        self.target = float(target)
+
+    def values(self, ev, ctx):
+        return np.array([(ev.half_step.velocity - self.target) / self.target])
+
+    def jacobian(self, ev, ctx, d, out=None):
+        out = _output(out, 1)
+        duration = ev.half_step.duration
+        # v = d / Ts: dv = dd / Ts - d dTs / Ts^2 (dTs is zero unless Ts is a variable)
+        np.multiply(d.step_length, 1.0 / (duration * self.target), out=out[0])
+        if d.duration is not None:
+            out[0] -= d.duration * (ev.half_step.step_length / (duration**2 * self.target))
+        return out
+
+    def scale(self, ctx):
+        return self.target
+
+
+def default_families() -> list[InequalityFamily]:
     """Return all inequality families, in reporting order."""
     return [TorqueLimits(), VelocityLimits(), JointPositionLimits(), HipAnkleDistance(),
             DoubleSupportFootGap(), LegCollision(), SwingClearance(), StanceFriction(),
             StanceUnilateral(), CenterOfPressure(), ImpactFriction(), ImpactUnilateral(),
             LiftOff(), ForwardProgress()]
+
+
+def constraint_terms(options: GaitOptions,
+                     extra_families: Iterable[InequalityFamily] = ()
+                     ) -> list[InequalityFamily | EqualityFamily]:
+    """Return the constraint terms of a request: the inequality families, then equalities.
+
+    Args:
+        options: the gait options (a target velocity adds the equality term).
+        extra_families: more inequality families (e.g. hardware limits), appended after
+            ``constraints.default_families`` in the given order.
+    """
+    terms: list[InequalityFamily | EqualityFamily] = list(default_families())
+    for family in extra_families:
+        if not isinstance(family, InequalityFamily):
+            raise TypeError(f"extra families must be InequalityFamily terms, got {family!r}")
+        terms.append(family)
+    if options.target_velocity is not None:
+        terms.append(TargetVelocity(options.target_velocity))
+    return terms

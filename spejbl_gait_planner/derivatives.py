@@ -28,25 +28,22 @@ so every derivative is assembled from a few local Jacobians:
   Jacobian at q_f; the hip-ankle distances (eq. 19) are differentiated analytically.
 
 Everything per candidate is computed once (:class:`DerivativeEvaluator`, with preallocated
-work arrays) and shared by the cost gradient and all the families' Jacobians.
+work arrays) and shared by the cost gradient and all the families' Jacobians (the problem
+assembles them; this module knows neither the terms nor the problem).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from .evaluation import GridEvaluation, GridEvaluator, trapezoid_weights, TRACKED_POINTS
+from .evaluation import GridEvaluation, GridEvaluator, TRACKED_POINTS
 from .frames import R_REP_FROM_PAPER
 from .kinematics import _leg_constants, double_support_configuration, DoubleSupportPose
 from .model import RobotModel
 from .parameters import LAYOUT, PARAMETER_COUNT
-
-if TYPE_CHECKING:  # pragma: no cover - typing only
-    from .problem import GaitProblem
 
 #: Central-difference step of the IK fallback w.r.t. the pose [m, rad].
 IK_STEP = 1e-6
@@ -95,6 +92,7 @@ class CandidateDerivatives:
         step: (3, 43) x, y [m] and yaw [rad] of the new stance sole in r_sole.
         step_length: (43,) half-step length d [m per unit of x].
         hip_ankle_distances: (2, 43) eq. (19) distances.
+        duration: (43,) d Ts / dx when Ts is a variable, else None (Ts fixed).
     """
 
     q_initial: np.ndarray
@@ -112,6 +110,7 @@ class CandidateDerivatives:
     step: np.ndarray
     step_length: np.ndarray
     hip_ankle_distances: np.ndarray
+    duration: np.ndarray | None = None
 
 
 # -- local Jacobians -------------------------------------------------------------------------
@@ -312,7 +311,6 @@ class DerivativeEvaluator:
         # rows (n, c): sample n of position (c = 0), velocity (1), acceleration (2)
         self._interleaved = np.stack([basis.position, basis.velocity, basis.acceleration],
                                      axis=1).reshape(3 * count, 6)
-        self.weights = trapezoid_weights(evaluator.times)
         self._data = robot.model.createData()
         self._impact_data = robot.model.createData()
         self._configuration = np.tile(robot.pin_configuration(np.zeros(12)), (count, 1))
@@ -414,49 +412,3 @@ class DerivativeEvaluator:
             stance_foot_velocity_after=foot_velocity, step=d_step,
             step_length=step_length_gradient(step.step, d_step),
             hip_ankle_distances=hip_ankle)
-
-    def cost_gradient(self, ev: GridEvaluation, d: CandidateDerivatives) -> np.ndarray:
-        """Return dJ/dx (43,) [N^2 m s per unit of x] of the criterion (27).
-
-        J = I / d with I = sum_n w_n |tau_n|^2 (trapezoid weights w) and d the step length,
-        so dJ = 2 sum_n w_n tau_n . dtau_n / d - J dd / d. Zero where J is undefined (d <= 0).
-        """
-        length = ev.half_step.step_length
-        if length <= 0.0:
-            return np.zeros(PARAMETER_COUNT)
-        weighted = ev.torque * self.weights[:, None]
-        integral = float(np.einsum("nj,nj->", weighted, ev.torque))
-        d_integral = 2.0 * np.einsum("nj,njx->x", weighted, d.torque)
-        return d_integral / length - (integral / length**2) * d.step_length
-
-
-def exact_jacobians(problem: GaitProblem, x: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return the exact gradient of the scaled cost, inequality and equality Jacobians.
-
-    One derivative pass over the problem's cached evaluation of x; every family writes its
-    rows straight into the (m, 43) inequality Jacobian.
-
-    Args:
-        problem: the gait problem (its evaluation of x is reused).
-        x: parameters (43,).
-
-    Returns:
-        (gradient (43,), inequality Jacobian (m, 43), equality Jacobian (m_eq, 43)).
-    """
-    x = np.asarray(x, dtype=float)
-    evaluation = problem.evaluate(x)
-    passes = problem.derivative_evaluator
-    derivatives = passes.evaluate(evaluation)
-    problem.derivative_evaluations += 1
-    gradient = passes.cost_gradient(evaluation, derivatives) / problem.cost_scale
-    slices = problem.family_slices()
-    jac_ineq = np.empty((problem.inequalities(x).size, PARAMETER_COUNT))
-    for family in problem.families:
-        family.jacobian(evaluation, problem.context, derivatives,
-                        out=jac_ineq[slices[family.name]])
-    jac_eq = np.zeros((problem.equalities(x).size, PARAMETER_COUNT))
-    if problem.has_equalities:
-        target = problem.options.target_velocity
-        jac_eq[0] = derivatives.step_length / (evaluation.half_step.duration * target)
-    return gradient, jac_ineq, jac_eq

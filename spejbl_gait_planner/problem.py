@@ -1,26 +1,31 @@
-"""The nonlinear program (28): minimise J_Gamma(p) subject to g_i(p) >= 0.
+"""The nonlinear program (28): minimise J_Gamma(p) subject to g_i(p) >= 0, h_j(p) = 0.
 
-``build_problem`` returns an inspectable :class:`GaitProblem`; ``solver.solve`` runs it.
-The problem caches the evaluation of the last parameter vector, so the cost, the
-constraints and their Jacobians for one candidate share a single pass over the grid; the
-exact derivatives (``options.solver.gradient == "exact"``, module ``derivatives``) add one
-derivative pass that reuses that evaluation.
+``build_problem`` composes an inspectable :class:`GaitProblem` from terms (module ``terms``):
+the cost (:class:`~spejbl_gait_planner.criterion.TorqueCriterion`, its scale fixed at the
+initial guess), the inequality families (``constraints.default_families`` plus any extra
+families the caller passes) and the equality families (the prescribed velocity). The problem
+caches everything computed for the last parameter vector, so the cost, the constraints and
+their Jacobians for one candidate share a single pass over the grid; the exact derivatives
+(``options.solver.gradient == "exact"``, module ``derivatives``) add one derivative pass that
+reuses that evaluation, and Jacobian rows can be asked for a subset of rows only.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Iterable, Sequence
 
 import numpy as np
 
-from .constraints import ConstraintContext, ConstraintFamily, default_families
-from .derivatives import DerivativeEvaluator
-from .evaluation import GridEvaluation, GridEvaluator, trapezoid_weights, uniform_grid
+from .constraints import constraint_terms
+from .criterion import TorqueCriterion
+from .derivatives import CandidateDerivatives, DerivativeEvaluator
+from .evaluation import GridEvaluation, GridEvaluator, uniform_grid
 from .gait import build_half_step
 from .model import RobotModel
 from .options import ConstraintOptions, GaitOptions
 from .parameters import GaitParameters, LAYOUT, PARAMETER_COUNT, POSE_NAMES
-
+from .terms import ConstraintContext, Cost, EqualityFamily, InequalityFamily, RowFamily
 #: Tightening applied inside the optimiser so that the dense verification holds between
 #: samples of the coarser optimisation grid.
 LIMIT_SAFETY = 0.99
@@ -40,128 +45,133 @@ def tightened(options: ConstraintOptions) -> ConstraintOptions:
 
 
 @dataclass
-class _Cache:
-    x: np.ndarray | None = None
-    evaluation: GridEvaluation | None = None
-    cost: float = np.nan
-    inequalities: np.ndarray | None = None
-    equalities: np.ndarray | None = None
-    jacobian_x: np.ndarray | None = None
+class _Candidate:
+    """What has been computed for one parameter vector (the problem keeps the last one)."""
+
+    x: np.ndarray
+    evaluation: GridEvaluation
+    cost: float
+    inequalities: np.ndarray
+    equalities: np.ndarray
+    derivatives: CandidateDerivatives | None = None
     jacobians: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
 
+Term = Cost | InequalityFamily | EqualityFamily
+
+
 class GaitProblem:
-    """Cost, constraints, bounds and Jacobians of the gait optimisation.
+    """Cost, constraints, bounds and Jacobians of the gait optimisation, built from terms.
+
+    Args:
+        robot: the biped.
+        options: the gait options (grid, margins, gradient mode).
+        terms: exactly one :class:`Cost`, then inequality and equality families (their
+            order is the row order).
+        evaluator: the value pass on the optimiser's grid (default: built from options).
 
     Attributes:
         robot, options: inputs.
+        cost_term: the cost; the optimiser sees cost_term.value / cost_term.scale.
+        families: the inequality families (values >= 0 when feasible).
+        equality_families: the equality families (values = 0 when feasible).
         friction: mu used by the friction cones.
         times: the optimiser's time grid [s].
-        families: the inequality families (values >= 0 when feasible).
         context: the (tightened) context the families are evaluated with.
-        cost_scale: J at the initial guess; the optimiser sees J / cost_scale.
-        lower, upper: bounds of the 43 parameters.
+        lower, upper: bounds of the parameters.
         evaluator: the value pass on ``times`` (one per candidate, cached for the last x).
         evaluations: number of grid evaluations so far.
         derivative_evaluations: number of exact derivative passes so far.
     """
 
-    def __init__(self, robot: RobotModel, options: GaitOptions) -> None:
+    def __init__(self, robot: RobotModel, options: GaitOptions, terms: Sequence[Term],
+                 evaluator: GridEvaluator | None = None) -> None:
+        costs = [term for term in terms if isinstance(term, Cost)]
+        if len(costs) != 1:
+            raise ValueError(f"a gait problem needs exactly one Cost term, got {len(costs)}")
+        unknown = [term for term in terms if not isinstance(term, (Cost, RowFamily))]
+        if unknown:
+            raise TypeError(f"not a problem term: {unknown!r}")
         self.robot = robot
         self.options = options
+        self.cost_term: Cost = costs[0]
+        self.families: list[InequalityFamily] = [
+            term for term in terms if isinstance(term, InequalityFamily)]
+        self.equality_families: list[EqualityFamily] = [
+            term for term in terms if isinstance(term, EqualityFamily)]
         self.duration = options.step_duration
-        self.friction = (options.friction_coefficient if options.friction_coefficient
-                         is not None else robot.config.friction_coefficient)
-        self.times = uniform_grid(self.duration, options.grid_intervals, END_REFINEMENT)
-        self.evaluator = GridEvaluator(robot, self.duration, self.times)
-        self.families: list[ConstraintFamily] = default_families()
+        self.friction = problem_friction(robot, options)
+        if evaluator is None:
+            evaluator = GridEvaluator(robot, self.duration, optimiser_grid(options))
+        self.evaluator = evaluator
+        self.times = evaluator.times
         self.context = ConstraintContext(robot, tightened(options.constraints), self.friction,
                                          limit_scale=LIMIT_SAFETY)
         self.lower, self.upper = parameter_bounds(robot)
-        self.cost_scale = 1.0
+        self.variable_count = PARAMETER_COUNT
         self.evaluations = 0
         self.derivative_evaluations = 0
-        self._weights = trapezoid_weights(self.times)
         self._derivatives: DerivativeEvaluator | None = None
-        self._cache = _Cache()
+        self._last: _Candidate | None = None
         self._sizes: list[int] | None = None
 
-    # -- evaluation -------------------------------------------------------------------
-    def evaluate(self, x: np.ndarray) -> GridEvaluation:
-        """Evaluate parameter vector x (43,) on the grid (cached for the last x)."""
+    # -- values -----------------------------------------------------------------------
+    @property
+    def cost_scale(self) -> float:
+        """J at the initial guess (fixed when the problem is built)."""
+        return self.cost_term.scale
+
+    def _candidate(self, x: np.ndarray) -> _Candidate:
         x = np.asarray(x, dtype=float)
-        cache = self._cache
-        if cache.x is not None and np.array_equal(cache.x, x):
-            return cache.evaluation
+        last = self._last
+        if last is not None and np.array_equal(last.x, x):
+            return last
         half_step = build_half_step(self.robot, GaitParameters.from_vector(x), self.duration)
         evaluation = self.evaluator.evaluate(half_step)
         self.evaluations += 1
-        self._cache = _Cache(x=x.copy(), evaluation=evaluation,
-                             cost=self._criterion(evaluation) / self.cost_scale,
-                             inequalities=self._inequalities(evaluation),
-                             equalities=self._equalities(evaluation))
-        return evaluation
-
-    def _criterion(self, evaluation: GridEvaluation) -> float:
-        """J (27) [N^2 m s] with precomputed trapezoid weights (= ``criterion.criterion``)."""
-        length = evaluation.half_step.step_length
-        if length <= 0.0:
-            return float("inf")
-        torque = evaluation.torque
-        return float(self._weights @ np.einsum("ij,ij->i", torque, torque)) / length
-
-    def _inequalities(self, evaluation: GridEvaluation) -> np.ndarray:
         blocks = [family.values(evaluation, self.context) for family in self.families]
         if self._sizes is None:
             self._sizes = [block.size for block in blocks]
-        return np.concatenate(blocks)
+        equalities = [family.values(evaluation, self.context)
+                      for family in self.equality_families]
+        self._last = _Candidate(
+            x=x.copy(), evaluation=evaluation,
+            cost=self.cost_term.value(evaluation) / self.cost_term.scale,
+            inequalities=np.concatenate(blocks) if blocks else np.zeros(0),
+            equalities=np.concatenate(equalities) if equalities else np.zeros(0))
+        return self._last
 
-    def _equalities(self, evaluation: GridEvaluation) -> np.ndarray:
-        target = self.options.target_velocity
-        if target is None:
-            return np.zeros(0)
-        return np.array([(evaluation.half_step.velocity - target) / target])
+    def evaluate(self, x: np.ndarray) -> GridEvaluation:
+        """Evaluate parameter vector x on the grid (cached for the last x)."""
+        return self._candidate(x).evaluation
 
     def cost(self, x: np.ndarray) -> float:
         """Scaled criterion J(x) / cost_scale."""
-        self.evaluate(x)
-        return self._cache.cost
+        return self._candidate(x).cost
 
     def inequalities(self, x: np.ndarray) -> np.ndarray:
         """All inequality rows (>= 0 when feasible)."""
-        self.evaluate(x)
-        return self._cache.inequalities
+        return self._candidate(x).inequalities
 
     def equalities(self, x: np.ndarray) -> np.ndarray:
-        """Equality rows (the prescribed average velocity, when set)."""
-        self.evaluate(x)
-        return self._cache.equalities
+        """All equality rows (0 when feasible)."""
+        return self._candidate(x).equalities
 
     @property
     def has_equalities(self) -> bool:
-        """Tell whether a target velocity is prescribed (one equality row)."""
-        return self.options.target_velocity is not None
+        """Tell whether the problem has equality rows (e.g. a prescribed velocity)."""
+        return bool(self.equality_families)
+
+    def max_violation(self, x: np.ndarray) -> float:
+        """Largest scaled violation over every inequality and equality row (0 if none)."""
+        candidate = self._candidate(x)
+        worst = max(0.0, -float(candidate.inequalities.min())) \
+            if candidate.inequalities.size else 0.0
+        if candidate.equalities.size:
+            worst = max(worst, float(np.abs(candidate.equalities).max()))
+        return worst
 
     # -- derivatives ------------------------------------------------------------------
-    def jacobians(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Gradient of the cost (43,), Jacobians of inequalities (m, 43) and equalities.
-
-        Uses the mode set in ``options.solver.gradient``; both share one cache per x.
-        """
-        x = np.asarray(x, dtype=float)
-        cache = self._cache
-        if cache.jacobian_x is not None and np.array_equal(cache.jacobian_x, x):
-            return cache.jacobians
-        if self.options.solver.gradient == "exact":
-            from .derivatives import exact_jacobians
-            result = exact_jacobians(self, x)
-        else:
-            result = self.finite_difference_jacobians(x)
-        self.evaluate(x)
-        self._cache.jacobian_x = x.copy()
-        self._cache.jacobians = result
-        return result
-
     @property
     def derivative_evaluator(self) -> DerivativeEvaluator:
         """Return the derivative pass on this problem's grid (created on first use)."""
@@ -169,22 +179,114 @@ class GaitProblem:
             self._derivatives = DerivativeEvaluator(self.robot, self.evaluator)
         return self._derivatives
 
+    @property
+    def exact(self) -> bool:
+        """Tell whether derivatives come from the chain rule (else forward differences)."""
+        return self.options.solver.gradient == "exact"
+
+    def derivatives(self, x: np.ndarray) -> CandidateDerivatives:
+        """Return the exact derivatives of the candidate's samples (cached for the last x)."""
+        candidate = self._candidate(x)
+        if candidate.derivatives is None:
+            candidate.derivatives = self.derivative_evaluator.evaluate(candidate.evaluation)
+            self.derivative_evaluations += 1
+        return candidate.derivatives
+
+    def gradient(self, x: np.ndarray) -> np.ndarray:
+        """Gradient (n,) of the scaled cost."""
+        if not self.exact:
+            return self.jacobians(x)[0]
+        candidate = self._candidate(x)
+        return self.cost_term.gradient(candidate.evaluation, self.derivatives(x)) \
+            / self.cost_term.scale
+
+    def gauss_newton(self, x: np.ndarray) -> np.ndarray | None:
+        """Gauss-Newton Hessian (n, n) of the scaled cost, or None (not exact / undefined)."""
+        if not self.exact:
+            return None
+        hessian = self.cost_term.gauss_newton(self._candidate(x).evaluation,
+                                              self.derivatives(x))
+        return None if hessian is None else hessian / self.cost_term.scale
+
+    def inequality_jacobian(self, x: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """Jacobian of the inequality rows (m, n), or only of ``rows`` (sorted indices).
+
+        With exact derivatives only the asked rows are computed (each family's
+        ``jacobian_rows``); with forward differences the whole Jacobian is selected from.
+        """
+        if rows is None or not self.exact:
+            full = self.jacobians(x)[1]
+            return full if rows is None else full[rows]
+        candidate = self._candidate(x)
+        d = self.derivatives(x)
+        rows = np.asarray(rows, dtype=int)
+        result = np.empty((rows.size, self.variable_count))
+        for family, part in zip(self.families, self.family_slices().values()):
+            lo, hi = np.searchsorted(rows, [part.start, part.stop])
+            if hi > lo:
+                local = rows[lo:hi] - part.start
+                if local.size == part.stop - part.start:
+                    family.jacobian(candidate.evaluation, self.context, d, out=result[lo:hi])
+                else:
+                    result[lo:hi] = family.jacobian_rows(candidate.evaluation, self.context,
+                                                         d, local)
+        return result
+
+    def equality_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """Jacobian (m_eq, n) of the equality rows."""
+        return self.jacobians(x)[2]
+
+    def jacobians(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Gradient of the cost (n,), Jacobians of all inequalities (m, n) and equalities.
+
+        Uses the mode set in ``options.solver.gradient``; both share one cache per x.
+        """
+        candidate = self._candidate(x)
+        if candidate.jacobians is None:
+            if self.exact:
+                candidate.jacobians = self._exact_jacobians(candidate)
+            else:
+                candidate.jacobians = self.finite_difference_jacobians(candidate.x)
+        return candidate.jacobians
+
+    def _exact_jacobians(self, candidate: _Candidate
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One derivative pass; every family writes its rows into the stacked Jacobians."""
+        d = self.derivatives(candidate.x)
+        ev = candidate.evaluation
+        gradient = self.cost_term.gradient(ev, d) / self.cost_term.scale
+        jac_ineq = np.empty((candidate.inequalities.size, self.variable_count))
+        for family, part in zip(self.families, self.family_slices().values()):
+            family.jacobian(ev, self.context, d, out=jac_ineq[part])
+        jac_eq = np.empty((candidate.equalities.size, self.variable_count))
+        start = 0
+        for family, size in zip(self.equality_families, self._equality_sizes(candidate)):
+            family.jacobian(ev, self.context, d, out=jac_eq[start:start + size])
+            start += size
+        return gradient, jac_ineq, jac_eq
+
+    def _equality_sizes(self, candidate: _Candidate) -> list[int]:
+        return [family.values(candidate.evaluation, self.context).size
+                for family in self.equality_families]
+
     def finite_difference_jacobians(self, x: np.ndarray, step: float = 1e-7
                                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Forward-difference derivatives of cost, inequalities and equalities."""
         x = np.asarray(x, dtype=float)
-        base = (self.cost(x), self.inequalities(x).copy(), self.equalities(x).copy())
-        gradient = np.empty(PARAMETER_COUNT)
-        jac_ineq = np.empty((base[1].size, PARAMETER_COUNT))
-        jac_eq = np.empty((base[2].size, PARAMETER_COUNT))
-        for i in range(PARAMETER_COUNT):
+        base = self._candidate(x)
+        count = self.variable_count
+        gradient = np.empty(count)
+        jac_ineq = np.empty((base.inequalities.size, count))
+        jac_eq = np.empty((base.equalities.size, count))
+        for i in range(count):
             h = step * max(1.0, abs(x[i]))
             shifted = x.copy()
             shifted[i] += h
-            gradient[i] = (self.cost(shifted) - base[0]) / h
-            jac_ineq[:, i] = (self.inequalities(shifted) - base[1]) / h
-            jac_eq[:, i] = (self.equalities(shifted) - base[2]) / h
-        self.evaluate(x)
+            moved = self._candidate(shifted)
+            gradient[i] = (moved.cost - base.cost) / h
+            jac_ineq[:, i] = (moved.inequalities - base.inequalities) / h
+            jac_eq[:, i] = (moved.equalities - base.equalities) / h
+        self._last = base
         return gradient, jac_ineq, jac_eq
 
     # -- reporting --------------------------------------------------------------------
@@ -200,17 +302,32 @@ class GaitProblem:
 
     def violations(self, x: np.ndarray, tolerance: float = 0.0) -> list[tuple[str, float]]:
         """(family, largest scaled violation) for every violated family, worst first."""
-        values = self.inequalities(x)
+        candidate = self._candidate(x)
+        values = candidate.inequalities
         found = []
         for name, part in self.family_slices().items():
             worst = -float(values[part].min()) if values[part].size else 0.0
             if worst > tolerance:
                 found.append((name, worst))
-        if self.has_equalities:
-            residual = float(np.abs(self.equalities(x)).max())
+        start = 0
+        for family, size in zip(self.equality_families, self._equality_sizes(candidate)):
+            part = candidate.equalities[start:start + size]
+            start += size
+            residual = float(np.abs(part).max()) if part.size else 0.0
             if residual > tolerance:
-                found.append(("target_velocity", residual))
+                found.append((family.name, residual))
         return sorted(found, key=lambda item: -item[1])
+
+
+def problem_friction(robot: RobotModel, options: GaitOptions) -> float:
+    """Return mu: the options' override, else the robot's."""
+    return (options.friction_coefficient if options.friction_coefficient is not None
+            else robot.config.friction_coefficient)
+
+
+def optimiser_grid(options: GaitOptions) -> np.ndarray:
+    """Return the optimiser's time grid [s] (uniform, refined near both ends)."""
+    return uniform_grid(options.step_duration, options.grid_intervals, END_REFINEMENT)
 
 
 def parameter_bounds(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
@@ -235,6 +352,36 @@ def parameter_bounds(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
     return lower, upper
 
 
-def build_problem(robot: RobotModel, options: GaitOptions) -> GaitProblem:
-    """Create the optimisation problem for a robot and options."""
-    return GaitProblem(robot, options)
+def build_problem(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
+                  extra_families: Iterable[InequalityFamily] = ()) -> GaitProblem:
+    """Compose the optimisation problem for a robot and options.
+
+    The cost scale is J at ``x0`` (default: the deterministic initial walk), fixed here, so
+    the optimiser sees an O(1) cost.
+
+    Args:
+        robot: the biped.
+        options: the gait options.
+        x0: the initial parameters the cost is scaled at (clipped to the bounds).
+        extra_families: inequality families added to the defaults, e.g. hardware limits
+            (``InequalityFamily`` / ``ConstraintFamily`` subclasses with ``values(ev, ctx)``,
+            ``margin(ev, ctx)`` and ``jacobian(ev, ctx, d, out=None)``); the dense
+            verification checks them too.
+
+    Raises:
+        GaitPlannerError: when the half step of x0 cannot be built (e.g. out of reach).
+    """
+    from .guess import initial_parameters
+
+    if x0 is None:
+        x0 = initial_parameters(robot, options).to_vector()
+    lower, upper = parameter_bounds(robot)
+    x0 = np.clip(np.asarray(x0, dtype=float), lower, upper)
+    evaluator = GridEvaluator(robot, options.step_duration, optimiser_grid(options))
+    first = TorqueCriterion().value(evaluator.evaluate(
+        build_half_step(robot, GaitParameters.from_vector(x0), options.step_duration)))
+    scale = first if np.isfinite(first) and first > 1e-9 else 1.0
+    terms = [TorqueCriterion(scale), *constraint_terms(options, extra_families)]
+    problem = GaitProblem(robot, options, terms, evaluator)
+    problem.evaluate(x0)
+    return problem

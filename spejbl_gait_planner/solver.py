@@ -10,7 +10,6 @@ import numpy as np
 from scipy.optimize import Bounds, minimize
 
 from .errors import GaitPlannerError, PlanningError
-from .criterion import criterion
 from .gait import build_half_step, HalfStep
 from .guess import initial_parameters
 from .model import RobotModel
@@ -113,7 +112,8 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
             robot, attempt_options, x0, progress, total_iterations)
         total_iterations += iterations
         half_step = build_half_step(robot, GaitParameters.from_vector(x), options.step_duration)
-        report = verify(robot, half_step, options, problem.friction)
+        report = verify(robot, half_step, options, problem.friction,
+                        problem.families + problem.equality_families)
         solution = GaitSolution(robot=robot, options=options, friction=problem.friction, x=x,
                                 half_step=half_step, report=report,
                                 iterations=total_iterations,
@@ -140,16 +140,13 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
 def _solve_once(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None,
                 progress: Callable[[Progress], None] | None, iteration_offset: int):
     """Build the problem, scale it at x0 and run SLSQP once."""
-    problem = build_problem(robot, options)
     if x0 is None:
         x0 = initial_parameters(robot, options).to_vector()
-    x0 = np.clip(np.asarray(x0, dtype=float), problem.lower, problem.upper)
     try:
-        first = criterion(problem.evaluate(x0))
+        problem = build_problem(robot, options, x0)
     except GaitPlannerError as error:
         raise PlanningError(f"initial guess is invalid: {error}") from error
-    problem.cost_scale = first if np.isfinite(first) and first > 1e-9 else 1.0
-    problem._cache.x = None  # re-evaluate with the new scale
+    x0 = np.clip(np.asarray(x0, dtype=float), problem.lower, problem.upper)
     result, iterations, _, message, converged, x = _run_slsqp(problem, x0, progress,
                                                               iteration_offset)
     return problem, result, iterations, message, converged, x
@@ -177,17 +174,14 @@ def _run_slsqp(problem: GaitProblem, x0: np.ndarray,
 
     def cost_gradient(z):
         check_time()
-        return problem.jacobians(physical(z))[0] * scale
+        return problem.gradient(physical(z)) * scale
 
     def on_iteration(z):
         x = physical(z)
         state["iteration"] += 1
         state["x"] = x
         if progress is not None:
-            values = problem.inequalities(x)
-            violation = max(0.0, -float(values.min()))
-            if problem.has_equalities:
-                violation = max(violation, float(np.abs(problem.equalities(x)).max()))
+            violation = problem.max_violation(x)
             progress(Progress(iteration_offset + state["iteration"],
                               problem.cost(x) * problem.cost_scale,
                               violation, time.monotonic() - start))

@@ -6,7 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .constraints import ConstraintContext, default_families
+from typing import Sequence
+
+from .constraints import constraint_terms
 from .criterion import criterion
 from .dynamics import point_velocities
 from .evaluation import dense_grid, GridEvaluation, GridEvaluator
@@ -14,6 +16,7 @@ from .gait import HalfStep
 from .kinematics import frame_placements
 from .model import RobotModel
 from .options import GaitOptions
+from .terms import ConstraintContext, EqualityFamily, InequalityFamily
 
 #: Scaled violation below which a constraint counts as satisfied (round-off).
 VERIFICATION_TOLERANCE = 1e-7
@@ -87,26 +90,37 @@ def _left_sole_speed_after_impact(robot: RobotModel, half_step: HalfStep,
     return float(np.abs(corners).max())
 
 
-def verify(robot: RobotModel, half_step: HalfStep, options: GaitOptions,
-           friction: float) -> VerificationReport:
-    """Re-evaluate every constraint on a dense grid with the configured (untightened) limits."""
+def verify(robot: RobotModel, half_step: HalfStep, options: GaitOptions, friction: float,
+           terms: Sequence[InequalityFamily | EqualityFamily] | None = None
+           ) -> VerificationReport:
+    """Re-evaluate every constraint term on a dense grid with the true (untightened) limits.
+
+    Args:
+        robot: the biped.
+        half_step: the candidate.
+        options: margins, verification rate, target velocity.
+        friction: mu [1].
+        terms: the constraint terms to check (the problem's own families, so that extra
+            families are verified too); default ``constraints.constraint_terms(options)``.
+    """
     times = dense_grid(half_step.duration, options.verification_rate)
     evaluation = GridEvaluator(robot, half_step.duration, times).evaluate(half_step)
     context = ConstraintContext(robot, options.constraints, friction, limit_scale=1.0)
+    terms = constraint_terms(options) if terms is None else terms
     margins, units, violations = {}, {}, []
-    for family in default_families():
-        values = family.values(evaluation, context)
-        margins[family.name] = family.margin(evaluation, context)
-        units[family.name] = family.unit
-        worst = -float(values.min()) if values.size else 0.0
-        if not np.isfinite(worst) or worst > VERIFICATION_TOLERANCE:
-            violations.append((family.name, worst))
-    if options.target_velocity is not None:
-        error = abs(half_step.velocity - options.target_velocity) / options.target_velocity
-        margins["target_velocity"] = -error
-        units["target_velocity"] = "1"
-        if error > 1e-4:
-            violations.append(("target_velocity", error))
+    for term in terms:
+        values = term.values(evaluation, context)
+        units[term.name] = term.unit
+        if isinstance(term, EqualityFamily):
+            worst = float(np.abs(values).max()) if values.size else 0.0
+            margins[term.name] = -worst
+            tolerance = term.tolerance
+        else:
+            margins[term.name] = term.margin(evaluation, context)
+            worst = -float(values.min()) if values.size else 0.0
+            tolerance = VERIFICATION_TOLERANCE
+        if not np.isfinite(worst) or worst > tolerance:
+            violations.append((term.name, worst))
     residual = cyclic_residual(robot, half_step)
     violations.sort(key=lambda item: -item[1])
     feasible = not violations and residual <= 1e-8

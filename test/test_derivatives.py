@@ -14,7 +14,7 @@ from spejbl_gait_planner import derivatives
 from spejbl_gait_planner.constraints import default_families
 from spejbl_gait_planner.criterion import criterion
 from spejbl_gait_planner.dynamics import impact
-from spejbl_gait_planner.evaluation import GridEvaluator, uniform_grid
+from spejbl_gait_planner.evaluation import GridEvaluator, trapezoid_weights, uniform_grid
 from spejbl_gait_planner.gait import build_half_step
 from spejbl_gait_planner.guess import initial_parameters
 from spejbl_gait_planner.kinematics import (double_support_configuration, DoubleSupportPose,
@@ -38,9 +38,9 @@ BOUNDS = {
 }
 
 
-def _problem(target_velocity=None):
+def _problem(target_velocity=None, x0=None):
     options = GaitOptions(target_velocity=target_velocity)
-    return build_problem(spejbl(), options.with_solver(gradient="exact"))
+    return build_problem(spejbl(), options.with_solver(gradient="exact"), x0)
 
 
 def _candidate(seed):
@@ -77,10 +77,9 @@ def _relative(exact, reference):
 
 @pytest.fixture(scope="module", params=SEEDS)
 def comparison(request):
-    problem = _problem(target_velocity=0.3)
     x = _candidate(request.param)
-    problem.evaluate(x)
-    problem.cost_scale = 7.0  # an O(1) scaled cost, as in the solver
+    problem = _problem(target_velocity=0.3, x0=x)  # an O(1) scaled cost, as in the solver
+    assert 0.5 < problem.cost(x) < 2.0
     exact = problem.jacobians(x)
     reference = _central_differences(problem, x)
     return problem, x, exact, reference
@@ -100,6 +99,28 @@ def test_every_family_jacobian_matches_central_differences(comparison):
                if not error <= BOUNDS.get(name, DEFAULT_BOUND)}
     assert not failing, failing
     assert set(errors) == {family.name for family in default_families()}
+
+
+def test_selected_jacobian_rows_equal_the_full_jacobian(comparison):
+    problem, x, exact, _ = comparison
+    rows = np.sort(np.random.default_rng(3).choice(exact[1].shape[0], 500, replace=False))
+    rows = np.unique(np.concatenate([rows, np.arange(20), [exact[1].shape[0] - 1]]))
+    assert np.allclose(problem.inequality_jacobian(x, rows), exact[1][rows], rtol=0,
+                       atol=1e-12 * np.abs(exact[1]).max())
+
+
+def test_gauss_newton_hessian_is_the_torque_residual_product(comparison):
+    """2/d sum w |dGamma|^2: symmetric PSD, and v^T H v is the second derivative of J."""
+    problem, x, exact, _ = comparison
+    hessian = problem.gauss_newton(x)
+    assert np.allclose(hessian, hessian.T) and np.linalg.eigvalsh(hessian).min() > -1e-9
+    d = problem.derivatives(x)
+    ev = problem.evaluate(x)
+    weights = trapezoid_weights(ev.times)
+    v = np.random.default_rng(4).normal(size=PARAMETER_COUNT)
+    directional = np.einsum("njx,x->nj", d.torque, v)
+    expected = 2.0 * np.sum(weights[:, None] * directional**2) / ev.half_step.step_length
+    assert v @ hessian @ v == pytest.approx(expected / problem.cost_scale, rel=1e-10)
 
 
 def test_target_velocity_jacobian_matches_central_differences(comparison):
@@ -233,7 +254,7 @@ def test_problem_cost_equals_the_criterion():
     problem = _problem()
     x = _candidate(SEEDS[4])
     evaluation = problem.evaluate(x)
-    assert problem.cost(x) == pytest.approx(criterion(evaluation), rel=1e-13)
+    assert problem.cost(x) * problem.cost_scale == pytest.approx(criterion(evaluation), rel=1e-13)
 
 
 def test_evaluations_own_their_arrays():
