@@ -10,10 +10,14 @@ writes ``bench/results.json``. Figures:
 * ``grad_exact_s`` / ``grad_fd_s`` / ``grad_speedup``: derivatives of cost, inequalities and
   equalities for one candidate whose values are already computed: the exact chain rule
   (``derivatives``) against the forward differences (43 more evaluations).
-* ``plan_s``: the nominal plan (packaged options, Ts = 0.58 s, default initial guess),
-  median of ``--repeats`` solves, with its SQP iterations, J and the dense verification.
-* ``sweep_s``: ``sweep.run_sweep`` over 10 prescribed velocities (0.15 .. 0.6 m/s), and the
-  number of worker processes it used.
+* ``plan_s`` / ``plan_reference_s`` / ``speedup``: the nominal plan (packaged options,
+  Ts = 0.58 s, default initial guess) with our SQP (``solver.method: sqp``) and with SLSQP
+  (``slsqp``), median of ``--repeats`` solves each (alternating), with iterations, J and the
+  dense verification of each; speedup = plan_reference_s / plan_s.
+* ``sweep_s``: ``sweep.run_sweep`` over 10 prescribed velocities (0.15 .. 0.6 m/s) at the
+  configured Ts (0.58 s), and the number of worker processes it used.
+* ``max_feasible_velocity``: the highest verified feasible speed of a sweep from 0.15 to
+  0.8 m/s in steps of 0.05 with Ts a variable in [0.3, 0.8] s.
 * ``plan_peak_rss_mb``: peak resident memory of ``spejbl-gait plan --quiet`` (figures and bag
   included) run as a child process (``ru_maxrss`` of the children; measured first, before
   any other child process exists).
@@ -39,6 +43,7 @@ import time
 import timeit
 from typing import Any, Callable
 
+import spejbl_gait_planner  # noqa: F401  (before numpy: one BLAS thread, see its docstring)
 import numpy as np
 import pinocchio as pin
 import scipy
@@ -50,13 +55,17 @@ from spejbl_gait_planner.options import GaitOptions, load_gait_options
 from spejbl_gait_planner.parameters import LAYOUT
 from spejbl_gait_planner.problem import build_problem, GaitProblem
 from spejbl_gait_planner.solver import solve
-from spejbl_gait_planner.sweep import run_sweep
+from spejbl_gait_planner.sweep import highest_feasible_velocity, run_sweep
 
 BENCH_DIR = Path(__file__).resolve().parent
-SWEEP_VELOCITIES = tuple(float(v) for v in np.linspace(0.15, 0.6, 10))
-#: Targets of issue 6 (reported next to the measurements; no test depends on them).
-TARGETS = {"plan_s": ("<=", 1.0), "eval_ratio": ("<=", 3.0), "grad_speedup": (">=", 10.0),
-           "sweep_s": ("<=", 10.0), "plan_peak_rss_mb": ("<=", 300.0)}
+SWEEP_VELOCITIES = tuple(round(float(v), 10) for v in np.linspace(0.15, 0.6, 10))
+#: The speed-range sweep: 0.15 .. 0.8 m/s in steps of 0.05 with Ts free in FREE_STEP_DURATION.
+MAX_SPEED_SWEEP = tuple(round(0.15 + 0.05 * k, 10) for k in range(14))
+FREE_STEP_DURATION = (0.3, 0.8)
+#: Targets of issues 6 and 11 (reported next to the measurements; no test depends on them).
+TARGETS = {"plan_s": ("<=", 0.25), "speedup": (">=", 8.0), "eval_ratio": ("<=", 3.0),
+           "grad_speedup": (">=", 10.0), "sweep_s": ("<=", 5.0),
+           "max_feasible_velocity": (">=", 0.73), "plan_peak_rss_mb": ("<=", 300.0)}
 
 
 def best_time(function: Callable[[], Any], number: int, repeat: int = 7) -> float:
@@ -135,33 +144,61 @@ def measure_gradients(robot: RobotModel, problem: GaitProblem) -> dict[str, floa
             "grad_speedup": forward_time / exact_time}
 
 
-def measure_plan(robot: RobotModel, options: GaitOptions, repeats: int) -> dict[str, Any]:
-    """Return the median wall time of the nominal plan and what it found."""
-    times, runs = [], []
+def measure_plans(robot: RobotModel, options: GaitOptions, repeats: int) -> dict[str, Any]:
+    """Return the median wall time of the nominal plan with our SQP and with SLSQP.
+
+    The two solvers alternate (sqp, slsqp, sqp, ...) so that both see the same load.
+    """
+    times: dict[str, list[float]] = {"sqp": [], "slsqp": []}
+    runs: dict[str, list[Any]] = {"sqp": [], "slsqp": []}
     for _ in range(repeats):
-        started = time.perf_counter()
-        solution = solve(robot, options, raise_on_failure=False)
-        times.append(time.perf_counter() - started)
-        runs.append(solution)
-    last = runs[-1]
-    return {"plan_s": statistics.median(times), "plan_times_s": times,
-            "plan_iterations": [s.iterations for s in runs],
-            "plan_cost": float(last.report.cost),
-            "plan_step_length_m": float(last.half_step.step_length),
-            "plan_feasible": bool(last.success), "plan_message": last.solver_message,
-            "plan_grid_intervals": int(last.options.grid_intervals)}
+        for method in ("sqp", "slsqp"):
+            started = time.perf_counter()
+            solution = solve(robot, options.with_solver(method=method), raise_on_failure=False)
+            times[method].append(time.perf_counter() - started)
+            runs[method].append(solution)
+    results: dict[str, Any] = {}
+    for method, prefix in (("sqp", "plan"), ("slsqp", "plan_reference")):
+        last = runs[method][-1]
+        results.update({
+            f"{prefix}_s": statistics.median(times[method]),
+            f"{prefix}_times_s": times[method],
+            f"{prefix}_iterations": [s.iterations for s in runs[method]],
+            f"{prefix}_cost": float(last.report.cost),
+            f"{prefix}_step_length_m": float(last.half_step.step_length),
+            f"{prefix}_feasible": bool(last.success), f"{prefix}_message": last.solver_message,
+            f"{prefix}_grid_intervals": int(last.options.grid_intervals)})
+    results["speedup"] = results["plan_reference_s"] / results["plan_s"]
+    return results
 
 
 def measure_sweep(options: GaitOptions) -> dict[str, Any]:
-    """Return the wall time of a 10-velocity sweep and its outcome."""
+    """Return the wall time of a 10-velocity sweep at the configured Ts and its outcome."""
     started = time.perf_counter()
     points, workers = run_sweep(None, options, SWEEP_VELOCITIES)
     elapsed = time.perf_counter() - started
     return {"sweep_s": elapsed, "sweep_workers": int(workers),
             "sweep_velocities": list(SWEEP_VELOCITIES),
             "sweep_feasible": [bool(p.feasible) for p in points],
+            "sweep_costs": [float(p.cost) for p in points],
             "sweep_iterations": [int(p.iterations) for p in points],
             "sweep_point_times_s": [float(p.solve_time_s) for p in points]}
+
+
+def measure_speed_range(options: GaitOptions) -> dict[str, Any]:
+    """Return the highest verified feasible speed of the free-Ts sweep (MAX_SPEED_SWEEP)."""
+    started = time.perf_counter()
+    points, workers = run_sweep(None, options.with_step_duration_bounds(FREE_STEP_DURATION),
+                                MAX_SPEED_SWEEP)
+    best = highest_feasible_velocity(points)
+    return {"max_feasible_velocity": best if best is not None else 0.0,
+            "free_ts_sweep_s": time.perf_counter() - started,
+            "free_ts_bounds_s": list(FREE_STEP_DURATION),
+            "free_ts_velocities": list(MAX_SPEED_SWEEP),
+            "free_ts_feasible": [bool(p.feasible) for p in points],
+            "free_ts_costs": [float(p.cost) for p in points],
+            "free_ts_step_durations_s": [float(p.step_duration) for p in points],
+            "free_ts_messages": [p.message for p in points if not p.feasible]}
 
 
 def measure_plan_memory() -> dict[str, Any]:
@@ -190,17 +227,28 @@ def table(results: dict[str, Any]) -> str:
         ("grad_exact_s", f"{results['grad_exact_s'] * 1e3:.2f} ms", ""),
         ("grad_fd_s (43 forward differences)", f"{results['grad_fd_s'] * 1e3:.2f} ms", ""),
         ("grad_speedup", f"{results['grad_speedup']:.1f}", _target("grad_speedup", results)),
-        (f"plan_s (median of {len(results['plan_times_s'])}, {results['gradient']} gradient)",
-         f"{results['plan_s']:.2f} s", _target("plan_s", results)),
-        ("plan iterations", ", ".join(map(str, results["plan_iterations"])), ""),
-        ("plan J / step length",
-         f"{results['plan_cost']:.4f} N^2 m s / {results['plan_step_length_m']:.4f} m",
-         "verified feasible" if results["plan_feasible"] else "NOT FEASIBLE"),
     ]
+    for prefix, name in (("plan", "sqp"), ("plan_reference", "slsqp")):
+        rows += [
+            (f"{prefix}_s ({name}, median of {len(results[prefix + '_times_s'])})",
+             f"{results[prefix + '_s']:.3f} s",
+             _target("plan_s", results) if prefix == "plan" else ""),
+            (f"{prefix} iterations", ", ".join(map(str, results[prefix + "_iterations"])), ""),
+            (f"{prefix} J / step length",
+             f"{results[prefix + '_cost']:.4f} N^2 m s / "
+             f"{results[prefix + '_step_length_m']:.4f} m",
+             "verified feasible" if results[prefix + "_feasible"] else "NOT FEASIBLE")]
+    rows.append(("speedup (plan_reference_s / plan_s)", f"{results['speedup']:.1f}",
+                 _target("speedup", results)))
     if "sweep_s" in results:
         rows.append((f"sweep_s (10 velocities, {results['sweep_workers']} workers)",
                      f"{results['sweep_s']:.1f} s", _target("sweep_s", results)))
         rows.append(("sweep feasible points", f"{sum(results['sweep_feasible'])} / 10", ""))
+    if "max_feasible_velocity" in results:
+        rows.append((f"max_feasible_velocity (Ts free in {results['free_ts_bounds_s']} s)",
+                     f"{results['max_feasible_velocity']:.2f} m/s",
+                     _target("max_feasible_velocity", results)))
+        rows.append(("free-Ts sweep time", f"{results['free_ts_sweep_s']:.1f} s", ""))
     if "plan_peak_rss_mb" in results:
         rows.append(("spejbl-gait plan peak RSS", f"{results['plan_peak_rss_mb']:.0f} MB",
                      _target("plan_peak_rss_mb", results)))
@@ -224,6 +272,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="plan solves (median)")
     parser.add_argument("--no-sweep", action="store_true", help="skip the velocity sweep")
     parser.add_argument("--no-memory", action="store_true", help="skip the CLI memory run")
+    parser.add_argument("--no-speed-range", action="store_true",
+                        help="skip the free-Ts sweep for the highest feasible speed")
     parser.add_argument("--out", type=Path, default=BENCH_DIR / "results.json")
     args = parser.parse_args(argv)
 
@@ -238,9 +288,11 @@ def main(argv: list[str] | None = None) -> int:
     results.update(measure_evaluation(robot, problem))
     results["eval_ratio"] = results["eval_s"] / results["rnea_floor_s"]
     results.update(measure_gradients(robot, problem))
-    results.update(measure_plan(robot, options, args.repeats))
+    results.update(measure_plans(robot, options, args.repeats))
     if not args.no_sweep:
         results.update(measure_sweep(options))
+    if not args.no_speed_range:
+        results.update(measure_speed_range(options))
     results["machine"] = {
         "cores": os.cpu_count(), "load_average": os.getloadavg(),
         "python": platform.python_version(), "numpy": np.__version__,

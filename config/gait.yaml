@@ -16,12 +16,13 @@ constraints:
   lift_off_velocity: 0.0     # after impact the old stance sole corners rise at >= this [m/s]
 
 solver:
-  method: SLSQP
+  method: sqp                # sqp (ours, DAQP on screened rows) | slsqp (scipy, the reference)
   max_iterations: 400
-  tolerance: 1.0e-8          # SLSQP ftol on the scaled cost
+  tolerance: 1.0e-8          # convergence: change of the scaled cost (SLSQP: ftol)
   max_solve_time: 120.0      # wall-clock limit [s]
   gradient: exact              # exact | finite-difference
   feasibility_tolerance: 1.0e-6   # scaled constraint violation accepted as feasible
+  hessian: gauss-newton      # sqp: BFGS starts/resets from J's Gauss-Newton Hessian | identity
 
 initial_guess:
   step_length: 0.16          # distance between the two ankles along the walk [m]

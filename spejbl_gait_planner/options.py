@@ -13,6 +13,10 @@ from .resources import config_file
 
 DEFAULT_GAIT_CONFIG_NAME = "gait.yaml"
 GRADIENT_MODES = ("exact", "finite-difference")
+#: Optimisers: our SQP with DAQP (module ``sqp``) and scipy's SLSQP (the reference).
+SOLVER_METHODS = ("sqp", "slsqp")
+#: Start (and reset) of the SQP's BFGS estimate: the cost's Gauss-Newton Hessian, or I.
+HESSIAN_STARTS = ("gauss-newton", "identity")
 
 
 @dataclass(frozen=True)
@@ -33,14 +37,15 @@ class ConstraintOptions:
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """SQP settings: method, iteration and time limits, gradient mode, tolerances."""
+    """Optimiser settings: method (SOLVER_METHODS), limits, gradient mode, tolerances."""
 
-    method: str = "SLSQP"
+    method: str = "sqp"
     max_iterations: int = 400
     tolerance: float = 1e-8
     max_solve_time: float = 120.0
     gradient: str = "exact"
     feasibility_tolerance: float = 1e-6
+    hessian: str = "gauss-newton"
 
 
 @dataclass(frozen=True)
@@ -131,8 +136,8 @@ def validate_gait_options(options: GaitOptions) -> None:
     for name in ConstraintOptions.__dataclass_fields__:
         _nonnegative(getattr(options.constraints, name), f"constraints.{name}")
     solver = options.solver
-    if solver.method not in ("SLSQP", "trust-constr"):
-        raise ConfigError("solver.method", solver.method, "must be SLSQP or trust-constr")
+    if solver.method not in SOLVER_METHODS:
+        raise ConfigError("solver.method", solver.method, f"must be one of {SOLVER_METHODS}")
     if (isinstance(solver.max_iterations, bool) or not isinstance(solver.max_iterations, int)
             or not 1 <= solver.max_iterations <= 100000):
         raise ConfigError("solver.max_iterations", solver.max_iterations,
@@ -140,6 +145,8 @@ def validate_gait_options(options: GaitOptions) -> None:
     _positive(solver.tolerance, "solver.tolerance")
     _positive(solver.max_solve_time, "solver.max_solve_time")
     _positive(solver.feasibility_tolerance, "solver.feasibility_tolerance")
+    if solver.hessian not in HESSIAN_STARTS:
+        raise ConfigError("solver.hessian", solver.hessian, f"must be one of {HESSIAN_STARTS}")
     if solver.gradient not in GRADIENT_MODES:
         raise ConfigError("solver.gradient", solver.gradient, f"must be one of {GRADIENT_MODES}")
     guess = options.initial_guess

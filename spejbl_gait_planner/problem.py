@@ -233,8 +233,21 @@ class GaitProblem:
         return result
 
     def equality_jacobian(self, x: np.ndarray) -> np.ndarray:
-        """Jacobian (m_eq, n) of the equality rows."""
-        return self.jacobians(x)[2]
+        """Jacobian (m_eq, n) of the equality rows (alone, with exact derivatives)."""
+        candidate = self._candidate(x)
+        if candidate.jacobians is not None or not self.exact:
+            return self.jacobians(x)[2]
+        return self._equality_jacobian(candidate, self.derivatives(x))
+
+    def _equality_jacobian(self, candidate: _Candidate, d: CandidateDerivatives
+                           ) -> np.ndarray:
+        jac_eq = np.empty((candidate.equalities.size, self.variable_count))
+        start = 0
+        for family, size in zip(self.equality_families, self._equality_sizes(candidate)):
+            family.jacobian(candidate.evaluation, self.context, d,
+                            out=jac_eq[start:start + size])
+            start += size
+        return jac_eq
 
     def jacobians(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Gradient of the cost (n,), Jacobians of all inequalities (m, n) and equalities.
@@ -258,12 +271,7 @@ class GaitProblem:
         jac_ineq = np.empty((candidate.inequalities.size, self.variable_count))
         for family, part in zip(self.families, self.family_slices().values()):
             family.jacobian(ev, self.context, d, out=jac_ineq[part])
-        jac_eq = np.empty((candidate.equalities.size, self.variable_count))
-        start = 0
-        for family, size in zip(self.equality_families, self._equality_sizes(candidate)):
-            family.jacobian(ev, self.context, d, out=jac_eq[start:start + size])
-            start += size
-        return gradient, jac_ineq, jac_eq
+        return gradient, jac_ineq, self._equality_jacobian(candidate, d)
 
     def _equality_sizes(self, candidate: _Candidate) -> list[int]:
         return [family.values(candidate.evaluation, self.context).size

@@ -1,4 +1,10 @@
-"""SQP solution of the gait problem (scipy SLSQP) with a wall-clock guard and re-verification."""
+"""Solution of the gait problem with a wall-clock guard and dense re-verification.
+
+``solver.method`` chooses the optimiser: ``sqp`` (default, module ``sqp``: our SQP with DAQP
+on screened rows) or ``slsqp`` (scipy's SLSQP on all rows, the reference). Either way the
+result is reported feasible only when the dense verification (module ``verification``)
+passes.
+"""
 
 from __future__ import annotations
 
@@ -16,6 +22,7 @@ from .model import RobotModel
 from .options import GaitOptions
 from .parameters import GaitParameters
 from .problem import build_problem, GaitProblem
+from .sqp import run_sqp, SqpIteration, SqpTimeout
 from .verification import verify, VerificationReport
 
 
@@ -147,9 +154,36 @@ def _solve_once(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None,
     except GaitPlannerError as error:
         raise PlanningError(f"initial guess is invalid: {error}") from error
     x0 = np.clip(np.asarray(x0, dtype=float), problem.lower, problem.upper)
-    result, iterations, _, message, converged, x = _run_slsqp(problem, x0, progress,
-                                                              iteration_offset)
+    run = _run_slsqp if options.solver.method == "slsqp" else _run_sqp
+    result, iterations, _, message, converged, x = run(problem, x0, progress, iteration_offset)
     return problem, result, iterations, message, converged, x
+
+
+def _run_sqp(problem: GaitProblem, x0: np.ndarray,
+             progress: Callable[[Progress], None] | None, iteration_offset: int = 0):
+    """Run our SQP (module ``sqp``) with the time limit of the options."""
+    options = problem.options.solver
+    start = time.monotonic()
+    deadline = start + options.max_solve_time
+
+    def check_time():
+        if time.monotonic() > deadline:
+            raise SqpTimeout()
+
+    def on_iteration(step: SqpIteration):
+        if progress is not None:
+            progress(Progress(iteration_offset + step.iteration,
+                              step.cost * problem.cost_scale, step.max_violation,
+                              time.monotonic() - start))
+
+    result = run_sqp(problem, x0, options.max_iterations, options.tolerance,
+                     options.feasibility_tolerance, check_time, on_iteration,
+                     gauss_newton=options.hessian == "gauss-newton")
+    message = result.message
+    if "time limit" in message:
+        message = f"stopped at the time limit of {options.max_solve_time:g} s"
+    x = np.clip(result.x, problem.lower, problem.upper)
+    return result, result.iterations, time.monotonic() - start, message, result.converged, x
 
 
 def _run_slsqp(problem: GaitProblem, x0: np.ndarray,

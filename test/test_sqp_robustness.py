@@ -1,0 +1,74 @@
+"""Our SQP against SLSQP on a seeded set of requests (velocity, Ts or Ts bounds, mu).
+
+Wherever SLSQP finds a verified feasible gait, the SQP does too, with J no worse than
+SLSQP's by more than 1e-3 relative; wherever only the SQP succeeds, its gait passes the
+dense verification on its own. Both run on a 20-interval grid (the verification stays at
+1 kHz) to keep the run time modest.
+"""
+
+import numpy as np
+import pytest
+
+from spejbl_gait_planner.gait import build_half_step
+from spejbl_gait_planner.options import load_gait_options
+from spejbl_gait_planner.parameters import GaitParameters
+from spejbl_gait_planner.solver import solve
+from spejbl_gait_planner.verification import verify
+
+from helpers import spejbl
+
+REQUESTS = 20
+SEED = 2026
+RELATIVE_COST_SLACK = 1e-3
+
+
+def _requests():
+    """Seeded requests: (target velocity or None, Ts [s], mu)."""
+    rng = np.random.default_rng(SEED)
+    requests = []
+    for k in range(REQUESTS):
+        velocity = None if k % 5 == 0 else round(float(rng.uniform(0.15, 0.6)), 3)
+        duration = round(float(rng.uniform(0.45, 0.7)), 3)
+        friction = round(float(rng.uniform(0.5, 1.0)), 3)
+        requests.append((velocity, duration, friction))
+    return requests
+
+
+def _solve(request, method):
+    velocity, duration, friction = request
+    options = load_gait_options().with_overrides(
+        grid_intervals=20, target_velocity=velocity, step_duration=duration,
+        friction_coefficient=friction).with_solver(method=method, max_solve_time=20.0)
+    return solve(spejbl(), options, raise_on_failure=False)
+
+
+@pytest.fixture(scope="module")
+def outcomes():
+    return [(request, _solve(request, "sqp"), _solve(request, "slsqp"))
+            for request in _requests()]
+
+
+@pytest.mark.slow
+def test_sqp_is_feasible_wherever_slsqp_is_and_as_good(outcomes):
+    worse = []
+    for request, ours, reference in outcomes:
+        if reference.success:
+            if not ours.success or ours.report.cost > reference.report.cost * (
+                    1 + RELATIVE_COST_SLACK):
+                worse.append((request, ours.success, ours.report.cost, reference.report.cost,
+                              ours.solver_message))
+    assert not worse, worse
+    assert sum(reference.success for _, _, reference in outcomes) >= REQUESTS // 2
+
+
+@pytest.mark.slow
+def test_gaits_only_the_sqp_finds_pass_the_dense_verification(outcomes):
+    robot = spejbl()
+    for request, ours, reference in outcomes:
+        if ours.success and not reference.success:
+            step = build_half_step(robot, GaitParameters.from_vector(ours.x),
+                                   ours.options.step_duration)
+            report = verify(robot, step, ours.options, ours.friction)
+            assert report.feasible and not report.violations, (request, report.violations)
+            if ours.options.target_velocity is not None:
+                assert step.velocity == pytest.approx(ours.options.target_velocity, rel=1e-4)
