@@ -38,6 +38,13 @@ def _float_list(text: str) -> list[float]:
     return values
 
 
+def _duration_bounds(text: str) -> tuple[float, float]:
+    values = _float_list(text)
+    if len(values) != 2 or not values[0] < values[1]:
+        raise argparse.ArgumentTypeError(f"expected MIN,MAX with 0 < MIN < MAX, got {text!r}")
+    return values[0], values[1]
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spejbl-gait", description="Optimal cyclic walking gaits for the SPEJBL biped.")
@@ -55,7 +62,10 @@ def _parser() -> argparse.ArgumentParser:
 
     plan = commands.add_parser("plan", help="plan one optimal half step")
     common(plan)
-    plan.add_argument("--step-duration", type=_positive_float, help="Ts [s]")
+    plan.add_argument("--step-duration", type=_positive_float,
+                      help="Ts [s] (with --step-duration-bounds: the initial Ts)")
+    plan.add_argument("--step-duration-bounds", type=_duration_bounds, metavar="MIN,MAX",
+                      help="optimise Ts in [MIN, MAX] s (the 44th variable)")
     plan.add_argument("--velocity", type=_positive_float,
                       help="prescribe the average velocity [m/s] (default: free)")
     plan.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -67,7 +77,10 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument("--velocities", type=_float_list, required=True,
                        help="comma-separated average velocities [m/s]")
     sweep.add_argument("--step-durations", type=_float_list,
-                       help="Ts values to try per velocity (default: the configured Ts)")
+                       help="Ts values to try per velocity (default: the configured Ts); "
+                            "with --step-duration-bounds, the initial Ts values")
+    sweep.add_argument("--step-duration-bounds", type=_duration_bounds, metavar="MIN,MAX",
+                       help="optimise Ts per velocity in [MIN, MAX] s")
     sweep.add_argument("--workers", type=int, help="worker processes (default: cores)")
 
     export = commands.add_parser("export-urdf", help="write the robot as URDF (REP 103)")
@@ -118,12 +131,15 @@ def _run_plan(args: argparse.Namespace) -> int:
     from .urdf_export import write_urdf
 
     config, robot, options = _load(args)
+    bounds = args.step_duration_bounds or (0.0, 0.0)
     request = PlanRequest(step_duration=args.step_duration or 0.0,
+                          step_duration_min=bounds[0], step_duration_max=bounds[1],
                           constrain_velocity=args.velocity is not None,
                           target_velocity=args.velocity or 0.0)
     out = Path(args.out)
     print(f"planning a half step of SPEJBL ({robot.total_mass:.4f} kg), "
-          f"Ts = {request.step_duration or options.step_duration:g} s, "
+          f"Ts = {request.step_duration or options.step_duration:g} s"
+          f"{' in [%g, %g] s' % args.step_duration_bounds if args.step_duration_bounds else ''}, "
           f"velocity {'= %g m/s' % args.velocity if args.velocity else 'free'}, "
           f"gradient: {options.solver.gradient}", file=sys.stderr)
     progress = None if args.quiet else _progress_printer(sys.stderr)
@@ -173,6 +189,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
     from .sweep import highest_feasible_velocity, run_sweep, write_sweep_csv
 
     config, _, options = _load(args)
+    if args.step_duration_bounds:
+        options = options.with_step_duration_bounds(args.step_duration_bounds)
     started = time.monotonic()
     points, workers = run_sweep(config, options, args.velocities, args.step_durations,
                                 args.workers)

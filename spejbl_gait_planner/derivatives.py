@@ -43,7 +43,8 @@ from .evaluation import GridEvaluation, GridEvaluator, TRACKED_POINTS
 from .frames import R_REP_FROM_PAPER
 from .kinematics import _leg_constants, double_support_configuration, DoubleSupportPose
 from .model import RobotModel
-from .parameters import LAYOUT, PARAMETER_COUNT
+from .parameters import DURATION_INDEX, LAYOUT, PARAMETER_COUNT
+from .spline import duration_derivative, spline_basis
 
 #: Central-difference step of the IK fallback w.r.t. the pose [m, rad].
 IK_STEP = 1e-6
@@ -297,39 +298,65 @@ class DerivativeEvaluator:
     Work arrays (knot derivatives, per-sample RNEA derivatives, products) are allocated
     once; the identity blocks of dK/dx are written once.
 
+    With ``free_duration`` the variables are the 43 parameters and Ts (index
+    DURATION_INDEX): the grid stretches with Ts (module ``evaluation``), so the samples'
+    derivative w.r.t. Ts is dB/dTs K (``spline.duration_derivative``); the knots, the impact
+    and the step do not depend on Ts.
+
     Args:
         robot: the biped.
         evaluator: the value pass whose evaluations this differentiates.
+        free_duration: Ts is the 44th variable.
     """
 
-    def __init__(self, robot: RobotModel, evaluator: GridEvaluator) -> None:
+    def __init__(self, robot: RobotModel, evaluator: GridEvaluator,
+                 free_duration: bool = False) -> None:
         self.robot = robot
         self.evaluator = evaluator
         count = evaluator.times.size
         self.count = count
-        basis = evaluator.basis
-        # rows (n, c): sample n of position (c = 0), velocity (1), acceleration (2)
-        self._interleaved = np.stack([basis.position, basis.velocity, basis.acceleration],
-                                     axis=1).reshape(3 * count, 6)
+        self.free_duration = free_duration
+        n = PARAMETER_COUNT + 1 if free_duration else PARAMETER_COUNT
+        self.variables = n
+        self._basis_duration: float | None = None
         self._data = robot.model.createData()
         self._impact_data = robot.model.createData()
         self._configuration = np.tile(robot.pin_configuration(np.zeros(12)), (count, 1))
         self._velocity = np.zeros((count, 18))
         self._acceleration = np.zeros((count, 18))
-        self._knots = np.zeros((6, 12, PARAMETER_COUNT))
+        self._knots = np.zeros((6, 12, n))
         eye = np.eye(12)
         self._knots[1, :, LAYOUT["q_int1"]] = eye
         self._knots[2, :, LAYOUT["q_int2"]] = eye
         self._knots[5, :, _DQ_MINUS] = eye
-        self._samples = np.empty((3 * count, 12 * PARAMETER_COUNT))
+        self._duration_unit = None
+        if free_duration:
+            self._duration_unit = np.zeros(n)
+            self._duration_unit[DURATION_INDEX] = 1.0
+        self._samples = np.empty((3 * count, 12 * n))
         self._dynamics = np.empty((count, 18, 36))
-        self._generalized = np.empty((count, 18, PARAMETER_COUNT))
-        self._wrench = np.empty((count, 6, PARAMETER_COUNT))
+        self._generalized = np.empty((count, 18, n))
+        self._wrench = np.empty((count, 6, n))
         points = evaluator.points
         self._ancestors = points.ancestors[None, :, :]            # (1, P, 12)
         self._point_count = points.local.shape[0]
         self._point_jacobian = np.empty((count, self._point_count, 3, 12))
-        self._points = np.empty((count, self._point_count, 3, PARAMETER_COUNT))
+        self._points = np.empty((count, self._point_count, 3, n))
+
+    def _update_basis(self, duration: float, times: np.ndarray) -> None:
+        """Interleave the grid's basis (and its Ts derivative) for ``duration``."""
+        if duration == self._basis_duration:
+            return
+        basis = spline_basis(duration, times)
+        count = self.count
+        # rows (n, c): sample n of position (c = 0), velocity (1), acceleration (2)
+        self._interleaved = np.stack([basis.position, basis.velocity, basis.acceleration],
+                                     axis=1).reshape(3 * count, 6)
+        derivative = duration_derivative(basis, duration)
+        self._interleaved_duration = np.stack(
+            [derivative.position, derivative.velocity, derivative.acceleration],
+            axis=1).reshape(3 * count, 6)
+        self._basis_duration = duration
 
     def evaluate(self, ev: GridEvaluation) -> CandidateDerivatives:
         """Differentiate the evaluation ``ev`` (of this evaluator's grid) w.r.t. x."""
@@ -337,6 +364,8 @@ class DerivativeEvaluator:
             raise ValueError(f"{ev.times.size=} samples (with joint placements expected) "
                              f"but the derivative pass has {self.count}")
         robot, model, data = self.robot, self.robot.model, self._data
+        n = self.variables
+        self._update_basis(ev.half_step.duration, ev.times)
         step = ev.half_step
         parameters = step.parameters
         exchange = robot.exchange
@@ -347,7 +376,7 @@ class DerivativeEvaluator:
         q_final_pose = exchange @ q_initial_pose
 
         def chain(blocks: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-            result = np.zeros((blocks[0].shape[0], PARAMETER_COUNT))
+            result = np.zeros((blocks[0].shape[0], n))
             result[:, _POSE] = blocks[0] @ q_final_pose
             result[:, _DQ_MINUS] = blocks[1]
             return result
@@ -359,11 +388,14 @@ class DerivativeEvaluator:
         knots[0, :, _POSE] = q_initial_pose
         knots[3, :, _POSE] = q_final_pose
         np.matmul(exchange, dq_after, out=knots[4])
-        q_initial = np.zeros((12, PARAMETER_COUNT))
+        q_initial = np.zeros((12, n))
         q_initial[:, _POSE] = q_initial_pose
         # samples: (N, 36, 43) = [dq/dx; d(dq)/dx; d(ddq)/dx] per sample
         np.matmul(self._interleaved, knots.reshape(6, -1), out=self._samples)
-        samples = self._samples.reshape(count, 36, PARAMETER_COUNT)
+        samples = self._samples.reshape(count, 36, n)
+        if self.free_duration:
+            samples[:, :, DURATION_INDEX] = (self._interleaved_duration @ step.knots).reshape(
+                count, 36)
         # per-sample RNEA derivatives (joint columns)
         configuration, velocity, acceleration = (self._configuration, self._velocity,
                                                  self._acceleration)
@@ -397,12 +429,12 @@ class DerivativeEvaluator:
                     out=jac[:, :, 2])
         points = self._points
         np.matmul(jac.reshape(count, -1, 12), samples[:, :12],
-                  out=points.reshape(count, -1, PARAMETER_COUNT))
+                  out=points.reshape(count, -1, n))
         tracked = len(TRACKED_POINTS)
         # step, its length, eq. (19)
-        d_step = np.zeros((3, PARAMETER_COUNT))
+        d_step = np.zeros((3, n))
         d_step[:, _POSE] = step_jacobian(step.step, impact.sole_jacobian) @ q_final_pose
-        hip_ankle = np.zeros((2, PARAMETER_COUNT))
+        hip_ankle = np.zeros((2, n))
         hip_ankle[:, _POSE] = hip_ankle_jacobian(robot, parameters.pose)
         return CandidateDerivatives(
             q_initial=q_initial, knots=knots, q=samples[:, :12], dq=samples[:, 12:24],
@@ -411,4 +443,4 @@ class DerivativeEvaluator:
             swing_corners=points[:, tracked:], dq_after=dq_after, impulse=impulse,
             stance_foot_velocity_after=foot_velocity, step=d_step,
             step_length=step_length_gradient(step.step, d_step),
-            hip_ankle_distances=hip_ankle)
+            hip_ankle_distances=hip_ankle, duration=self._duration_unit)

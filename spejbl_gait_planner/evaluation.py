@@ -182,10 +182,12 @@ class ChainKinematics:
 
 
 class GridEvaluator:
-    """Evaluates half steps on one fixed time grid (basis matrices precomputed).
+    """Evaluates half steps on one time grid (basis matrices precomputed).
 
     The returned :class:`GridEvaluation` owns its arrays (a later call never overwrites
-    them); the per-sample Pinocchio inputs are preallocated scratch buffers.
+    them); the per-sample Pinocchio inputs are preallocated scratch buffers. A half step of
+    another duration (Ts as an optimisation variable) stretches the grid with it: the
+    normalised times t / Ts stay fixed and the basis is rebuilt for the new Ts.
 
     Args:
         robot: the biped.
@@ -195,11 +197,9 @@ class GridEvaluator:
 
     def __init__(self, robot: RobotModel, duration: float, times: np.ndarray) -> None:
         self.robot = robot
-        self.duration = float(duration)
-        self.times = np.asarray(times, dtype=float)
-        self.basis: SplineBasis = spline_basis(self.duration, self.times)
-        self.stacked_basis = np.vstack([self.basis.position, self.basis.velocity,
-                                        self.basis.acceleration])
+        times = np.asarray(times, dtype=float)
+        self.normalised_times = times / float(duration)
+        self._set_duration(float(duration), times)
         self.points = point_set(robot)
         count = self.times.size
         self.kinematics = ChainKinematics(robot, count)
@@ -208,8 +208,18 @@ class GridEvaluator:
         self._velocity = np.zeros((count, 18))
         self._acceleration = np.zeros((count, 18))
 
+    def _set_duration(self, duration: float, times: np.ndarray | None = None) -> None:
+        """Stretch the grid to ``duration`` [s] (new arrays: earlier evaluations keep theirs)."""
+        self.duration = duration
+        self.times = self.normalised_times * duration if times is None else times
+        self.basis: SplineBasis = spline_basis(duration, self.times)
+        self.stacked_basis = np.vstack([self.basis.position, self.basis.velocity,
+                                        self.basis.acceleration])
+
     def evaluate(self, half_step: HalfStep) -> GridEvaluation:
         """Sample the half step on the grid (one RNEA per sample, batched kinematics)."""
+        if half_step.duration != self.duration:
+            self._set_duration(float(half_step.duration))
         model, data = self.robot.model, self._data
         count = self.times.size
         samples = self.stacked_basis @ half_step.knots

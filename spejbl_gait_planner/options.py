@@ -64,7 +64,9 @@ class GaitOptions:
     """Everything the planner needs besides the robot.
 
     Attributes:
-        step_duration: Ts [s].
+        step_duration: Ts [s]; with ``step_duration_bounds`` the initial Ts of the solve.
+        step_duration_bounds: (lower, upper) Ts [s] when Ts is an optimisation variable
+            (the 44th), or None for a fixed Ts. In YAML, ``step_duration: [0.3, 0.8]``.
         grid_intervals: intervals of the optimiser's time grid per half step.
         verification_rate: sampling rate of the dense verification [Hz].
         target_velocity: prescribed average velocity [m/s] or None (free).
@@ -72,6 +74,7 @@ class GaitOptions:
     """
 
     step_duration: float = 0.58
+    step_duration_bounds: tuple[float, float] | None = None
     grid_intervals: int = 40
     verification_rate: float = 1000.0
     target_velocity: float | None = None
@@ -85,6 +88,19 @@ class GaitOptions:
         updated = replace(self, **changes)
         validate_gait_options(updated)
         return updated
+
+    @property
+    def free_step_duration(self) -> bool:
+        """Tell whether Ts is an optimisation variable (bounds given)."""
+        return self.step_duration_bounds is not None
+
+    def with_step_duration_bounds(self, bounds: tuple[float, float] | None) -> "GaitOptions":
+        """Copy with Ts free in ``bounds`` [s] (None: fixed); Ts starts clipped into them."""
+        if bounds is None:
+            return self.with_overrides(step_duration_bounds=None)
+        bounds = _duration_bounds(bounds, "step_duration")
+        start = min(max(self.step_duration, bounds[0]), bounds[1])
+        return self.with_overrides(step_duration=start, step_duration_bounds=bounds)
 
     def with_solver(self, **changes: Any) -> "GaitOptions":
         """Copy with solver fields replaced (validated)."""
@@ -119,11 +135,30 @@ def _nonnegative(value: Any, key: str) -> float:
     return float(value)
 
 
+#: Largest step duration accepted [s].
+MAX_STEP_DURATION = 5.0
+
+
+def _duration_bounds(value: Any, key: str) -> tuple[float, float]:
+    """Validate a (lower, upper) pair of step durations [s]."""
+    if (not isinstance(value, (list, tuple)) or len(value) != 2
+            or not all(_is_finite_number(v) for v in value)
+            or not 0 < value[0] < value[1] <= MAX_STEP_DURATION):
+        raise ConfigError(key, value, "must be a number in (0, 5] s or a pair [lower, upper] "
+                                      "with 0 < lower < upper <= 5 s")
+    return float(value[0]), float(value[1])
+
+
 def validate_gait_options(options: GaitOptions) -> None:
     """Raise ConfigError naming the first invalid option."""
     _positive(options.step_duration, "step_duration")
-    if options.step_duration > 5.0:
+    if options.step_duration > MAX_STEP_DURATION:
         raise ConfigError("step_duration", options.step_duration, "must be <= 5 s")
+    if options.step_duration_bounds is not None:
+        lower, upper = _duration_bounds(options.step_duration_bounds, "step_duration")
+        if not lower <= options.step_duration <= upper:
+            raise ConfigError("step_duration", options.step_duration,
+                              f"the initial Ts must lie in the bounds [{lower:g}, {upper:g}]")
     if (isinstance(options.grid_intervals, bool) or not isinstance(options.grid_intervals, int)
             or not 6 <= options.grid_intervals <= 2000):
         raise ConfigError("grid_intervals", options.grid_intervals,
@@ -180,6 +215,10 @@ def gait_options_from_mapping(data: Any) -> GaitOptions:
         if name not in top:
             raise ConfigError(str(name), data[name], f"unknown key; expected one of {sorted(top)}")
     simple = {k: data[k] for k in top - {"constraints", "solver", "initial_guess"} if k in data}
+    if isinstance(simple.get("step_duration"), (list, tuple)):
+        bounds = _duration_bounds(simple["step_duration"], "step_duration")
+        simple["step_duration_bounds"] = bounds
+        simple["step_duration"] = min(max(GaitOptions.step_duration, bounds[0]), bounds[1])
     options = GaitOptions(**simple, constraints=_section(data, "constraints", ConstraintOptions),
                           solver=_section(data, "solver", SolverOptions),
                           initial_guess=_section(data, "initial_guess", InitialGuessOptions))

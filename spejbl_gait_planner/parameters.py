@@ -27,6 +27,8 @@ LAYOUT: dict[str, slice] = {
     "pose": slice(36, 43),
 }
 PARAMETER_COUNT = 43
+#: Index of Ts [s] in the optimisation variables when the step duration is free (the 44th).
+DURATION_INDEX = 43
 
 
 def parameter_names() -> list[str]:

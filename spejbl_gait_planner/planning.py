@@ -25,9 +25,16 @@ MAX_SOLVE_TIME_RANGE = (0.05, 3600.0)   # [s]
 
 @dataclass(frozen=True)
 class PlanRequest:
-    """The fields of a PlanGait request (0 = default), in SI units."""
+    """The fields of a PlanGait request (0 = default), in SI units.
+
+    ``step_duration_min`` and ``step_duration_max`` (both > 0) make Ts a variable in
+    [min, max] (``step_duration``, when given, is then its initial value); a
+    ``step_duration`` alone fixes Ts.
+    """
 
     step_duration: float = 0.0
+    step_duration_min: float = 0.0
+    step_duration_max: float = 0.0
     constrain_velocity: bool = False
     target_velocity: float = 0.0
     friction_coefficient: float = 0.0
@@ -74,6 +81,21 @@ def _number(name: str, value: float, bounds: tuple[float, float]) -> float | Non
     return number
 
 
+def _duration_bounds(request: PlanRequest) -> tuple[float, float] | None:
+    """Return the requested Ts bounds [s], or None (Ts fixed or the configured bounds)."""
+    lower = _number("step_duration_min", request.step_duration_min, STEP_DURATION_RANGE)
+    upper = _number("step_duration_max", request.step_duration_max, STEP_DURATION_RANGE)
+    if lower is None and upper is None:
+        return None
+    if lower is None or upper is None:
+        missing = "step_duration_min" if lower is None else "step_duration_max"
+        raise RequestError(missing, 0.0, "must be given with the other Ts bound (both > 0)")
+    if not lower < upper:
+        raise RequestError("step_duration_max", request.step_duration_max,
+                           f"must be > step_duration_min = {lower:g}")
+    return lower, upper
+
+
 def resolve_options(request: PlanRequest, defaults: GaitOptions) -> GaitOptions:
     """Combine a request with the default options.
 
@@ -94,11 +116,20 @@ def resolve_options(request: PlanRequest, defaults: GaitOptions) -> GaitOptions:
     if iterations is not None and iterations != int(iterations):
         raise RequestError("max_iterations", request.max_iterations, "must be an integer")
     solve_time = _number("max_solve_time", request.max_solve_time, MAX_SOLVE_TIME_RANGE)
+    bounds = _duration_bounds(request)
     options = defaults.with_overrides(
         step_duration=duration if duration is not None else defaults.step_duration,
+        step_duration_bounds=(None if duration is not None or bounds is not None
+                              else defaults.step_duration_bounds),
         target_velocity=target,
         friction_coefficient=(friction if friction is not None
                               else defaults.friction_coefficient))
+    if bounds is not None:
+        if duration is not None and not bounds[0] <= duration <= bounds[1]:
+            raise RequestError("step_duration", request.step_duration,
+                               f"must lie in [step_duration_min, step_duration_max] = "
+                               f"[{bounds[0]:g}, {bounds[1]:g}] when both are given")
+        options = options.with_step_duration_bounds(bounds)
     return options.with_solver(
         max_iterations=int(iterations) if iterations is not None
         else defaults.solver.max_iterations,

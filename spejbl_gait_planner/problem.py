@@ -21,10 +21,10 @@ from .constraints import constraint_terms
 from .criterion import TorqueCriterion
 from .derivatives import CandidateDerivatives, DerivativeEvaluator
 from .evaluation import GridEvaluation, GridEvaluator, uniform_grid
-from .gait import build_half_step
+from .gait import build_half_step, HalfStep
 from .model import RobotModel
 from .options import ConstraintOptions, GaitOptions
-from .parameters import GaitParameters, LAYOUT, PARAMETER_COUNT, POSE_NAMES
+from .parameters import DURATION_INDEX, GaitParameters, LAYOUT, PARAMETER_COUNT, POSE_NAMES
 from .terms import ConstraintContext, Cost, EqualityFamily, InequalityFamily, RowFamily
 #: Tightening applied inside the optimiser so that the dense verification holds between
 #: samples of the coarser optimisation grid.
@@ -107,8 +107,8 @@ class GaitProblem:
         self.times = evaluator.times
         self.context = ConstraintContext(robot, tightened(options.constraints), self.friction,
                                          limit_scale=LIMIT_SAFETY)
-        self.lower, self.upper = parameter_bounds(robot)
-        self.variable_count = PARAMETER_COUNT
+        self.lower, self.upper = variable_bounds(robot, options)
+        self.variable_count = self.lower.size
         self.evaluations = 0
         self.derivative_evaluations = 0
         self._derivatives: DerivativeEvaluator | None = None
@@ -126,7 +126,7 @@ class GaitProblem:
         last = self._last
         if last is not None and np.array_equal(last.x, x):
             return last
-        half_step = build_half_step(self.robot, GaitParameters.from_vector(x), self.duration)
+        half_step = self.half_step(x)
         evaluation = self.evaluator.evaluate(half_step)
         self.evaluations += 1
         blocks = [family.values(evaluation, self.context) for family in self.families]
@@ -140,6 +140,10 @@ class GaitProblem:
             inequalities=np.concatenate(blocks) if blocks else np.zeros(0),
             equalities=np.concatenate(equalities) if equalities else np.zeros(0))
         return self._last
+
+    def half_step(self, x: np.ndarray) -> HalfStep:
+        """Build the half step of the variables x (43, or 44 with Ts last when Ts is free)."""
+        return half_step_of(self.robot, self.options, x)
 
     def evaluate(self, x: np.ndarray) -> GridEvaluation:
         """Evaluate parameter vector x on the grid (cached for the last x)."""
@@ -176,7 +180,8 @@ class GaitProblem:
     def derivative_evaluator(self) -> DerivativeEvaluator:
         """Return the derivative pass on this problem's grid (created on first use)."""
         if self._derivatives is None:
-            self._derivatives = DerivativeEvaluator(self.robot, self.evaluator)
+            self._derivatives = DerivativeEvaluator(self.robot, self.evaluator,
+                                                    self.options.free_step_duration)
         return self._derivatives
 
     @property
@@ -360,6 +365,46 @@ def parameter_bounds(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
     return lower, upper
 
 
+def variable_bounds(robot: RobotModel, options: GaitOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the optimisation variables: the 43 parameters, then Ts when it is free."""
+    lower, upper = parameter_bounds(robot)
+    if options.step_duration_bounds is None:
+        return lower, upper
+    low, high = options.step_duration_bounds
+    return np.append(lower, low), np.append(upper, high)
+
+
+def half_step_of(robot: RobotModel, options: GaitOptions, x: np.ndarray) -> HalfStep:
+    """Build the half step of the variables x (43, or 44 with Ts at DURATION_INDEX)."""
+    x = np.asarray(x, dtype=float)
+    duration = float(x[DURATION_INDEX]) if options.free_step_duration else options.step_duration
+    return build_half_step(robot, GaitParameters.from_vector(x[:PARAMETER_COUNT]), duration)
+
+
+def initial_variables(robot: RobotModel, options: GaitOptions,
+                      x0: np.ndarray | None = None) -> np.ndarray:
+    """Return the starting variables: x0 (43 or 44 values) or the initial walk, with Ts.
+
+    A 43-vector gets options.step_duration appended when Ts is free; a 44-vector loses its
+    Ts when Ts is fixed; a 44-vector keeps its Ts when Ts is free. The result is clipped to
+    the bounds.
+    """
+    from .guess import initial_parameters
+
+    if x0 is None:
+        x0 = initial_parameters(robot, options).to_vector()
+    x0 = np.asarray(x0, dtype=float)
+    if x0.shape not in ((PARAMETER_COUNT,), (PARAMETER_COUNT + 1,)):
+        raise ValueError(f"expected {PARAMETER_COUNT} or {PARAMETER_COUNT + 1} variables, "
+                         f"got {x0.shape=}")
+    if not options.free_step_duration:
+        x0 = x0[:PARAMETER_COUNT]
+    elif x0.size == PARAMETER_COUNT:
+        x0 = np.append(x0, options.step_duration)
+    lower, upper = variable_bounds(robot, options)
+    return np.clip(x0, lower, upper)
+
+
 def build_problem(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
                   extra_families: Iterable[InequalityFamily] = ()) -> GaitProblem:
     """Compose the optimisation problem for a robot and options.
@@ -379,15 +424,9 @@ def build_problem(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None
     Raises:
         GaitPlannerError: when the half step of x0 cannot be built (e.g. out of reach).
     """
-    from .guess import initial_parameters
-
-    if x0 is None:
-        x0 = initial_parameters(robot, options).to_vector()
-    lower, upper = parameter_bounds(robot)
-    x0 = np.clip(np.asarray(x0, dtype=float), lower, upper)
+    x0 = initial_variables(robot, options, x0)
     evaluator = GridEvaluator(robot, options.step_duration, optimiser_grid(options))
-    first = TorqueCriterion().value(evaluator.evaluate(
-        build_half_step(robot, GaitParameters.from_vector(x0), options.step_duration)))
+    first = TorqueCriterion().value(evaluator.evaluate(half_step_of(robot, options, x0)))
     scale = first if np.isfinite(first) and first > 1e-9 else 1.0
     terms = [TorqueCriterion(scale), *constraint_terms(options, extra_families)]
     problem = GaitProblem(robot, options, terms, evaluator)

@@ -16,12 +16,10 @@ import numpy as np
 from scipy.optimize import Bounds, minimize
 
 from .errors import GaitPlannerError, PlanningError
-from .gait import build_half_step, HalfStep
-from .guess import initial_parameters
+from .gait import HalfStep
 from .model import RobotModel
 from .options import GaitOptions
-from .parameters import GaitParameters
-from .problem import build_problem, GaitProblem
+from .problem import build_problem, GaitProblem, initial_variables
 from .sqp import run_sqp, SqpIteration, SqpTimeout
 from .verification import verify, VerificationReport
 
@@ -50,7 +48,7 @@ class GaitSolution:
     Attributes:
         robot, options: inputs of the solve.
         friction: mu used [1].
-        x: the 43 optimal parameters.
+        x: the optimal variables: the 43 parameters, then Ts [s] when Ts is free.
         half_step: the half step they define.
         report: the dense verification of the half step.
         iterations: SQP iterations.
@@ -118,7 +116,7 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
         problem, result, iterations, message, converged, x = _solve_once(
             robot, attempt_options, x0, progress, total_iterations)
         total_iterations += iterations
-        half_step = build_half_step(robot, GaitParameters.from_vector(x), options.step_duration)
+        half_step = problem.half_step(x)
         report = verify(robot, half_step, options, problem.friction,
                         problem.families + problem.equality_families)
         solution = GaitSolution(robot=robot, options=options, friction=problem.friction, x=x,
@@ -147,13 +145,11 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
 def _solve_once(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None,
                 progress: Callable[[Progress], None] | None, iteration_offset: int):
     """Build the problem, scale it at x0 and run SLSQP once."""
-    if x0 is None:
-        x0 = initial_parameters(robot, options).to_vector()
+    x0 = initial_variables(robot, options, x0)
     try:
         problem = build_problem(robot, options, x0)
     except GaitPlannerError as error:
         raise PlanningError(f"initial guess is invalid: {error}") from error
-    x0 = np.clip(np.asarray(x0, dtype=float), problem.lower, problem.upper)
     run = _run_slsqp if options.solver.method == "slsqp" else _run_sqp
     result, iterations, _, message, converged, x = run(problem, x0, progress, iteration_offset)
     return problem, result, iterations, message, converged, x

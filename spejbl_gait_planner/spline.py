@@ -75,3 +75,25 @@ def knot_matrix(q_start: np.ndarray, q_int1: np.ndarray, q_int2: np.ndarray,
                 q_end: np.ndarray, dq_start: np.ndarray, dq_end: np.ndarray) -> np.ndarray:
     """Stack per-joint knot values into the (6, n_joints) matrix the basis multiplies."""
     return np.vstack([q_start, q_int1, q_int2, q_end, dq_start, dq_end])
+
+
+#: Powers of the segment length h = T / 3 in each basis column at fixed normalised times
+#: s = t / T: the knot positions (columns 0-3) enter q with h^0, q_dot with h^-1 and q_ddot
+#: with h^-2; the end velocities (columns 4, 5) one power of h higher.
+_DURATION_POWERS = {"position": np.array([0, 0, 0, 0, 1, 1]),
+                    "velocity": np.array([-1, -1, -1, -1, 0, 0]),
+                    "acceleration": np.array([-2, -2, -2, -2, -1, -1])}
+
+
+def duration_derivative(basis: SplineBasis, duration: float) -> SplineBasis:
+    """Return dB/dT of ``spline_basis(duration, times)`` with the times scaled with T.
+
+    When the grid is t_k = s_k T for fixed s_k (as a grid built for Ts and stretched with
+    it), every basis column is a power of h = T / 3 (``_DURATION_POWERS``), so
+    dB/dT = B * power / T exactly. The ``times`` of the result are dt_k/dT = s_k.
+    """
+    return SplineBasis(
+        times=basis.times / duration,
+        position=basis.position * (_DURATION_POWERS["position"] / duration),
+        velocity=basis.velocity * (_DURATION_POWERS["velocity"] / duration),
+        acceleration=basis.acceleration * (_DURATION_POWERS["acceleration"] / duration))

@@ -5,7 +5,9 @@ split into chains that walk away from its velocity (downwards and upwards), one 
 worker process, each point warm-starting from its neighbour's solution. A point that fails
 is approached again through intermediate velocities (continuation). With several step
 durations given, every velocity is solved for each duration and the best verified point is
-kept ("Ts free" mode, a scan over a bounded set); with one duration, Ts is fixed.
+kept (a scan over a set of Ts); with one duration, Ts is fixed. When the options carry Ts
+bounds (``GaitOptions.step_duration_bounds``), Ts is an optimisation variable: every velocity
+optimises its own Ts in the bounds (the durations are then only initial values).
 """
 
 from __future__ import annotations
@@ -155,7 +157,8 @@ def run_sweep(config: RobotConfig | None, options: GaitOptions, velocities: Sequ
         config: robot description (default: the packaged SPEJBL).
         options: base options (their step duration is used when ``durations`` is None).
         velocities: prescribed average velocities [m/s], each > 0.
-        durations: step durations to try for each velocity [s].
+        durations: step durations to try for each velocity [s] (initial values of Ts when
+            the options carry Ts bounds).
         workers: worker processes (default: the number of cores).
     """
     config = config if config is not None else load_robot_config()

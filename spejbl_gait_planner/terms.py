@@ -128,7 +128,8 @@ class RowFamily:
         The default computes the whole Jacobian and selects; families with many rows
         override it to compute only the selected rows.
         """
-        return self.jacobian(ev, ctx, d)[rows]
+        out = np.empty((self.values(ev, ctx).size, variable_count(d)))
+        return self.jacobian(ev, ctx, d, out=out)[rows]
 
 
 class InequalityFamily(RowFamily):

@@ -68,3 +68,10 @@ def test_export_urdf(tmp_path):
     assert main(["export-urdf", str(path)]) == EXIT_OK
     text = path.read_text()
     assert all(f'name="{name}"' in text for name in JOINT_NAMES)
+
+
+@pytest.mark.parametrize("bounds", ["0.8,0.3", "0.3", "0.3,0.5,0.7", "a,b"])
+def test_bad_step_duration_bounds_are_rejected_by_the_parser(tmp_path, bounds):
+    with pytest.raises(SystemExit) as caught:
+        main(["plan", "--step-duration-bounds", bounds, "--out", str(tmp_path)])
+    assert caught.value.code == 2

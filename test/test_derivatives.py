@@ -56,12 +56,13 @@ def _candidate(seed):
 
 
 def _central_differences(problem, x):
-    gradient = np.empty(PARAMETER_COUNT)
+    count = problem.variable_count
+    gradient = np.empty(count)
     rows_ineq = problem.inequalities(x).size
     rows_eq = problem.equalities(x).size
-    jac_ineq = np.empty((rows_ineq, PARAMETER_COUNT))
-    jac_eq = np.empty((rows_eq, PARAMETER_COUNT))
-    for k in range(PARAMETER_COUNT):
+    jac_ineq = np.empty((rows_ineq, count))
+    jac_eq = np.empty((rows_eq, count))
+    for k in range(count):
         plus, minus = x.copy(), x.copy()
         plus[k] += STEP
         minus[k] -= STEP
@@ -83,6 +84,34 @@ def comparison(request):
     exact = problem.jacobians(x)
     reference = _central_differences(problem, x)
     return problem, x, exact, reference
+
+
+@pytest.fixture(scope="module", params=SEEDS[:3])
+def free_duration_comparison(request):
+    """Ts a variable (the 44th, here at 0.55 s in [0.3, 0.8]) with a target velocity."""
+    options = GaitOptions(target_velocity=0.3).with_step_duration_bounds((0.3, 0.8))
+    x = np.append(_candidate(request.param), 0.55)
+    problem = build_problem(spejbl(), options.with_solver(gradient="exact"), x)
+    exact = problem.jacobians(x)
+    return problem, x, exact, _central_differences(problem, x)
+
+
+def test_step_duration_derivatives_match_central_differences(free_duration_comparison):
+    """Every Jacobian, the Ts column included (the grid and the cost weights scale with Ts)."""
+    problem, x, exact, reference = free_duration_comparison
+    assert problem.variable_count == PARAMETER_COUNT + 1
+    assert exact[0].shape == (PARAMETER_COUNT + 1,)
+    assert _relative(exact[0], reference[0]) <= DEFAULT_BOUND
+    assert _relative(exact[0][-1:], reference[0][-1:]) <= DEFAULT_BOUND
+    assert _relative(exact[2], reference[2]) <= DEFAULT_BOUND
+    failing = {}
+    for name, rows in problem.family_slices().items():
+        error = _relative(exact[1][rows], reference[1][rows])
+        column = _relative(exact[1][rows, -1], reference[1][rows, -1])
+        if not max(error, column) <= BOUNDS.get(name, DEFAULT_BOUND):
+            failing[name] = (error, column)
+    assert not failing, failing
+    assert np.abs(reference[1][:, -1]).max() > 0  # Ts does move the rows
 
 
 def test_cost_gradient_matches_central_differences(comparison):

@@ -117,3 +117,23 @@ def test_request_defaults_resolve_to_the_configured_options():
             options.solver.max_iterations, options.solver.max_solve_time) == (
         0.5, 0.4, 0.5, 7, 3.0)
     assert np.isclose(options.verification_rate, defaults.verification_rate)
+
+
+def test_request_step_duration_bounds_make_ts_a_variable():
+    from spejbl_gait_planner.errors import RequestError
+    from spejbl_gait_planner.planning import resolve_options
+
+    defaults = load_gait_options()
+    options = resolve_options(PlanRequest(step_duration_min=0.3, step_duration_max=0.8),
+                              defaults)
+    assert options.step_duration_bounds == (0.3, 0.8) and options.free_step_duration
+    assert 0.3 <= options.step_duration <= 0.8
+    fixed = resolve_options(PlanRequest(step_duration=0.5), options)
+    assert fixed.step_duration == 0.5 and fixed.step_duration_bounds is None
+    for request, field in ((PlanRequest(step_duration_min=0.3), "step_duration_max"),
+                           (PlanRequest(step_duration_min=0.6, step_duration_max=0.4),
+                            "step_duration_max"),
+                           (PlanRequest(step_duration=0.9, step_duration_min=0.3,
+                                        step_duration_max=0.8), "step_duration")):
+        with pytest.raises(RequestError, match=field):
+            resolve_options(request, defaults)

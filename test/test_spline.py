@@ -49,3 +49,17 @@ def test_rejects_bad_duration():
         spline_basis(float("nan"), np.zeros(1))
     with pytest.raises(ValueError, match="duration"):
         spline_basis(-1.0, np.zeros(1))
+
+
+def test_duration_derivative_matches_central_differences_on_a_stretched_grid():
+    from spejbl_gait_planner.spline import duration_derivative
+
+    normalised = np.concatenate([np.linspace(0.0, 1.0, 31), [0.01, 0.99, 1 / 3, 2 / 3]])
+    duration, step = 0.58, 1e-6
+    exact = duration_derivative(spline_basis(duration, normalised * duration), duration)
+    plus = spline_basis(duration + step, normalised * (duration + step))
+    minus = spline_basis(duration - step, normalised * (duration - step))
+    for name in ("position", "velocity", "acceleration"):
+        reference = (getattr(plus, name) - getattr(minus, name)) / (2 * step)
+        scale = np.abs(reference).max()
+        assert np.allclose(getattr(exact, name), reference, rtol=0, atol=1e-7 * scale), name

@@ -9,9 +9,8 @@ dense verification on its own. Both run on a 20-interval grid (the verification 
 import numpy as np
 import pytest
 
-from spejbl_gait_planner.gait import build_half_step
 from spejbl_gait_planner.options import load_gait_options
-from spejbl_gait_planner.parameters import GaitParameters
+from spejbl_gait_planner.problem import half_step_of
 from spejbl_gait_planner.solver import solve
 from spejbl_gait_planner.verification import verify
 
@@ -23,12 +22,14 @@ RELATIVE_COST_SLACK = 1e-3
 
 
 def _requests():
-    """Seeded requests: (target velocity or None, Ts [s], mu)."""
+    """Seeded requests: (target velocity or None, Ts [s] or Ts bounds, mu)."""
     rng = np.random.default_rng(SEED)
     requests = []
     for k in range(REQUESTS):
         velocity = None if k % 5 == 0 else round(float(rng.uniform(0.15, 0.6)), 3)
         duration = round(float(rng.uniform(0.45, 0.7)), 3)
+        if k % 4 == 3:  # Ts free: bounds around the drawn value
+            duration = (round(duration - 0.15, 3), round(duration + 0.1, 3))
         friction = round(float(rng.uniform(0.5, 1.0)), 3)
         requests.append((velocity, duration, friction))
     return requests
@@ -37,8 +38,12 @@ def _requests():
 def _solve(request, method):
     velocity, duration, friction = request
     options = load_gait_options().with_overrides(
-        grid_intervals=20, target_velocity=velocity, step_duration=duration,
-        friction_coefficient=friction).with_solver(method=method, max_solve_time=20.0)
+        grid_intervals=20, target_velocity=velocity, friction_coefficient=friction)
+    if isinstance(duration, tuple):
+        options = options.with_step_duration_bounds(duration)
+    else:
+        options = options.with_overrides(step_duration=duration)
+    options = options.with_solver(method=method, max_solve_time=20.0)
     return solve(spejbl(), options, raise_on_failure=False)
 
 
@@ -59,6 +64,8 @@ def test_sqp_is_feasible_wherever_slsqp_is_and_as_good(outcomes):
                               ours.solver_message))
     assert not worse, worse
     assert sum(reference.success for _, _, reference in outcomes) >= REQUESTS // 2
+    assert any(isinstance(request[1], tuple) and ours.success
+               for request, ours, _ in outcomes)  # Ts bounds are among the requests
 
 
 @pytest.mark.slow
@@ -66,8 +73,7 @@ def test_gaits_only_the_sqp_finds_pass_the_dense_verification(outcomes):
     robot = spejbl()
     for request, ours, reference in outcomes:
         if ours.success and not reference.success:
-            step = build_half_step(robot, GaitParameters.from_vector(ours.x),
-                                   ours.options.step_duration)
+            step = half_step_of(robot, ours.options, ours.x)
             report = verify(robot, step, ours.options, ours.friction)
             assert report.feasible and not report.violations, (request, report.violations)
             if ours.options.target_velocity is not None:

@@ -54,3 +54,14 @@ def test_highest_feasible_velocity_ignores_infeasible_points():
 def test_sweep_rejects_bad_velocities():
     with pytest.raises(ValueError, match="velocities"):
         run_sweep(None, load_gait_options(), [0.3, float("nan")])
+
+
+@pytest.mark.slow
+def test_sweep_with_free_step_duration_optimises_ts_per_velocity():
+    options = load_gait_options().with_step_duration_bounds((0.3, 0.8))
+    points, _ = run_sweep(None, options, [0.3, 0.6], workers=1)
+    for point in points:
+        assert point.feasible, point.message
+        assert 0.3 <= point.step_duration <= 0.8
+        assert point.velocity == pytest.approx(point.target_velocity, rel=1e-4)
+    assert points[0].step_duration != points[1].step_duration  # each point has its own Ts
