@@ -172,7 +172,9 @@ def _solve_qp(hessian: np.ndarray, point: _Point, lower: np.ndarray, upper: np.n
         lower_bounds = np.concatenate([lower - point.z, -c_s, -point.h])
         sense = np.zeros(n + m + me, dtype=np.int32)
         sense[n + m:] = 5
-        sense[n + np.flatnonzero(np.isin(point.rows, active_rows))] = 1
+        warm = np.zeros(point.c.size, dtype=bool)
+        warm[active_rows] = True
+        sense[n + np.flatnonzero(warm[point.rows])] = 1  # warm start: the last active set
         p, _, flag, info = daqp.solve(hessian, point.g, matrix, upper_bounds, lower_bounds,
                                       sense, primal_tol=1e-9)
         lam = np.asarray(info["lam"])

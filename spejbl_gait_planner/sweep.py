@@ -3,7 +3,10 @@
 The free optimum (velocity not prescribed) is solved first; the prescribed velocities are
 split into chains that walk away from its velocity (downwards and upwards), one chain per
 worker process, each point warm-starting from its neighbour's solution. A point that fails
-is approached again through intermediate velocities (continuation). With several step
+is approached again through intermediate velocities (continuation); past a failed point, the
+chain tries each further velocity once, directly (a chain walks away from the optimum, so
+points beyond a failure rarely succeed, and the continuation would spend its whole budget on
+each). With several step
 durations given, every velocity is solved for each duration and the best verified point is
 kept (a scan over a set of Ts); with one duration, Ts is fixed. When the options carry Ts
 bounds (``GaitOptions.step_duration_bounds``), Ts is an optimisation variable: every velocity
@@ -106,19 +109,23 @@ def _solve_chain(config: RobotConfig, options: GaitOptions, velocities: list[flo
         duration: (anchor[0], np.asarray(anchor[1])) if anchor is not None else None
         for duration in durations}
     points = []
+    failed = False
     for velocity in velocities:
         start = time.monotonic()
         best = None
         messages = []
+        # past a failed point (further from the anchor) one direct attempt, no continuation
+        depth = 0 if failed else CONTINUATION_DEPTH
         for duration in durations:
             solution, message = _solve_point(robot, options, velocity, duration,
-                                             warm[duration], CONTINUATION_DEPTH)
+                                             warm[duration], depth)
             messages.append(f"Ts={duration:g}: {message}")
             if solution is not None:
                 warm[duration] = (velocity, solution.x)
                 if best is None or solution.report.cost < best.report.cost:
                     best = solution
         elapsed = time.monotonic() - start
+        failed = failed or best is None
         if best is None:
             points.append((SweepPoint(velocity, durations[0], False, float("nan"),
                                       float("nan"), float("nan"), float("nan"), 0,

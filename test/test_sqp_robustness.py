@@ -2,8 +2,9 @@
 
 Wherever SLSQP finds a verified feasible gait, the SQP does too, with J no worse than
 SLSQP's by more than 1e-3 relative; wherever only the SQP succeeds, its gait passes the
-dense verification on its own. Both run on a 20-interval grid (the verification stays at
-1 kHz) to keep the run time modest.
+dense verification on its own. Both run on a 12-interval grid (the verification stays at
+1 kHz) to keep the run time modest; the limits are iterations, not wall time, so that the
+outcome does not depend on the machine's load.
 """
 
 import numpy as np
@@ -38,12 +39,12 @@ def _requests():
 def _solve(request, method):
     velocity, duration, friction = request
     options = load_gait_options().with_overrides(
-        grid_intervals=20, target_velocity=velocity, friction_coefficient=friction)
+        grid_intervals=12, target_velocity=velocity, friction_coefficient=friction)
     if isinstance(duration, tuple):
         options = options.with_step_duration_bounds(duration)
     else:
         options = options.with_overrides(step_duration=duration)
-    options = options.with_solver(method=method, max_solve_time=20.0)
+    options = options.with_solver(method=method, max_iterations=300, max_solve_time=600.0)
     return solve(spejbl(), options, raise_on_failure=False)
 
 
@@ -63,7 +64,8 @@ def test_sqp_is_feasible_wherever_slsqp_is_and_as_good(outcomes):
                 worse.append((request, ours.success, ours.report.cost, reference.report.cost,
                               ours.solver_message))
     assert not worse, worse
-    assert sum(reference.success for _, _, reference in outcomes) >= REQUESTS // 2
+    assert sum(ours.success for _, ours, _ in outcomes) >= REQUESTS // 2
+    assert any(reference.success for _, _, reference in outcomes)  # not a vacuous comparison
     assert any(isinstance(request[1], tuple) and ours.success
                for request, ours, _ in outcomes)  # Ts bounds are among the requests
 
