@@ -497,6 +497,11 @@ def constraint_terms(options: GaitOptions,
                      ) -> list[InequalityFamily | EqualityFamily]:
     """Return the constraint terms of a request: the inequality families, then equalities.
 
+    Families that the options switch on (e.g. hardware limits configured in
+    ``options.constraints``) belong here, after the defaults, so that the optimiser and the
+    dense verification both see them; callers can also pass their own (``build_problem``,
+    ``solver.solve``).
+
     Args:
         options: the gait options (a target velocity adds the equality term).
         extra_families: more inequality families (e.g. hardware limits), appended after

@@ -76,9 +76,10 @@ class GaitProblem:
         families: the inequality families (values >= 0 when feasible).
         equality_families: the equality families (values = 0 when feasible).
         friction: mu used by the friction cones.
-        times: the optimiser's time grid [s].
+        times: the optimiser's time grid [s] (of the last evaluated Ts).
         context: the (tightened) context the families are evaluated with.
-        lower, upper: bounds of the parameters.
+        lower, upper: bounds of the variables (the 43 parameters, then Ts when it is free).
+        variable_count: 43, or 44 when Ts is free (index ``parameters.DURATION_INDEX``).
         evaluator: the value pass on ``times`` (one per candidate, cached for the last x).
         evaluations: number of grid evaluations so far.
         derivative_evaluations: number of exact derivative passes so far.
@@ -99,12 +100,10 @@ class GaitProblem:
             term for term in terms if isinstance(term, InequalityFamily)]
         self.equality_families: list[EqualityFamily] = [
             term for term in terms if isinstance(term, EqualityFamily)]
-        self.duration = options.step_duration
         self.friction = problem_friction(robot, options)
         if evaluator is None:
-            evaluator = GridEvaluator(robot, self.duration, optimiser_grid(options))
+            evaluator = GridEvaluator(robot, options.step_duration, optimiser_grid(options))
         self.evaluator = evaluator
-        self.times = evaluator.times
         self.context = ConstraintContext(robot, tightened(options.constraints), self.friction,
                                          limit_scale=LIMIT_SAFETY)
         self.lower, self.upper = variable_bounds(robot, options)
@@ -114,6 +113,11 @@ class GaitProblem:
         self._derivatives: DerivativeEvaluator | None = None
         self._last: _Candidate | None = None
         self._sizes: list[int] | None = None
+
+    @property
+    def times(self) -> np.ndarray:
+        """Return the optimiser's time grid [s] (it stretches with Ts when Ts is free)."""
+        return self.evaluator.times
 
     # -- values -----------------------------------------------------------------------
     @property

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import time
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 from scipy.optimize import Bounds, minimize
@@ -21,6 +21,7 @@ from .model import RobotModel
 from .options import GaitOptions
 from .problem import build_problem, GaitProblem, initial_variables
 from .sqp import run_sqp, SqpIteration, SqpTimeout
+from .terms import InequalityFamily
 from .verification import verify, VerificationReport
 
 
@@ -84,7 +85,8 @@ MAX_GRID_REFINEMENTS = 2
 
 def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
           progress: Callable[[Progress], None] | None = None,
-          raise_on_failure: bool = True) -> GaitSolution:
+          raise_on_failure: bool = True,
+          extra_families: Sequence[InequalityFamily] = ()) -> GaitSolution:
     """Optimise the half step and verify the result on the dense grid.
 
     When the solver converges but the dense verification finds a violation between the
@@ -95,9 +97,11 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
     Args:
         robot: the biped.
         options: step duration, grid, margins, solver settings, optional target velocity.
-        x0: initial parameters (43,); default: the deterministic initial walk.
+        x0: initial variables (43, or 44 with Ts); default: the deterministic initial walk.
         progress: called once per SQP iteration.
         raise_on_failure: raise PlanningError unless the verified solution is feasible.
+        extra_families: inequality families added to the defaults (``build_problem``);
+            optimised and verified like the others.
 
     Raises:
         PlanningError: the solver failed or the verified solution violates a constraint;
@@ -114,7 +118,7 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
         attempt_options = attempt_options.with_solver(
             max_solve_time=max(remaining, 1e-3) if refinement else options.solver.max_solve_time)
         problem, result, iterations, message, converged, x = _solve_once(
-            robot, attempt_options, x0, progress, total_iterations)
+            robot, attempt_options, x0, progress, total_iterations, extra_families)
         total_iterations += iterations
         half_step = problem.half_step(x)
         report = verify(robot, half_step, options, problem.friction,
@@ -143,11 +147,12 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
 
 
 def _solve_once(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None,
-                progress: Callable[[Progress], None] | None, iteration_offset: int):
-    """Build the problem, scale it at x0 and run SLSQP once."""
+                progress: Callable[[Progress], None] | None, iteration_offset: int,
+                extra_families: Sequence[InequalityFamily] = ()):
+    """Build the problem (its cost scaled at x0) and run the configured optimiser once."""
     x0 = initial_variables(robot, options, x0)
     try:
-        problem = build_problem(robot, options, x0)
+        problem = build_problem(robot, options, x0, extra_families)
     except GaitPlannerError as error:
         raise PlanningError(f"initial guess is invalid: {error}") from error
     run = _run_slsqp if options.solver.method == "slsqp" else _run_sqp

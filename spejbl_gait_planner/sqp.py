@@ -12,18 +12,22 @@ on the variables z = x / s, s the half width of each bound (as SLSQP sees them).
   the rows active in the previous QP; their Jacobian rows alone are computed. Every row is
   still evaluated at every iterate, for the merit function and for the convergence test, so
   a row that the screening left out and a step violates enters the next QP.
-* **Hessian.** H = G + B: G is the Gauss-Newton Hessian of J (2/d sum w dGamma^T dGamma,
-  from the torque derivatives already computed), B a damped (Powell) BFGS estimate of the
-  rest of the Lagrangian's curvature, updated with the secant y - G s of the Lagrangian
-  gradients at the current multipliers. B lives on the variables, not on rows, so it
-  survives changes of the screened row set. Without exact derivatives G is left out.
+* **Hessian.** H is a damped (Powell) BFGS estimate of the Lagrangian's Hessian, updated
+  with the difference of the Lagrangian gradients at the current multipliers. It lives on
+  the variables, not on rows, so it survives changes of the screened row set. It starts
+  (and restarts) from G + GAUSS_NEWTON_REGULARISATION I, G the Gauss-Newton Hessian of J
+  (2/d sum w dGamma^T dGamma, from the torque derivatives the gradient needs anyway), which
+  halves the iterations of an identity start; without exact derivatives, from I. (Keeping G
+  as a fixed part of H and updating only the rest, H = G + B with the secant y - G s, took
+  more iterations on the nominal plan and was dropped.)
 * **Merit function and line search.** phi = f + sum_i rho_i max(0, -c_i) + sum_j rho_j |h_j|
   over all rows, one penalty per row updated from the QP multipliers as in SLSQP
   (rho_i = max(|lambda_i|, (rho_i + |lambda_i|) / 2)); Armijo backtracking on phi.
 * **Elastic mode.** When a linearisation has no feasible QP, one slack xi >= 0 relaxes every
   row (c + J p + xi >= 0, |h + J p| <= xi) at the price ELASTIC_WEIGHT xi in the objective.
-* **Resets.** When the line search fails (or DAQP fails), B is reset to the identity and the
-  iteration is repeated; a second failure in a row ends the solve.
+* **Resets.** When the line search fails (or DAQP fails), H is reset to its start value at
+  the current iterate and the iteration is repeated; a second failure in a row ends the
+  solve.
 
 Nothing here declares a gait feasible: the caller verifies the result on the dense grid.
 """
@@ -279,11 +283,10 @@ def run_sqp(problem: GaitProblem, x0: np.ndarray, max_iterations: int, tolerance
     try:
         while result.iterations < max_iterations:
             check()
-            hessian = b
-            p, mu, nu, flag = _solve_qp(hessian, point, lower, upper, active, elastic=False)
+            p, mu, nu, flag = _solve_qp(b, point, lower, upper, active, elastic=False)
             if flag == _DAQP_INFEASIBLE:
                 result.elastic_steps += 1
-                p, mu, nu, flag = _solve_qp(hessian, point, lower, upper, active, elastic=True)
+                p, mu, nu, flag = _solve_qp(b, point, lower, upper, active, elastic=True)
             if flag not in _DAQP_OPTIMAL or not np.all(np.isfinite(p)):
                 if just_reset:
                     result.message = f"the QP subproblem failed (DAQP exit flag {flag})"

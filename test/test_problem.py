@@ -19,7 +19,7 @@ from spejbl_gait_planner.verification import verify
 from helpers import spejbl
 
 
-class _PelvisAbove(MarginFamily):
+class _KneeAbove(MarginFamily):
     """A test family in today's contract: the l_knee stays above ``height`` [m]."""
 
     name, unit = "knee_height", "m"
@@ -77,7 +77,7 @@ def test_extra_families_are_optimised_and_verified():
     """An extra family plugs in with today's contract; its Jacobian rows are exact."""
     robot = spejbl()
     options = GaitOptions()
-    family = _PelvisAbove(10.0)  # violated everywhere: the knee is never 10 m high
+    family = _KneeAbove(10.0)  # violated everywhere: the knee is never 10 m high
     problem = build_problem(robot, options, extra_families=[family])
     x = np.clip(initial_parameters(robot, options).to_vector(), problem.lower, problem.upper)
     part = problem.family_slices()["knee_height"]
@@ -94,3 +94,17 @@ def test_extra_families_are_optimised_and_verified():
     assert "knee_height" in dict(report.violations) and not report.feasible
     with pytest.raises(TypeError):
         build_problem(robot, options, extra_families=[object()])
+
+
+def test_solve_optimises_and_verifies_extra_families():
+    """A reachable extra bound is met by the solution and checked by the verification."""
+    from spejbl_gait_planner.solver import solve
+
+    options = GaitOptions(grid_intervals=12)
+    plain = solve(spejbl(), options, raise_on_failure=False)
+    height = float(plain.report.evaluation.points["l_knee"][:, 2].min()) + 0.005
+    solution = solve(spejbl(), options, raise_on_failure=False,
+                     extra_families=[_KneeAbove(height)])
+    assert solution.success, solution.solver_message
+    assert solution.report.margins["knee_height"] >= 0.0
+    assert solution.report.evaluation.points["l_knee"][:, 2].min() >= height - 1e-9
