@@ -349,7 +349,7 @@ def run_sqp(problem: GaitProblem, x0: np.ndarray, max_iterations: int, tolerance
                     f"{tolerance:g}"
                 break
         else:
-            result.message = f"iteration limit {max_iterations} reached"
+            result.message = f"Iteration limit reached ({max_iterations} iterations)"
     except SqpTimeout:
         result.message = "stopped at the time limit"
     result.x = point.x

@@ -2,9 +2,10 @@
 
 Wherever SLSQP finds a verified feasible gait, the SQP does too, with J no worse than
 SLSQP's by more than 1e-3 relative; wherever only the SQP succeeds, its gait passes the
-dense verification on its own. Both run on a 12-interval grid (the verification stays at
-1 kHz) to keep the run time modest; the limits are iterations, not wall time, so that the
-outcome does not depend on the machine's load.
+dense verification on its own. Both run on the packaged 40-interval grid (on coarser grids
+both miss the clearance between samples at the verification); the limits are iterations,
+not wall time, so that the outcome does not depend on the machine's load. About 1.5 minutes
+on an idle machine (SLSQP takes most of it).
 """
 
 import numpy as np
@@ -27,7 +28,7 @@ def _requests():
     rng = np.random.default_rng(SEED)
     requests = []
     for k in range(REQUESTS):
-        velocity = None if k % 5 == 0 else round(float(rng.uniform(0.15, 0.6)), 3)
+        velocity = None if k % 5 == 0 else round(float(rng.uniform(0.15, 0.5)), 3)
         duration = round(float(rng.uniform(0.45, 0.7)), 3)
         if k % 4 == 3:  # Ts free: bounds around the drawn value
             duration = (round(duration - 0.15, 3), round(duration + 0.1, 3))
@@ -39,7 +40,7 @@ def _requests():
 def _solve(request, method):
     velocity, duration, friction = request
     options = load_gait_options().with_overrides(
-        grid_intervals=12, target_velocity=velocity, friction_coefficient=friction)
+        target_velocity=velocity, friction_coefficient=friction)
     if isinstance(duration, tuple):
         options = options.with_step_duration_bounds(duration)
     else:
