@@ -21,6 +21,9 @@ from helpers import spejbl
 REQUESTS = 20
 SEED = 2026
 RELATIVE_COST_SLACK = 1e-3
+#: The same iteration limit for both; SLSQP needs 105-200 iterations on these requests and
+#: our SQP 64-109, so a few requests end only SLSQP (the second test checks those gaits).
+MAX_ITERATIONS = 180
 
 
 def _requests():
@@ -45,7 +48,8 @@ def _solve(request, method):
         options = options.with_step_duration_bounds(duration)
     else:
         options = options.with_overrides(step_duration=duration)
-    options = options.with_solver(method=method, max_iterations=300, max_solve_time=600.0)
+    options = options.with_solver(method=method, max_iterations=MAX_ITERATIONS,
+                                  max_solve_time=600.0)
     return solve(spejbl(), options, raise_on_failure=False)
 
 
@@ -66,7 +70,7 @@ def test_sqp_is_feasible_wherever_slsqp_is_and_as_good(outcomes):
                               ours.solver_message))
     assert not worse, worse
     assert sum(ours.success for _, ours, _ in outcomes) >= REQUESTS // 2
-    assert any(reference.success for _, _, reference in outcomes)  # not a vacuous comparison
+    assert sum(reference.success for _, _, reference in outcomes) >= REQUESTS // 2
     assert any(isinstance(request[1], tuple) and ours.success
                for request, ours, _ in outcomes)  # Ts bounds are among the requests
 
@@ -74,10 +78,12 @@ def test_sqp_is_feasible_wherever_slsqp_is_and_as_good(outcomes):
 @pytest.mark.slow
 def test_gaits_only_the_sqp_finds_pass_the_dense_verification(outcomes):
     robot = spejbl()
-    for request, ours, reference in outcomes:
-        if ours.success and not reference.success:
-            step = half_step_of(robot, ours.options, ours.x)
-            report = verify(robot, step, ours.options, ours.friction)
-            assert report.feasible and not report.violations, (request, report.violations)
-            if ours.options.target_velocity is not None:
-                assert step.velocity == pytest.approx(ours.options.target_velocity, rel=1e-4)
+    only_ours = [(request, ours) for request, ours, reference in outcomes
+                 if ours.success and not reference.success]
+    assert only_ours  # the set has such requests (see MAX_ITERATIONS)
+    for request, ours in only_ours:
+        step = half_step_of(robot, ours.options, ours.x)
+        report = verify(robot, step, ours.options, ours.friction)
+        assert report.feasible and not report.violations, (request, report.violations)
+        if ours.options.target_velocity is not None:
+            assert step.velocity == pytest.approx(ours.options.target_velocity, rel=1e-4)
