@@ -1,8 +1,9 @@
 """Our SQP against SLSQP on a seeded set of requests (velocity, Ts or Ts bounds, mu).
 
 Wherever SLSQP finds a verified feasible gait, the SQP does too, with J no worse than
-SLSQP's by more than 1e-3 relative; wherever only the SQP succeeds, its gait passes the
-dense verification on its own. Both run on the packaged 40-interval grid (on coarser grids
+SLSQP's by more than 1e-3 relative; every gait the SQP reports feasible (in particular any
+that SLSQP does not find; on this seed there is none) passes the dense verification again,
+rebuilt from its variables alone. Both run on the packaged 40-interval grid (on coarser grids
 both miss the clearance between samples at the verification); the limits are iterations,
 not wall time, so that the outcome does not depend on the machine's load. About 1.5 minutes
 on an idle machine (SLSQP takes most of it).
@@ -21,9 +22,8 @@ from helpers import spejbl
 REQUESTS = 20
 SEED = 2026
 RELATIVE_COST_SLACK = 1e-3
-#: The same iteration limit for both; SLSQP needs 105-200 iterations on these requests and
-#: our SQP 64-109, so a few requests end only SLSQP (the second test checks those gaits).
-MAX_ITERATIONS = 180
+#: The same iteration limit for both (SLSQP needs 105-200 on these requests, our SQP 64-109).
+MAX_ITERATIONS = 300
 
 
 def _requests():
@@ -76,12 +76,16 @@ def test_sqp_is_feasible_wherever_slsqp_is_and_as_good(outcomes):
 
 
 @pytest.mark.slow
-def test_gaits_only_the_sqp_finds_pass_the_dense_verification(outcomes):
+def test_every_sqp_gait_passes_an_independent_dense_verification(outcomes):
+    """The SQP's successes (those SLSQP does not find among them) are verified again here.
+
+    The half step is rebuilt from the returned variables alone and checked with the default
+    terms at the true limits, independently of the solve's own report.
+    """
     robot = spejbl()
-    only_ours = [(request, ours) for request, ours, reference in outcomes
-                 if ours.success and not reference.success]
-    assert only_ours  # the set has such requests (see MAX_ITERATIONS)
-    for request, ours in only_ours:
+    ours_feasible = [(request, ours) for request, ours, _ in outcomes if ours.success]
+    assert ours_feasible
+    for request, ours in ours_feasible:
         step = half_step_of(robot, ours.options, ours.x)
         report = verify(robot, step, ours.options, ours.friction)
         assert report.feasible and not report.violations, (request, report.violations)
