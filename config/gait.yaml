@@ -1,5 +1,5 @@
 # Options of the gait optimisation (paper sections 3-4). SI units.
-step_duration: 0.58          # Ts, duration of the half step [s] (paper section 5)
+step_duration: 0.58          # Ts [s] (paper section 5); [min, max] makes Ts a variable, e.g. [0.3, 0.8]
 grid_intervals: 40           # optimiser time grid: intervals per half step
 verification_rate: 1000.0    # dense re-verification grid [Hz] (independent of the above)
 
