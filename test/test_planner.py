@@ -79,12 +79,13 @@ def test_infeasible_target_lists_the_violated_constraints():
 def test_time_limit_is_honoured():
     import time
 
-    options = load_gait_options().with_solver(max_solve_time=1.0)
+    limit = 0.05  # far below a plan's time (0.2-0.5 s for the SQP, 2-4 s for SLSQP)
+    options = load_gait_options().with_solver(max_solve_time=limit)
     started = time.monotonic()
     solution = solve(spejbl(), options, raise_on_failure=False)
     elapsed = time.monotonic() - started
-    assert solution.solve_time <= 1.0 * 1.1 + 1.0
-    assert elapsed <= 1.0 * 1.1 + 1.0 + 5.0  # + verification on the dense grid
+    assert solution.solve_time <= limit * 1.1 + 1.0
+    assert elapsed <= limit * 1.1 + 1.0 + 5.0  # + verification on the dense grid
     assert not solution.converged
     assert "time limit" in solution.solver_message
 
