@@ -65,6 +65,10 @@ class SweepPoint:
 CONTINUATION_DEPTH = 2
 #: Wall-clock budget of one sweep point, continuation included [s].
 POINT_TIME_BUDGET = 20.0
+#: Iteration limit of one warm-started solve of a sweep point: warm-started points converge
+#: in 15-45 SQP iterations (bench/results.json), so a solve that needs more than this is
+#: almost always at an infeasible velocity, and the continuation takes over sooner.
+POINT_MAX_ITERATIONS = 150
 
 
 def _solve_point(robot, options: GaitOptions, velocity: float, duration: float,
@@ -78,7 +82,9 @@ def _solve_point(robot, options: GaitOptions, velocity: float, duration: float,
         return None, f"point time budget of {POINT_TIME_BUDGET:g} s used up"
     point_options = options.with_overrides(step_duration=duration, target_velocity=velocity)
     point_options = point_options.with_solver(
-        max_solve_time=min(point_options.solver.max_solve_time, remaining))
+        max_solve_time=min(point_options.solver.max_solve_time, remaining),
+        max_iterations=(min(point_options.solver.max_iterations, POINT_MAX_ITERATIONS)
+                        if warm is not None else point_options.solver.max_iterations))
     x0 = warm[1] if warm is not None else None
     try:
         solution = solve(robot, point_options, x0=x0, raise_on_failure=False)
