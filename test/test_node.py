@@ -450,7 +450,11 @@ def test_idle_node_exits_cleanly_on_sigint(tmp_path: Path, signals_side: RosSide
 
 @pytest.mark.slow
 def test_node_stops_a_running_solve_on_sigterm(tmp_path: Path, signals_side: RosSide) -> None:
-    process = NodeProcess(tmp_path, DOMAIN_SIGNALS, {'bag_directory': tmp_path / 'bags'})
+    # a solve of many seconds (the default SQP plans in about 0.2 s): SLSQP on a fine grid
+    slow = tmp_path / 'gait_slow.yaml'
+    slow.write_text('grid_intervals: 120\nsolver:\n  method: slsqp\n')
+    process = NodeProcess(tmp_path, DOMAIN_SIGNALS, {'bag_directory': tmp_path / 'bags',
+                                                     'gait_config': slow})
     try:
         client = signals_side.client()
         assert client.wait_for_service(timeout_sec=60.0)

@@ -365,8 +365,9 @@ def default_node(tmp_path_factory: pytest.TempPathFactory):
 def test_max_solve_time_is_honoured_through_the_node(default_node: tuple, limit: float) -> None:
     """The answer comes within 1.1 x max_solve_time + 1 s (measured as a service round trip).
 
-    A default solve takes several seconds, so the limit is reached; should a solve one day
-    finish before it, its reported solve time must be below the limit (0.5 s always stops).
+    A default solve takes 0.2-0.5 s with the SQP, so a limit may or may not be reached:
+    either the solve stops at the limit, or it finished before it (its reported solve time is
+    below the limit).
     """
     process, side = default_node
     client = side.client()
@@ -374,7 +375,7 @@ def test_max_solve_time_is_honoured_through_the_node(default_node: tuple, limit:
     response = side.call(client, PlanGait.Request(max_solve_time=limit), timeout=120.0)
     round_trip = time.monotonic() - started
     stopped = f'time limit of {limit:g} s' in response.message
-    assert stopped or (limit > 0.5 and response.metrics.solve_time_s < limit), response.message
+    assert stopped or response.metrics.solve_time_s < limit, response.message
     assert round_trip <= 1.1 * limit + 1.0, f'{round_trip:.2f} s for a {limit} s limit'
     if stopped:
         assert not response.success
