@@ -1,5 +1,5 @@
 # Options of the gait optimisation (paper sections 3-4). SI units.
-step_duration: 0.58          # Ts, duration of the half step [s] (paper section 5)
+step_duration: 0.58          # Ts [s] (paper section 5); [min, max] makes Ts a variable, e.g. [0.3, 0.8]
 grid_intervals: 40           # optimiser time grid: intervals per half step
 verification_rate: 1000.0    # dense re-verification grid [Hz] (independent of the above)
 
@@ -16,12 +16,13 @@ constraints:
   lift_off_velocity: 0.0     # after impact the old stance sole corners rise at >= this [m/s]
 
 solver:
-  method: SLSQP
+  method: sqp                # sqp (ours, DAQP on screened rows) | slsqp (scipy, the reference)
   max_iterations: 400
-  tolerance: 1.0e-8          # SLSQP ftol on the scaled cost
+  tolerance: 1.0e-8          # convergence: change of the scaled cost (SLSQP: ftol)
   max_solve_time: 120.0      # wall-clock limit [s]
   gradient: exact              # exact | finite-difference
   feasibility_tolerance: 1.0e-6   # scaled constraint violation accepted as feasible
+  hessian: gauss-newton      # sqp: BFGS starts/resets from J's Gauss-Newton Hessian | identity
 
 initial_guess:
   step_length: 0.16          # distance between the two ankles along the walk [m]

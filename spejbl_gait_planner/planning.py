@@ -55,13 +55,16 @@ REQUEST_RANGES: dict[str, FieldRange] = {
 class PlanRequest:
     """The fields of a GaitRequest (0 = default), in SI units.
 
-    ``step_duration_min``/``step_duration_max`` (a variable Ts) and
-    ``validate_in_simulation`` are reserved: a request that sets them is refused until the
-    planner supports them. ``half_steps`` is the length of the walk made of the plan (0 =
-    the caller's default); it does not change the plan.
+    ``step_duration_min`` and ``step_duration_max`` (both > 0) make Ts a variable in
+    [min, max] (``step_duration``, when given, is then its initial value); a
+    ``step_duration`` alone fixes Ts. ``validate_in_simulation`` is reserved: a request
+    that sets it is refused until the planner supports it. ``half_steps`` is the length of
+    the walk made of the plan (0 = the caller's default); it does not change the plan.
     """
 
     step_duration: float = 0.0
+    step_duration_min: float = 0.0
+    step_duration_max: float = 0.0
     constrain_velocity: bool = False
     target_velocity: float = 0.0
     friction_coefficient: float = 0.0
@@ -137,13 +140,24 @@ def resolve_half_steps(request: PlanRequest, default: int) -> int:
 
 def _check_reserved(request: PlanRequest) -> None:
     """Refuse the reserved fields that this planner does not support yet."""
-    for name in ("step_duration_min", "step_duration_max"):
-        if check_field(name, getattr(request, name)) is not None:
-            raise RequestError(name, getattr(request, name),
-                               "must be 0: a variable step duration is not supported yet")
     if request.validate_in_simulation not in (False, 0):
         raise RequestError("validate_in_simulation", request.validate_in_simulation,
                            "must be false: no simulator is available yet")
+
+
+def _duration_bounds(request: PlanRequest) -> tuple[float, float] | None:
+    """Return the requested Ts bounds [s], or None (Ts fixed or the configured bounds)."""
+    lower = check_field("step_duration_min", request.step_duration_min)
+    upper = check_field("step_duration_max", request.step_duration_max)
+    if lower is None and upper is None:
+        return None
+    if lower is None or upper is None:
+        missing = "step_duration_min" if lower is None else "step_duration_max"
+        raise RequestError(missing, 0.0, "must be given with the other Ts bound (both > 0)")
+    if not lower < upper:
+        raise RequestError("step_duration_max", request.step_duration_max,
+                           f"must be > step_duration_min = {lower:g}")
+    return lower, upper
 
 
 def resolve_options(request: PlanRequest, defaults: GaitOptions) -> GaitOptions:
@@ -166,11 +180,20 @@ def resolve_options(request: PlanRequest, defaults: GaitOptions) -> GaitOptions:
     iterations = check_field("max_iterations", request.max_iterations)
     solve_time = check_field("max_solve_time", request.max_solve_time)
     check_field("half_steps", request.half_steps)
+    bounds = _duration_bounds(request)
     options = defaults.with_overrides(
         step_duration=duration if duration is not None else defaults.step_duration,
+        step_duration_bounds=(None if duration is not None or bounds is not None
+                              else defaults.step_duration_bounds),
         target_velocity=target,
         friction_coefficient=(friction if friction is not None
                               else defaults.friction_coefficient))
+    if bounds is not None:
+        if duration is not None and not bounds[0] <= duration <= bounds[1]:
+            raise RequestError("step_duration", request.step_duration,
+                               f"must lie in [step_duration_min, step_duration_max] = "
+                               f"[{bounds[0]:g}, {bounds[1]:g}] when both are given")
+        options = options.with_step_duration_bounds(bounds)
     return options.with_solver(
         max_iterations=int(iterations) if iterations is not None
         else defaults.solver.max_iterations,

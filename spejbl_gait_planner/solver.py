@@ -1,22 +1,27 @@
-"""SQP solution of the gait problem (scipy SLSQP) with a wall-clock guard and re-verification."""
+"""Solution of the gait problem with a wall-clock guard and dense re-verification.
+
+``solver.method`` chooses the optimiser: ``sqp`` (default, module ``sqp``: our SQP with DAQP
+on screened rows) or ``slsqp`` (scipy's SLSQP on all rows, the reference). Either way the
+result is reported feasible only when the dense verification (module ``verification``)
+passes.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import time
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 from scipy.optimize import Bounds, minimize
 
 from .errors import GaitPlannerError, PlanningError
-from .criterion import criterion
-from .gait import build_half_step, HalfStep
-from .guess import initial_parameters
+from .gait import HalfStep
 from .model import RobotModel
 from .options import GaitOptions
-from .parameters import GaitParameters
-from .problem import build_problem, GaitProblem
+from .problem import build_problem, GaitProblem, initial_variables
+from .sqp import run_sqp, SqpIteration, SqpTimeout
+from .terms import InequalityFamily
 from .verification import verify, VerificationReport
 
 
@@ -44,7 +49,7 @@ class GaitSolution:
     Attributes:
         robot, options: inputs of the solve.
         friction: mu used [1].
-        x: the 43 optimal parameters.
+        x: the optimal variables: the 43 parameters, then Ts [s] when Ts is free.
         half_step: the half step they define.
         report: the dense verification of the half step.
         iterations: SQP iterations.
@@ -80,7 +85,8 @@ MAX_GRID_REFINEMENTS = 2
 
 def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
           progress: Callable[[Progress], None] | None = None,
-          raise_on_failure: bool = True) -> GaitSolution:
+          raise_on_failure: bool = True,
+          extra_families: Sequence[InequalityFamily] = ()) -> GaitSolution:
     """Optimise the half step and verify the result on the dense grid.
 
     When the solver converges but the dense verification finds a violation between the
@@ -91,9 +97,11 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
     Args:
         robot: the biped.
         options: step duration, grid, margins, solver settings, optional target velocity.
-        x0: initial parameters (43,); default: the deterministic initial walk.
+        x0: initial variables (43, or 44 with Ts); default: the deterministic initial walk.
         progress: called once per SQP iteration.
         raise_on_failure: raise PlanningError unless the verified solution is feasible.
+        extra_families: inequality families added to the defaults (``build_problem``);
+            optimised and verified like the others.
 
     Raises:
         PlanningError: the solver failed or the verified solution violates a constraint;
@@ -110,10 +118,11 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
         attempt_options = attempt_options.with_solver(
             max_solve_time=max(remaining, 1e-3) if refinement else options.solver.max_solve_time)
         problem, result, iterations, message, converged, x = _solve_once(
-            robot, attempt_options, x0, progress, total_iterations)
+            robot, attempt_options, x0, progress, total_iterations, extra_families)
         total_iterations += iterations
-        half_step = build_half_step(robot, GaitParameters.from_vector(x), options.step_duration)
-        report = verify(robot, half_step, options, problem.friction)
+        half_step = problem.half_step(x)
+        report = verify(robot, half_step, options, problem.friction,
+                        problem.families + problem.equality_families)
         solution = GaitSolution(robot=robot, options=options, friction=problem.friction, x=x,
                                 half_step=half_step, report=report,
                                 iterations=total_iterations,
@@ -138,21 +147,44 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
 
 
 def _solve_once(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None,
-                progress: Callable[[Progress], None] | None, iteration_offset: int):
-    """Build the problem, scale it at x0 and run SLSQP once."""
-    problem = build_problem(robot, options)
-    if x0 is None:
-        x0 = initial_parameters(robot, options).to_vector()
-    x0 = np.clip(np.asarray(x0, dtype=float), problem.lower, problem.upper)
+                progress: Callable[[Progress], None] | None, iteration_offset: int,
+                extra_families: Sequence[InequalityFamily] = ()):
+    """Build the problem (its cost scaled at x0) and run the configured optimiser once."""
+    x0 = initial_variables(robot, options, x0)
     try:
-        first = criterion(problem.evaluate(x0))
+        problem = build_problem(robot, options, x0, extra_families)
     except GaitPlannerError as error:
         raise PlanningError(f"initial guess is invalid: {error}") from error
-    problem.cost_scale = first if np.isfinite(first) and first > 1e-9 else 1.0
-    problem._cache.x = None  # re-evaluate with the new scale
-    result, iterations, _, message, converged, x = _run_slsqp(problem, x0, progress,
-                                                              iteration_offset)
+    run = _run_slsqp if options.solver.method == "slsqp" else _run_sqp
+    result, iterations, _, message, converged, x = run(problem, x0, progress, iteration_offset)
     return problem, result, iterations, message, converged, x
+
+
+def _run_sqp(problem: GaitProblem, x0: np.ndarray,
+             progress: Callable[[Progress], None] | None, iteration_offset: int = 0):
+    """Run our SQP (module ``sqp``) with the time limit of the options."""
+    options = problem.options.solver
+    start = time.monotonic()
+    deadline = start + options.max_solve_time
+
+    def check_time():
+        if time.monotonic() > deadline:
+            raise SqpTimeout()
+
+    def on_iteration(step: SqpIteration):
+        if progress is not None:
+            progress(Progress(iteration_offset + step.iteration,
+                              step.cost * problem.cost_scale, step.max_violation,
+                              time.monotonic() - start))
+
+    result = run_sqp(problem, x0, options.max_iterations, options.tolerance,
+                     options.feasibility_tolerance, check_time, on_iteration,
+                     gauss_newton=options.hessian == "gauss-newton")
+    message = result.message
+    if "time limit" in message:
+        message = f"stopped at the time limit of {options.max_solve_time:g} s"
+    x = np.clip(result.x, problem.lower, problem.upper)
+    return result, result.iterations, time.monotonic() - start, message, result.converged, x
 
 
 def _run_slsqp(problem: GaitProblem, x0: np.ndarray,
@@ -177,17 +209,14 @@ def _run_slsqp(problem: GaitProblem, x0: np.ndarray,
 
     def cost_gradient(z):
         check_time()
-        return problem.jacobians(physical(z))[0] * scale
+        return problem.gradient(physical(z)) * scale
 
     def on_iteration(z):
         x = physical(z)
         state["iteration"] += 1
         state["x"] = x
         if progress is not None:
-            values = problem.inequalities(x)
-            violation = max(0.0, -float(values.min()))
-            if problem.has_equalities:
-                violation = max(violation, float(np.abs(problem.equalities(x)).max()))
+            violation = problem.max_violation(x)
             progress(Progress(iteration_offset + state["iteration"],
                               problem.cost(x) * problem.cost_scale,
                               violation, time.monotonic() - start))

@@ -3,9 +3,14 @@
 The free optimum (velocity not prescribed) is solved first; the prescribed velocities are
 split into chains that walk away from its velocity (downwards and upwards), one chain per
 worker process, each point warm-starting from its neighbour's solution. A point that fails
-is approached again through intermediate velocities (continuation). With several step
+is approached again through intermediate velocities (continuation); past a failed point, the
+chain tries each further velocity once, directly (a chain walks away from the optimum, so
+points beyond a failure rarely succeed, and the continuation would spend its whole budget on
+each). With several step
 durations given, every velocity is solved for each duration and the best verified point is
-kept ("Ts free" mode, a scan over a bounded set); with one duration, Ts is fixed.
+kept (a scan over a set of Ts); with one duration, Ts is fixed. When the options carry Ts
+bounds (``GaitOptions.step_duration_bounds``), Ts is an optimisation variable: every velocity
+optimises its own Ts in the bounds (the durations are then only initial values).
 """
 
 from __future__ import annotations
@@ -60,6 +65,10 @@ class SweepPoint:
 CONTINUATION_DEPTH = 2
 #: Wall-clock budget of one sweep point, continuation included [s].
 POINT_TIME_BUDGET = 20.0
+#: Iteration limit of one warm-started solve of a sweep point: warm-started points converge
+#: in 15-45 SQP iterations (bench/results.json), so a solve that needs more than this is
+#: almost always at an infeasible velocity, and the continuation takes over sooner.
+POINT_MAX_ITERATIONS = 150
 
 
 def _solve_point(robot, options: GaitOptions, velocity: float, duration: float,
@@ -73,7 +82,9 @@ def _solve_point(robot, options: GaitOptions, velocity: float, duration: float,
         return None, f"point time budget of {POINT_TIME_BUDGET:g} s used up"
     point_options = options.with_overrides(step_duration=duration, target_velocity=velocity)
     point_options = point_options.with_solver(
-        max_solve_time=min(point_options.solver.max_solve_time, remaining))
+        max_solve_time=min(point_options.solver.max_solve_time, remaining),
+        max_iterations=(min(point_options.solver.max_iterations, POINT_MAX_ITERATIONS)
+                        if warm is not None else point_options.solver.max_iterations))
     x0 = warm[1] if warm is not None else None
     try:
         solution = solve(robot, point_options, x0=x0, raise_on_failure=False)
@@ -104,19 +115,23 @@ def _solve_chain(config: RobotConfig, options: GaitOptions, velocities: list[flo
         duration: (anchor[0], np.asarray(anchor[1])) if anchor is not None else None
         for duration in durations}
     points = []
+    failed = False
     for velocity in velocities:
         start = time.monotonic()
         best = None
         messages = []
+        # past a failed point (further from the anchor) one direct attempt, no continuation
+        depth = 0 if failed else CONTINUATION_DEPTH
         for duration in durations:
             solution, message = _solve_point(robot, options, velocity, duration,
-                                             warm[duration], CONTINUATION_DEPTH)
+                                             warm[duration], depth)
             messages.append(f"Ts={duration:g}: {message}")
             if solution is not None:
                 warm[duration] = (velocity, solution.x)
                 if best is None or solution.report.cost < best.report.cost:
                     best = solution
         elapsed = time.monotonic() - start
+        failed = failed or best is None
         if best is None:
             points.append((SweepPoint(velocity, durations[0], False, float("nan"),
                                       float("nan"), float("nan"), float("nan"), 0,
@@ -155,7 +170,8 @@ def run_sweep(config: RobotConfig | None, options: GaitOptions, velocities: Sequ
         config: robot description (default: the packaged SPEJBL).
         options: base options (their step duration is used when ``durations`` is None).
         velocities: prescribed average velocities [m/s], each > 0.
-        durations: step durations to try for each velocity [s].
+        durations: step durations to try for each velocity [s] (initial values of Ts when
+            the options carry Ts bounds).
         workers: worker processes (default: the number of cores).
     """
     config = config if config is not None else load_robot_config()

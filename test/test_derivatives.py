@@ -14,7 +14,7 @@ from spejbl_gait_planner import derivatives
 from spejbl_gait_planner.constraints import default_families
 from spejbl_gait_planner.criterion import criterion
 from spejbl_gait_planner.dynamics import impact
-from spejbl_gait_planner.evaluation import GridEvaluator, uniform_grid
+from spejbl_gait_planner.evaluation import GridEvaluator, trapezoid_weights, uniform_grid
 from spejbl_gait_planner.gait import build_half_step
 from spejbl_gait_planner.guess import initial_parameters
 from spejbl_gait_planner.kinematics import (double_support_configuration, DoubleSupportPose,
@@ -38,9 +38,9 @@ BOUNDS = {
 }
 
 
-def _problem(target_velocity=None):
+def _problem(target_velocity=None, x0=None):
     options = GaitOptions(target_velocity=target_velocity)
-    return build_problem(spejbl(), options.with_solver(gradient="exact"))
+    return build_problem(spejbl(), options.with_solver(gradient="exact"), x0)
 
 
 def _candidate(seed):
@@ -56,12 +56,13 @@ def _candidate(seed):
 
 
 def _central_differences(problem, x):
-    gradient = np.empty(PARAMETER_COUNT)
+    count = problem.variable_count
+    gradient = np.empty(count)
     rows_ineq = problem.inequalities(x).size
     rows_eq = problem.equalities(x).size
-    jac_ineq = np.empty((rows_ineq, PARAMETER_COUNT))
-    jac_eq = np.empty((rows_eq, PARAMETER_COUNT))
-    for k in range(PARAMETER_COUNT):
+    jac_ineq = np.empty((rows_ineq, count))
+    jac_eq = np.empty((rows_eq, count))
+    for k in range(count):
         plus, minus = x.copy(), x.copy()
         plus[k] += STEP
         minus[k] -= STEP
@@ -77,13 +78,40 @@ def _relative(exact, reference):
 
 @pytest.fixture(scope="module", params=SEEDS)
 def comparison(request):
-    problem = _problem(target_velocity=0.3)
     x = _candidate(request.param)
-    problem.evaluate(x)
-    problem.cost_scale = 7.0  # an O(1) scaled cost, as in the solver
+    problem = _problem(target_velocity=0.3, x0=x)  # an O(1) scaled cost, as in the solver
+    assert 0.5 < problem.cost(x) < 2.0
     exact = problem.jacobians(x)
     reference = _central_differences(problem, x)
     return problem, x, exact, reference
+
+
+@pytest.fixture(scope="module", params=SEEDS[:3])
+def free_duration_comparison(request):
+    """Ts a variable (the 44th, here at 0.55 s in [0.3, 0.8]) with a target velocity."""
+    options = GaitOptions(target_velocity=0.3).with_step_duration_bounds((0.3, 0.8))
+    x = np.append(_candidate(request.param), 0.55)
+    problem = build_problem(spejbl(), options.with_solver(gradient="exact"), x)
+    exact = problem.jacobians(x)
+    return problem, x, exact, _central_differences(problem, x)
+
+
+def test_step_duration_derivatives_match_central_differences(free_duration_comparison):
+    """Every Jacobian, the Ts column included (the grid and the cost weights scale with Ts)."""
+    problem, x, exact, reference = free_duration_comparison
+    assert problem.variable_count == PARAMETER_COUNT + 1
+    assert exact[0].shape == (PARAMETER_COUNT + 1,)
+    assert _relative(exact[0], reference[0]) <= DEFAULT_BOUND
+    assert _relative(exact[0][-1:], reference[0][-1:]) <= DEFAULT_BOUND
+    assert _relative(exact[2], reference[2]) <= DEFAULT_BOUND
+    failing = {}
+    for name, rows in problem.family_slices().items():
+        error = _relative(exact[1][rows], reference[1][rows])
+        column = _relative(exact[1][rows, -1], reference[1][rows, -1])
+        if not max(error, column) <= BOUNDS.get(name, DEFAULT_BOUND):
+            failing[name] = (error, column)
+    assert not failing, failing
+    assert np.abs(reference[1][:, -1]).max() > 0  # Ts does move the rows
 
 
 def test_cost_gradient_matches_central_differences(comparison):
@@ -100,6 +128,28 @@ def test_every_family_jacobian_matches_central_differences(comparison):
                if not error <= BOUNDS.get(name, DEFAULT_BOUND)}
     assert not failing, failing
     assert set(errors) == {family.name for family in default_families()}
+
+
+def test_selected_jacobian_rows_equal_the_full_jacobian(comparison):
+    problem, x, exact, _ = comparison
+    rows = np.sort(np.random.default_rng(3).choice(exact[1].shape[0], 500, replace=False))
+    rows = np.unique(np.concatenate([rows, np.arange(20), [exact[1].shape[0] - 1]]))
+    assert np.allclose(problem.inequality_jacobian(x, rows), exact[1][rows], rtol=0,
+                       atol=1e-12 * np.abs(exact[1]).max())
+
+
+def test_gauss_newton_hessian_is_the_torque_residual_product(comparison):
+    """2/d sum w |dGamma|^2: symmetric PSD, and v^T H v is the second derivative of J."""
+    problem, x, exact, _ = comparison
+    hessian = problem.gauss_newton(x)
+    assert np.allclose(hessian, hessian.T) and np.linalg.eigvalsh(hessian).min() > -1e-9
+    d = problem.derivatives(x)
+    ev = problem.evaluate(x)
+    weights = trapezoid_weights(ev.times)
+    v = np.random.default_rng(4).normal(size=PARAMETER_COUNT)
+    directional = np.einsum("njx,x->nj", d.torque, v)
+    expected = 2.0 * np.sum(weights[:, None] * directional**2) / ev.half_step.step_length
+    assert v @ hessian @ v == pytest.approx(expected / problem.cost_scale, rel=1e-10)
 
 
 def test_target_velocity_jacobian_matches_central_differences(comparison):
@@ -233,7 +283,7 @@ def test_problem_cost_equals_the_criterion():
     problem = _problem()
     x = _candidate(SEEDS[4])
     evaluation = problem.evaluate(x)
-    assert problem.cost(x) == pytest.approx(criterion(evaluation), rel=1e-13)
+    assert problem.cost(x) * problem.cost_scale == pytest.approx(criterion(evaluation), rel=1e-13)
 
 
 def test_evaluations_own_their_arrays():

@@ -339,8 +339,9 @@ BAD_REQUESTS = {
     'nan_solve_time': (dict(max_solve_time=math.nan), 'max_solve_time'),
     'negative_half_steps': (dict(half_steps=-2), 'half_steps'),
     'too_many_half_steps': (dict(half_steps=101), 'half_steps'),
-    'variable_step_duration': (dict(step_duration_min=0.3, step_duration_max=0.7),
-                               'step_duration_min'),
+    'one_step_duration_bound': (dict(step_duration_min=0.3), 'step_duration_max'),
+    'crossed_step_duration_bounds': (dict(step_duration_min=0.7, step_duration_max=0.3),
+                                     'step_duration_max'),
     'simulation': (dict(validate_in_simulation=True), 'validate_in_simulation'),
 }
 
