@@ -59,10 +59,13 @@ segments:
 # Torque and velocity limits: assumed, from hobby servo data sheets of SPEJBL's class
 # (about 3 N m stall torque at 7.4 V, 0.10 s per 60 degrees with no load = 10 rad/s; the
 # continuous ratings used here are lower).
+# armature: reflected rotor inertia of the servo [kg m^2] (optional, default 0). The paper
+# has none, so this file keeps 0; a high-ratio hobby servo has roughly 5e-3 kg m^2
+# (rotor inertia times the square of the gear ratio).
 joints:
-  ankle_roll:  {lower: -0.50, upper: 0.50, torque_limit: 2.5, velocity_limit: 7.0}
-  ankle_pitch: {lower: -0.90, upper: 0.90, torque_limit: 2.5, velocity_limit: 7.0}
-  knee:        {lower: -2.00, upper: 0.00, torque_limit: 2.5, velocity_limit: 7.0}
-  hip_pitch:   {lower: -1.20, upper: 1.20, torque_limit: 2.5, velocity_limit: 7.0}
-  hip_roll:    {lower: -0.50, upper: 0.50, torque_limit: 2.5, velocity_limit: 7.0}
-  hip_yaw:     {lower: -0.50, upper: 0.50, torque_limit: 2.5, velocity_limit: 7.0}
+  ankle_roll:  {lower: -0.50, upper: 0.50, torque_limit: 2.5, velocity_limit: 7.0, armature: 0.0}
+  ankle_pitch: {lower: -0.90, upper: 0.90, torque_limit: 2.5, velocity_limit: 7.0, armature: 0.0}
+  knee:        {lower: -2.00, upper: 0.00, torque_limit: 2.5, velocity_limit: 7.0, armature: 0.0}
+  hip_pitch:   {lower: -1.20, upper: 1.20, torque_limit: 2.5, velocity_limit: 7.0, armature: 0.0}
+  hip_roll:    {lower: -0.50, upper: 0.50, torque_limit: 2.5, velocity_limit: 7.0, armature: 0.0}
+  hip_yaw:     {lower: -0.50, upper: 0.50, torque_limit: 2.5, velocity_limit: 7.0, armature: 0.0}

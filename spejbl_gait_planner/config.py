@@ -53,12 +53,15 @@ class JointLimits:
         lower, upper: position limits [rad].
         torque_limit: largest admissible |torque| [N m].
         velocity_limit: largest admissible |velocity| [rad/s].
+        armature: reflected rotor inertia of the joint's motor [kg m^2] (optional, 0 by
+            default), added to the joint's diagonal of the mass matrix.
     """
 
     lower: float
     upper: float
     torque_limit: float
     velocity_limit: float
+    armature: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -167,7 +170,8 @@ def _segment(value: Any, key: str) -> SegmentInertial:
 
 def _joint(value: Any, key: str) -> JointLimits:
     mapping = _require_mapping(value, key)
-    _check_keys(mapping, key, ("lower", "upper", "torque_limit", "velocity_limit"))
+    _check_keys(mapping, key, ("lower", "upper", "torque_limit", "velocity_limit"),
+                ("armature",))
     lower = _number(mapping["lower"], f"{key}.lower")
     upper = _number(mapping["upper"], f"{key}.upper")
     if not lower < upper:
@@ -176,7 +180,8 @@ def _joint(value: Any, key: str) -> JointLimits:
         lower=lower, upper=upper,
         torque_limit=_number(mapping["torque_limit"], f"{key}.torque_limit", positive=True),
         velocity_limit=_number(mapping["velocity_limit"], f"{key}.velocity_limit",
-                               positive=True))
+                               positive=True),
+        armature=_number(mapping.get("armature", 0.0), f"{key}.armature", nonnegative=True))
 
 
 def robot_config_from_mapping(data: Any) -> RobotConfig:

@@ -45,7 +45,7 @@ def _full_state(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, robot: RobotMode
 def inverse_dynamics(robot: RobotModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray,
                      data: pin.Data | None = None) -> InverseDynamicsResult:
     """Newton-Euler (RNEA) torques and ground wrench with the stance foot fixed (eqs. 1, 4)."""
-    data = data if data is not None else robot.data
+    data = data if data is not None else robot.new_data()
     generalized = pin.rnea(robot.model, data, *_full_state(q, dq, ddq, robot))
     return InverseDynamicsResult(
         torque=generalized[6:].copy(),
@@ -63,7 +63,7 @@ def inverse_dynamics_batch(robot: RobotModel, q: np.ndarray, dq: np.ndarray, ddq
     Returns:
         torque (N, 12) [N m] and wrench (N, 6) [N, N m] (force then moment, r_sole axes).
     """
-    data = data if data is not None else robot.data
+    data = data if data is not None else robot.new_data()
     model = robot.model
     count = q.shape[0]
     torque = np.empty((count, 12))
@@ -87,26 +87,25 @@ def inverse_dynamics_batch(robot: RobotModel, q: np.ndarray, dq: np.ndarray, ddq
 def mass_matrix_newton_euler(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """D_s(q) (12, 12) and the gravity part of H_s the paper's way (section 2.3).
 
-    Column i of D_s is the Newton-Euler torque with q_dot = 0, g = 0, q_ddot = e_i.
+    Column i of D_s is the Newton-Euler torque with q_dot = 0, g = 0, q_ddot = e_i,
+    computed as the torque with gravity minus G_s (the model is not modified).
 
     Returns:
         (D_s, G_s): inertia matrix [kg m^2] and gravity torques [N m].
     """
     model = robot.model
-    data = robot.data
-    gravity = model.gravity.copy()
-    model.gravity = pin.Motion.Zero()
-    try:
-        configuration = robot.pin_configuration(q)
-        columns = []
-        for i in range(12):
-            acceleration = np.zeros(18)
-            acceleration[6 + i] = 1.0
-            columns.append(pin.rnea(model, data, configuration, np.zeros(18), acceleration)[6:])
-    finally:
-        model.gravity = gravity
-    gravity_torque = pin.rnea(model, data, robot.pin_configuration(q), np.zeros(18),
-                              np.zeros(18))[6:]
+    data = robot.new_data()
+    configuration = robot.pin_configuration(q)
+    zero = np.zeros(18)
+    gravity_torque = pin.rnea(model, data, configuration, zero, zero)[6:].copy()
+    columns = []
+    for i in range(12):
+        acceleration = np.zeros(18)
+        acceleration[6 + i] = 1.0
+        # with q_dot = 0 the torque is D_s e_i + G_s: remove G_s instead of switching
+        # the model's gravity off (the model is shared and never modified)
+        columns.append(pin.rnea(model, data, configuration, zero, acceleration)[6:]
+                       - gravity_torque)
     return np.column_stack(columns), gravity_torque
 
 
@@ -157,7 +156,7 @@ def impact(robot: RobotModel, q: np.ndarray, dq_before: np.ndarray,
     that brings the left sole's 6-D velocity to zero; the right foot is free to leave.
     Solved with Pinocchio's impulse dynamics (restitution 0).
     """
-    data = data if data is not None else robot.data
+    data = data if data is not None else robot.new_data()
     model = robot.model
     configuration = robot.pin_configuration(q)
     velocity_before = np.concatenate([_ZERO6, dq_before])

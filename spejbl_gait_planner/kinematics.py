@@ -73,7 +73,7 @@ class DoubleSupportPose:
 def frame_placements(robot: RobotModel, q: np.ndarray, names: list[str],
                      data: pin.Data | None = None) -> dict[str, np.ndarray]:
     """World poses (4x4, r_sole frame) of the named frames for joint values q (12,)."""
-    data = data if data is not None else robot.data
+    data = data if data is not None else robot.new_data()
     pin.framesForwardKinematics(robot.model, data, robot.pin_configuration(q))
     return {name: data.oMf[robot.model.getFrameId(name)].homogeneous.copy() for name in names}
 

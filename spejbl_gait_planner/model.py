@@ -71,17 +71,19 @@ class JointLimitArrays:
         lower, upper: position limits [rad], shape (12,).
         torque: |torque| limits [N m], shape (12,).
         velocity: |velocity| limits [rad/s], shape (12,).
+        armature: reflected rotor inertias [kg m^2], shape (12,).
     """
 
     lower: np.ndarray
     upper: np.ndarray
     torque: np.ndarray
     velocity: np.ndarray
+    armature: np.ndarray
 
 
 def joint_limit_arrays(config: RobotConfig) -> JointLimitArrays:
     """Expand the right-leg limits of ``config`` to all 12 joints through the mirror."""
-    lower, upper, torque, velocity = (np.zeros(12) for _ in range(4))
+    lower, upper, torque, velocity, armature = (np.zeros(12) for _ in range(5))
     for k, kind in enumerate(JOINT_KINDS):
         limits = config.joints[kind]
         for index, sign in ((k, 1.0), (11 - k, EXCHANGE_SIGNS[k])):
@@ -91,7 +93,8 @@ def joint_limit_arrays(config: RobotConfig) -> JointLimitArrays:
                 lower[index], upper[index] = -limits.upper, -limits.lower
             torque[index] = limits.torque_limit
             velocity[index] = limits.velocity_limit
-    return JointLimitArrays(lower, upper, torque, velocity)
+            armature[index] = limits.armature
+    return JointLimitArrays(lower, upper, torque, velocity, armature)
 
 
 @dataclass
@@ -100,8 +103,10 @@ class RobotModel:
 
     Attributes:
         config: the validated robot description.
-        model: Pinocchio model (nq = 19, nv = 18: free-flyer stance foot + 12 joints).
-        data: a Pinocchio data object for single-threaded use.
+        model: Pinocchio model (nq = 19, nv = 18: free-flyer stance foot + 12 joints). It
+            is never modified after :func:`build_robot_model`; the model holds no
+            ``pin.Data``: whoever computes with it owns one (:meth:`new_data`), so one
+            model can serve several threads.
         limits: joint limits in q1..q12 order.
         exchange: leg exchange matrix E (12, 12).
         sole_corners: (4, 3) corners of a sole in its sole frame [m] (CORNER_NAMES order).
@@ -114,7 +119,6 @@ class RobotModel:
 
     config: RobotConfig
     model: pin.Model
-    data: pin.Data
     limits: JointLimitArrays
     exchange: np.ndarray
     sole_corners: np.ndarray
@@ -139,7 +143,7 @@ class RobotModel:
         return configuration
 
     def new_data(self) -> pin.Data:
-        """Create a fresh Pinocchio data object (for another thread or process)."""
+        """Create a fresh Pinocchio data object, owned by the caller."""
         return self.model.createData()
 
 
@@ -210,6 +214,9 @@ def build_robot_model(config: RobotConfig) -> RobotModel:
         model.addFrame(pin.Frame(mdh_frame_name(k + 1), joint_id, 0, pin.SE3.Identity(),
                                  pin.FrameType.BODY))
         joint_ids.append(joint_id)
+    # Rotor inertias on the joints' diagonal of the mass matrix (used by rnea, crba and
+    # the impulse dynamics); the free-flyer stance foot has none.
+    model.armature = np.concatenate([np.zeros(6), limits.armature])
 
     # Named operational frames, defined by their world pose at q = 0 (REP 103 axes).
     named_world = {
@@ -246,6 +253,6 @@ def build_robot_model(config: RobotConfig) -> RobotModel:
             named_world[name] = named_world[sole] @ homogeneous(np.eye(3), corner)
     zero_pose = dict(named_world)
     zero_pose.update({mdh_frame_name(k): world_zero[k] for k in range(14)})
-    return RobotModel(config=config, model=model, data=model.createData(), limits=limits,
+    return RobotModel(config=config, model=model, limits=limits,
                       exchange=leg_exchange_matrix(), sole_corners=corners,
                       frame_ids=frame_ids, zero_pose_world=zero_pose)
