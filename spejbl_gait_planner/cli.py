@@ -70,10 +70,37 @@ def _parser() -> argparse.ArgumentParser:
                        help="Ts values to try per velocity (default: the configured Ts)")
     sweep.add_argument("--workers", type=int, help="worker processes (default: cores)")
 
+    _add_simulate_parser(commands)
+
     export = commands.add_parser("export-urdf", help="write the robot as URDF (REP 103)")
     export.add_argument("path", type=Path)
     export.add_argument("--config", type=Path, help="robot YAML (default: packaged SPEJBL)")
     return parser
+
+
+def _add_simulate_parser(commands) -> None:
+    """Register ``simulate`` (options and defaults: ``simulation.SimulationSettings``)."""
+    simulate = commands.add_parser("simulate", help="walk a plan in MuJoCo (feedforward + PD)")
+    simulate.add_argument("plan_dir", type=Path, help="output directory of 'plan'")
+    simulate.add_argument("--steps", type=int, default=10, help="half steps (default 10)")
+    simulate.add_argument("--config", type=Path,
+                          help="robot YAML the plan was made with (default: packaged SPEJBL)")
+    simulate.add_argument("--out", type=Path,
+                          help="output directory (default PLAN_DIR/simulation)")
+    simulate.add_argument("--kp", type=float, help="joint P gain [N m/rad] (default 20)")
+    simulate.add_argument("--kd", type=float, help="joint D gain [N m s/rad] (default 0.4)")
+    simulate.add_argument("--friction", type=float, help="mu (default: robot file)")
+    simulate.add_argument("--contact-time-constant", type=float,
+                          help="MuJoCo solref time constant [s] (default 0.005)")
+    simulate.add_argument("--timestep", type=float, help="time step [s] (default 0.00025)")
+    simulate.add_argument("--armature", type=float,
+                          help="rotor inertia of every joint [kg m^2] (default: robot file)")
+    simulate.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+
+
+def _run_simulate(args: argparse.Namespace) -> int:
+    from .cli_simulate import run_simulate
+    return run_simulate(args)
 
 
 def _load(args: argparse.Namespace):
@@ -207,7 +234,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``spejbl-gait``; returns the exit code."""
     parser = _parser()
     args = parser.parse_args(argv)
-    handlers = {"plan": _run_plan, "sweep": _run_sweep, "export-urdf": _run_export}
+    handlers = {"plan": _run_plan, "sweep": _run_sweep, "export-urdf": _run_export,
+                "simulate": _run_simulate}
     try:
         return handlers[args.command](args)
     except GaitPlannerError as error:

@@ -246,6 +246,15 @@ def _visual_element(link: ET.Element, transform: np.ndarray, shape: str,
     ET.SubElement(visual, "material", {"name": material})
 
 
+def _collision_element(link: ET.Element, transform: np.ndarray, shape: str,
+                       attributes: dict[str, str]) -> None:
+    """Append one ``<collision>`` with its origin (4x4 in the link frame) and geometry."""
+    collision = ET.SubElement(link, "collision")
+    _origin_element(collision, transform)
+    geometry = ET.SubElement(collision, "geometry")
+    ET.SubElement(geometry, shape, attributes)
+
+
 def _equivalent_box(mass: float, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Uniform box with the given mass [kg] and inertia about its centre [kg m^2].
 
@@ -268,7 +277,11 @@ def _equivalent_box(mass: float, inertia: np.ndarray) -> tuple[np.ndarray, np.nd
 
 def _add_visuals(robot: RobotModel, link: ET.Element, name: str,
                  frames: dict[str, np.ndarray]) -> None:
-    """Add RViz visuals: sole plates, shin/thigh cylinders, servo cubes, pelvis, torso."""
+    """Add RViz visuals (sole plates, shin/thigh cylinders, servo cubes, pelvis, torso).
+
+    The sole plates are also the feet's only ``<collision>`` boxes: foot length x width,
+    their lower face on the sole plane (what a simulator's ground contact needs).
+    """
     body = _body_of_link()[name]
     segment = LINK_SEGMENTS[body]
     zero = robot.zero_pose_world
@@ -279,9 +292,10 @@ def _add_visuals(robot: RobotModel, link: ET.Element, name: str,
         sole = zero["r_sole" if body == 0 else "l_sole"]
         plate = np.eye(4)
         plate[:3, 3] = [-0.5 * robot.config.foot_length, 0.0, 0.5 * SOLE_VISUAL_THICKNESS]
-        _visual_element(link, to_link @ sole @ plate, "box", {"size": _format(
-            [robot.config.foot_length, robot.config.foot_width, SOLE_VISUAL_THICKNESS])},
-            "spejbl_sole")
+        size = {"size": _format([robot.config.foot_length, robot.config.foot_width,
+                                 SOLE_VISUAL_THICKNESS])}
+        _visual_element(link, to_link @ sole @ plate, "box", size, "spejbl_sole")
+        _collision_element(link, to_link @ sole @ plate, "box", size)
     elif segment in ("shin", "thigh"):
         ends = [zero[mdh_frame_name(body)][:3, 3], zero[mdh_frame_name(body + 1)][:3, 3]]
         axis = ends[1] - ends[0]
