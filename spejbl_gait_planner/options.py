@@ -29,6 +29,18 @@ class ConstraintOptions:
     min_normal_impulse: float = 0.0
     min_forward_step: float = 0.02
     lift_off_velocity: float = 0.0
+    # Hardware constraints (module hardware_constraints); None switches a family off.
+    max_landing_angular_velocity: float | None = None   # [rad/s]
+    max_landing_speed: float | None = None              # [m/s]
+    max_torso_roll: float | None = None                 # [rad]
+    max_torso_pitch: float | None = None                # [rad]
+    max_post_impact_joint_speed: float | None = None    # [rad/s]
+
+
+#: Options of the hardware families: None (off) or a number > 0; roll and pitch go together.
+HARDWARE_CONSTRAINT_OPTIONS = ("max_landing_angular_velocity", "max_landing_speed",
+                               "max_torso_roll", "max_torso_pitch",
+                               "max_post_impact_joint_speed")
 
 
 @dataclass(frozen=True)
@@ -129,7 +141,16 @@ def validate_gait_options(options: GaitOptions) -> None:
     if options.friction_coefficient is not None:
         _positive(options.friction_coefficient, "friction_coefficient")
     for name in ConstraintOptions.__dataclass_fields__:
-        _nonnegative(getattr(options.constraints, name), f"constraints.{name}")
+        value = getattr(options.constraints, name)
+        if name not in HARDWARE_CONSTRAINT_OPTIONS:
+            _nonnegative(value, f"constraints.{name}")
+        elif value is not None:
+            _positive(value, f"constraints.{name}")
+    roll, pitch = options.constraints.max_torso_roll, options.constraints.max_torso_pitch
+    if (roll is None) != (pitch is None):
+        raise ConfigError("constraints.max_torso_roll" if roll is None
+                          else "constraints.max_torso_pitch", None,
+                          "set both max_torso_roll and max_torso_pitch, or neither")
     solver = options.solver
     if solver.method not in ("SLSQP", "trust-constr"):
         raise ConfigError("solver.method", solver.method, "must be SLSQP or trust-constr")

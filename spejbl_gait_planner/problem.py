@@ -17,6 +17,7 @@ from .constraints import ConstraintContext, ConstraintFamily, default_families
 from .derivatives import DerivativeEvaluator
 from .evaluation import GridEvaluation, GridEvaluator, trapezoid_weights, uniform_grid
 from .gait import build_half_step
+from .hardware_constraints import hardware_families  # hardware terms, enabled by options
 from .model import RobotModel
 from .options import ConstraintOptions, GaitOptions
 from .parameters import GaitParameters, LAYOUT, PARAMETER_COUNT, POSE_NAMES
@@ -75,6 +76,8 @@ class GaitProblem:
         self.times = uniform_grid(self.duration, options.grid_intervals, END_REFINEMENT)
         self.evaluator = GridEvaluator(robot, self.duration, self.times)
         self.families: list[ConstraintFamily] = default_families()
+        # hardware terms (hardware_constraints.py), on when their constraint options are set
+        self.families += hardware_families(options.constraints)
         self.context = ConstraintContext(robot, tightened(options.constraints), self.friction,
                                          limit_scale=LIMIT_SAFETY)
         self.lower, self.upper = parameter_bounds(robot)

@@ -11,6 +11,7 @@ from .criterion import criterion
 from .dynamics import point_velocities
 from .evaluation import dense_grid, GridEvaluation, GridEvaluator
 from .gait import HalfStep
+from .hardware_constraints import hardware_families  # hardware terms, enabled by options
 from .kinematics import frame_placements
 from .model import RobotModel
 from .options import GaitOptions
@@ -94,7 +95,7 @@ def verify(robot: RobotModel, half_step: HalfStep, options: GaitOptions,
     evaluation = GridEvaluator(robot, half_step.duration, times).evaluate(half_step)
     context = ConstraintContext(robot, options.constraints, friction, limit_scale=1.0)
     margins, units, violations = {}, {}, []
-    for family in default_families():
+    for family in default_families() + hardware_families(options.constraints):
         values = family.values(evaluation, context)
         margins[family.name] = family.margin(evaluation, context)
         units[family.name] = family.unit
