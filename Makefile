@@ -25,11 +25,16 @@ test: setup
 	ROS_LOG_DIR="$(CURDIR)/build/ros_log" \
 	$(ENV) $(PY) -m pytest $(TESTS) $(PYTEST_ARGS)
 
-# The nominal SPEJBL plan (Ts = 0.58 s), then the speed sweep for the highest feasible speed.
+# The nominal SPEJBL plan (Ts = 0.58 s) and its MuJoCo walk, the hardware profile
+# (config/gait_robot.yaml) and its walk, then the speed sweep for the highest feasible speed.
 SWEEP_VELOCITIES ?= 0.15,0.2,0.25,0.3,0.35,0.4,0.45,0.5,0.55,0.6
 
 plan: setup
 	$(ENV) $(VENV)/bin/spejbl-gait plan --out out/plan
+	$(ENV) $(VENV)/bin/spejbl-gait simulate out/plan --steps 10
+	$(ENV) $(VENV)/bin/spejbl-gait simulate out/plan --steps 20 --out out/plan/simulation_20
+	$(ENV) $(VENV)/bin/spejbl-gait plan --gait-config config/gait_robot.yaml --out out/plan_robot
+	$(ENV) $(VENV)/bin/spejbl-gait simulate out/plan_robot --steps 20
 	$(ENV) $(VENV)/bin/spejbl-gait sweep --velocities $(SWEEP_VELOCITIES) --out out/sweep
 
 bench: setup
