@@ -47,6 +47,10 @@ ROOT_LINK = "pelvis"
 SOLE_JOINTS: tuple[tuple[str, str, str], ...] = (
     ("r_sole_joint", "r_foot", "r_sole"), ("l_sole_joint", "l_foot", "l_sole"))
 
+#: Namespace of Drake's URDF extensions; ``drake:rotor_inertia`` carries the armature.
+DRAKE_NAMESPACE = "http://drake.mit.edu"
+ET.register_namespace("drake", DRAKE_NAMESPACE)
+
 #: Sole plate thickness drawn in RViz [m] (the plate lies on top of the sole plane).
 SOLE_VISUAL_THICKNESS = 0.005
 #: Radius of the shin and thigh cylinders drawn in RViz [m].
@@ -323,6 +327,28 @@ def _add_visuals(robot: RobotModel, link: ET.Element, name: str,
                         material)
 
 
+def _add_rotor_inertias(root: ET.Element, joints: list[_UrdfJoint],
+                        armature: np.ndarray) -> None:
+    """Append a ``<transmission>`` per joint with a rotor inertia (armature > 0).
+
+    URDF has no armature element; Drake's ``drake:rotor_inertia`` [kg m^2] (with gear
+    ratio 1 it is the reflected inertia itself) is the established extension, and URDF
+    readers that do not know it ignore transmissions.
+    """
+    for joint in joints:
+        value = armature[joint.index - 1]
+        if value <= 0.0:
+            continue
+        transmission = ET.SubElement(root, "transmission", {"name": f"{joint.name}_trans"})
+        ET.SubElement(transmission, "type").text = "transmission_interface/SimpleTransmission"
+        ET.SubElement(transmission, "joint", {"name": joint.name})
+        actuator = ET.SubElement(transmission, "actuator", {"name": f"{joint.name}_motor"})
+        ET.SubElement(actuator, "mechanicalReduction").text = "1"
+        ET.SubElement(actuator, f"{{{DRAKE_NAMESPACE}}}rotor_inertia", {
+            "value": _format([value])})
+        ET.SubElement(actuator, f"{{{DRAKE_NAMESPACE}}}gear_ratio", {"value": "1"})
+
+
 def robot_to_urdf(robot: RobotModel) -> str:
     """Describe the biped as URDF text (root ``pelvis``, REP 103 axes, SI units).
 
@@ -334,7 +360,8 @@ def robot_to_urdf(robot: RobotModel) -> str:
         ``JOINT_NAMES``, their values are the paper's q1..q12 [rad] and their limits
         (position [rad], effort [N m], velocity [rad/s]) are ``robot.limits``. Links carry
         the internal model's mass properties, so both models have the same kinematics and
-        dynamics.
+        dynamics; joints with a rotor inertia get a ``<transmission>`` carrying it as
+        ``drake:rotor_inertia``. The feet's sole boxes are the only ``<collision>`` shapes.
     """
     frames = link_frames_zero_pose(robot)
     bodies = _body_of_link()
@@ -370,6 +397,7 @@ def robot_to_urdf(robot: RobotModel) -> str:
         ET.SubElement(element, "limit", {
             "lower": _format([limits.lower[k]]), "upper": _format([limits.upper[k]]),
             "effort": _format([limits.torque[k]]), "velocity": _format([limits.velocity[k]])})
+    _add_rotor_inertias(root, joints, limits.armature)
     for name, parent, child in SOLE_JOINTS:
         element = ET.SubElement(root, "joint", {"name": name, "type": "fixed"})
         ET.SubElement(element, "parent", {"link": parent})

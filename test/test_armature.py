@@ -102,3 +102,18 @@ def test_negative_armature_is_named():
 def _robot_file():
     from spejbl_gait_planner.resources import config_file
     return config_file("spejbl.yaml")
+
+
+def test_urdf_carries_the_rotor_inertias(geared):
+    """One transmission per geared joint with drake:rotor_inertia; none for the paper."""
+    import xml.etree.ElementTree as ET
+
+    from spejbl_gait_planner.model import JOINT_NAMES
+    from spejbl_gait_planner.urdf_export import DRAKE_NAMESPACE, robot_to_urdf
+
+    root = ET.fromstring(robot_to_urdf(geared))
+    values = {transmission.find("joint").get("name"): float(
+        transmission.find(f"actuator/{{{DRAKE_NAMESPACE}}}rotor_inertia").get("value"))
+        for transmission in root.findall("transmission")}
+    assert values == pytest.approx(dict(zip(JOINT_NAMES, geared.limits.armature)))
+    assert ET.fromstring(robot_to_urdf(spejbl())).findall("transmission") == []

@@ -17,6 +17,21 @@ REQUESTS = (PlanRequest(step_duration=0.58, max_iterations=12),
             PlanRequest(step_duration=0.5, max_iterations=12))
 
 
+def _run_concurrently(target, arguments) -> None:
+    """Run ``target(argument)`` for each argument in its own thread, switching often."""
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # switch threads as often as possible
+    try:
+        threads = [threading.Thread(target=target, args=(argument,))
+                   for argument in arguments]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+    finally:
+        sys.setswitchinterval(interval)
+
+
 @pytest.fixture(scope="module")
 def robot():
     return build_robot_model(load_robot_config())
@@ -42,16 +57,7 @@ def test_two_threads_plan_like_serial(robot):
         except BaseException as error:  # reported by the main thread
             errors.append(error)
 
-    interval = sys.getswitchinterval()
-    sys.setswitchinterval(1e-6)  # switch threads as often as possible
-    try:
-        threads = [threading.Thread(target=run, args=(i,)) for i in range(len(REQUESTS))]
-        for thread in threads:
-            thread.start()
-        for thread in threads:
-            thread.join()
-    finally:
-        sys.setswitchinterval(interval)
+    _run_concurrently(run, range(len(REQUESTS)))
     assert not errors, errors
     assert not np.array_equal(serial[0][0], serial[1][0])  # the two requests differ
     for index, expected in enumerate(serial):
@@ -94,14 +100,5 @@ def test_impact_and_kinematics_under_thread_contention(robot):
             if not all(np.array_equal(a, b) for a, b in zip(work(index), serial[index])):
                 mismatches.append(index)
 
-    interval = sys.getswitchinterval()
-    sys.setswitchinterval(1e-6)
-    try:
-        threads = [threading.Thread(target=run, args=(first,)) for first in range(4)]
-        for thread in threads:
-            thread.start()
-        for thread in threads:
-            thread.join()
-    finally:
-        sys.setswitchinterval(interval)
+    _run_concurrently(run, range(4))
     assert mismatches == []
