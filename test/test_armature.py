@@ -40,7 +40,7 @@ def test_armature_is_mirrored_to_the_left_leg(geared):
 
 
 def test_torques_are_mass_matrix_with_armature_times_acceleration_plus_h(geared):
-    """tau = (D_s(q) + diag(armature)) q_ddot + H_s(q, q_dot), D_s of the rigid links."""
+    """Torques are (D_s(q) + diag(armature)) q_ddot + H_s(q, q_dot), D_s of the links."""
     rng = np.random.default_rng(5)
     rigid = spejbl()
     for _ in range(5):
@@ -67,9 +67,9 @@ def test_impact_uses_the_armature(geared):
     configuration = geared.pin_configuration(q)
     mass = pin.crba(model, data, configuration)
     mass = np.triu(mass) + np.triu(mass, 1).T
-    assert np.diag(mass)[6:] - np.diag(pin.crba(spejbl().model, spejbl().new_data(),
-                                               configuration))[6:] == pytest.approx(
-        geared.limits.armature, abs=1e-12)
+    rigid = pin.crba(spejbl().model, spejbl().new_data(), configuration)
+    added = np.diag(mass)[6:] - np.diag(rigid)[6:]
+    assert added == pytest.approx(geared.limits.armature, abs=1e-12)
     pin.computeJointJacobians(model, data, configuration)
     pin.framesForwardKinematics(model, data, configuration)
     jacobian = pin.getFrameJacobian(model, data, geared.frame_ids["l_sole"], pin.LOCAL)
