@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from .constraints import _output, ConstraintContext, ConstraintFamily, MarginFamily
+from .constraints import _output, ConstraintFamily, MarginFamily
 from .evaluation import GridEvaluation
 from .model import CORNER_NAMES, RobotModel
 from .options import ConstraintOptions
@@ -249,5 +249,5 @@ def hardware_families(options: ConstraintOptions) -> list[ConstraintFamily]:
             if all(getattr(options, name) is not None for name in names)]
 
 
-__all__ = ["ConstraintContext", "LandingAngularVelocity", "LandingVerticalSpeed",
+__all__ = ["LandingAngularVelocity", "LandingVerticalSpeed",
            "PostImpactJointSpeed", "TorsoAttitude", "hardware_families"]

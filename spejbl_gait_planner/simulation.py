@@ -28,9 +28,10 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from .config import load_robot_config
 from .errors import ConfigError
 from .gait import build_half_step, HalfStep
-from .model import RobotModel
+from .model import build_robot_model, RobotModel
 from .mujoco_model import (build_mujoco_biped, ContactSettings, foot_normal_forces,
                            place_on_ground)
 from .parameters import GaitParameters, PARAMETER_COUNT
@@ -306,14 +307,15 @@ def half_step_from_summary(robot: RobotModel, summary: dict[str, Any]) -> HalfSt
                            float(duration))
 
 
-def simulate_plan(plan_dir: str | Path, steps: int, robot: RobotModel,
+def simulate_plan(plan_dir: str | Path, steps: int, robot: RobotModel | None = None,
                   settings: SimulationSettings | None = None,
                   out_dir: str | Path | None = None, figures: bool = True
                   ) -> SimulationResult:
     """Simulate the plan in ``plan_dir`` (summary.json + robot.urdf of ``spejbl-gait plan``).
 
     Writes ``simulation.json`` and, unless ``figures`` is false, ``figures/*.png`` into
-    ``out_dir`` (default: ``plan_dir/simulation``).
+    ``out_dir`` (default: ``plan_dir/simulation``). ``robot`` is the model the plan was made
+    with (default: the packaged SPEJBL robot file).
 
     Raises:
         ConfigError: missing or unreadable plan files, invalid settings.
@@ -327,6 +329,8 @@ def simulate_plan(plan_dir: str | Path, steps: int, robot: RobotModel,
             from error
     if not isinstance(summary, dict):
         raise ConfigError("summary.json", summary, "must be a JSON object")
+    if robot is None:
+        robot = build_robot_model(load_robot_config())
     half_step = half_step_from_summary(robot, summary)
     result = simulate_half_step(robot, half_step, urdf, steps, settings)
     out = Path(out_dir) if out_dir is not None else plan_dir / "simulation"

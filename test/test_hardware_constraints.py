@@ -154,3 +154,18 @@ def test_each_family_binds_where_the_paper_gait_violates_it(nominal, changes, fa
     margin = solution.report.margins[family]
     assert 0.0 <= margin < 0.03 * max(changes.values())  # active (up to the 0.99 tightening)
     assert solution.report.cost > nominal.report.cost
+
+
+def test_profiles():
+    """gait.yaml is the paper's problem; gait_robot.yaml only adds hardware terms to it."""
+    from spejbl_gait_planner.resources import config_file
+
+    paper = load_gait_options()
+    robot = load_gait_options(config_file("gait_robot.yaml"))
+    assert hardware_families(paper.constraints) == []
+    assert [f.name for f in hardware_families(robot.constraints)] == list(NAMES)
+    assert robot.constraints.max_torso_roll <= np.radians(10.0)
+    assert robot.constraints.max_torso_pitch <= np.radians(10.0)
+    hardware_free = replace(robot.constraints, clearance_height=paper.constraints.clearance_height,
+                            **{name: None for name in HARDWARE})
+    assert replace(robot, constraints=hardware_free) == paper
