@@ -139,7 +139,7 @@ def nominal():
     (dict(max_torso_roll=0.3, max_torso_pitch=0.3), "torso_attitude"),
     (dict(max_landing_speed=0.5), "landing_vertical_speed"),
     (dict(max_landing_angular_velocity=3.0), "landing_angular_velocity"),
-    (dict(max_post_impact_joint_speed=6.0), "post_impact_joint_speed"),
+    (dict(max_post_impact_joint_speed=6.5), "post_impact_joint_speed"),
 ])
 def test_each_family_binds_where_the_paper_gait_violates_it(nominal, changes, family):
     """The paper's optimum violates the bound; the constrained optimum meets it exactly."""
