@@ -19,12 +19,11 @@ from typing import Iterable
 
 import numpy as np
 
-from .evaluation import GridEvaluation
+from .hardware_constraints import hardware_families
 from .kinematics import hip_ankle_distances
 from .options import GaitOptions
-from .parameters import PARAMETER_COUNT
-from .terms import (CENTIMETRE, ConstraintContext, EqualityFamily, InequalityFamily,
-                    output_array)
+from .terms import (CENTIMETRE, ConstraintContext, EqualityFamily,  # noqa: F401 - re-exported
+                    family_output as _output, InequalityFamily, MarginFamily)
 
 #: Smoothing of the tangential-force norm in the friction cones [N^2] / [N^2 s^2].
 _NORM_SMOOTHING = 1e-12
@@ -34,33 +33,6 @@ LIFT_OFF_SCALE = 0.1
 
 #: Today's names of the inequality base class (families written against them plug in).
 ConstraintFamily = InequalityFamily
-
-
-class MarginFamily(InequalityFamily):
-    """A family whose rows are physical margins divided by one scale (cm by default)."""
-
-    def _margins(self, ev: GridEvaluation, ctx: ConstraintContext) -> np.ndarray:
-        raise NotImplementedError
-
-    def scale(self, ctx: ConstraintContext) -> float:
-        """Return the divisor that makes the rows O(1) (the margins' unit per row unit)."""
-        return CENTIMETRE
-
-    def values(self, ev: GridEvaluation, ctx: ConstraintContext) -> np.ndarray:
-        """Return the margins divided by ``scale``."""
-        return self._margins(ev, ctx) / self.scale(ctx)
-
-    def margin(self, ev: GridEvaluation, ctx: ConstraintContext) -> float:
-        """Return the smallest margin in physical units (0 when there are no rows)."""
-        margins = self._margins(ev, ctx)
-        return float(margins.min()) if margins.size else 0.0
-
-
-def _output(out: np.ndarray | None, rows: int) -> np.ndarray:
-    """Return ``out`` (its row count checked) or a new (rows, 43) array."""
-    if out is None:
-        return np.empty((rows, PARAMETER_COUNT))
-    return output_array(out, rows, out.shape[1] if out.ndim == 2 else PARAMETER_COUNT)
 
 
 def _symmetric_limit_rows(value: np.ndarray, limit: np.ndarray) -> np.ndarray:
@@ -508,6 +480,7 @@ def constraint_terms(options: GaitOptions,
             ``constraints.default_families`` in the given order.
     """
     terms: list[InequalityFamily | EqualityFamily] = list(default_families())
+    terms += hardware_families(options.constraints)
     for family in extra_families:
         if not isinstance(family, InequalityFamily):
             raise TypeError(f"extra families must be InequalityFamily terms, got {family!r}")

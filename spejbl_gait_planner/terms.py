@@ -26,6 +26,7 @@ import numpy as np
 from .evaluation import GridEvaluation
 from .model import RobotModel
 from .options import ConstraintOptions
+from .parameters import PARAMETER_COUNT
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from .derivatives import CandidateDerivatives
@@ -180,3 +181,30 @@ class Cost:
     def gauss_newton(self, ev: GridEvaluation, d: CandidateDerivatives) -> np.ndarray | None:
         """Return a positive semi-definite Hessian approximation (n, n), or None if none."""
         return None
+
+
+class MarginFamily(InequalityFamily):
+    """A family whose rows are physical margins divided by one scale (cm by default)."""
+
+    def _margins(self, ev: GridEvaluation, ctx: ConstraintContext) -> np.ndarray:
+        raise NotImplementedError
+
+    def scale(self, ctx: ConstraintContext) -> float:
+        """Return the divisor that makes the rows O(1) (the margins' unit per row unit)."""
+        return CENTIMETRE
+
+    def values(self, ev: GridEvaluation, ctx: ConstraintContext) -> np.ndarray:
+        """Return the margins divided by ``scale``."""
+        return self._margins(ev, ctx) / self.scale(ctx)
+
+    def margin(self, ev: GridEvaluation, ctx: ConstraintContext) -> float:
+        """Return the smallest margin in physical units (0 when there are no rows)."""
+        margins = self._margins(ev, ctx)
+        return float(margins.min()) if margins.size else 0.0
+
+
+def family_output(out: np.ndarray | None, rows: int) -> np.ndarray:
+    """Return ``out`` (its row count checked) or a new (rows, 43) array."""
+    if out is None:
+        return np.empty((rows, PARAMETER_COUNT))
+    return output_array(out, rows, out.shape[1] if out.ndim == 2 else PARAMETER_COUNT)

@@ -47,6 +47,10 @@ ROOT_LINK = "pelvis"
 SOLE_JOINTS: tuple[tuple[str, str, str], ...] = (
     ("r_sole_joint", "r_foot", "r_sole"), ("l_sole_joint", "l_foot", "l_sole"))
 
+#: Namespace of Drake's URDF extensions; ``drake:rotor_inertia`` carries the armature.
+DRAKE_NAMESPACE = "http://drake.mit.edu"
+ET.register_namespace("drake", DRAKE_NAMESPACE)
+
 #: Sole plate thickness drawn in RViz [m] (the plate lies on top of the sole plane).
 SOLE_VISUAL_THICKNESS = 0.005
 #: Radius of the shin and thigh cylinders drawn in RViz [m].
@@ -246,6 +250,15 @@ def _visual_element(link: ET.Element, transform: np.ndarray, shape: str,
     ET.SubElement(visual, "material", {"name": material})
 
 
+def _collision_element(link: ET.Element, transform: np.ndarray, shape: str,
+                       attributes: dict[str, str]) -> None:
+    """Append one ``<collision>`` with its origin (4x4 in the link frame) and geometry."""
+    collision = ET.SubElement(link, "collision")
+    _origin_element(collision, transform)
+    geometry = ET.SubElement(collision, "geometry")
+    ET.SubElement(geometry, shape, attributes)
+
+
 def _equivalent_box(mass: float, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Uniform box with the given mass [kg] and inertia about its centre [kg m^2].
 
@@ -268,7 +281,11 @@ def _equivalent_box(mass: float, inertia: np.ndarray) -> tuple[np.ndarray, np.nd
 
 def _add_visuals(robot: RobotModel, link: ET.Element, name: str,
                  frames: dict[str, np.ndarray]) -> None:
-    """Add RViz visuals: sole plates, shin/thigh cylinders, servo cubes, pelvis, torso."""
+    """Add RViz visuals (sole plates, shin/thigh cylinders, servo cubes, pelvis, torso).
+
+    The sole plates are also the feet's only ``<collision>`` boxes: foot length x width,
+    their lower face on the sole plane (what a simulator's ground contact needs).
+    """
     body = _body_of_link()[name]
     segment = LINK_SEGMENTS[body]
     zero = robot.zero_pose_world
@@ -279,9 +296,10 @@ def _add_visuals(robot: RobotModel, link: ET.Element, name: str,
         sole = zero["r_sole" if body == 0 else "l_sole"]
         plate = np.eye(4)
         plate[:3, 3] = [-0.5 * robot.config.foot_length, 0.0, 0.5 * SOLE_VISUAL_THICKNESS]
-        _visual_element(link, to_link @ sole @ plate, "box", {"size": _format(
-            [robot.config.foot_length, robot.config.foot_width, SOLE_VISUAL_THICKNESS])},
-            "spejbl_sole")
+        size = {"size": _format([robot.config.foot_length, robot.config.foot_width,
+                                 SOLE_VISUAL_THICKNESS])}
+        _visual_element(link, to_link @ sole @ plate, "box", size, "spejbl_sole")
+        _collision_element(link, to_link @ sole @ plate, "box", size)
     elif segment in ("shin", "thigh"):
         ends = [zero[mdh_frame_name(body)][:3, 3], zero[mdh_frame_name(body + 1)][:3, 3]]
         axis = ends[1] - ends[0]
@@ -309,6 +327,28 @@ def _add_visuals(robot: RobotModel, link: ET.Element, name: str,
                         material)
 
 
+def _add_rotor_inertias(root: ET.Element, joints: list[_UrdfJoint],
+                        armature: np.ndarray) -> None:
+    """Append a ``<transmission>`` per joint with a rotor inertia (armature > 0).
+
+    URDF has no armature element; Drake's ``drake:rotor_inertia`` [kg m^2] (with gear
+    ratio 1 it is the reflected inertia itself) is the established extension, and URDF
+    readers that do not know it ignore transmissions.
+    """
+    for joint in joints:
+        value = armature[joint.index - 1]
+        if value <= 0.0:
+            continue
+        transmission = ET.SubElement(root, "transmission", {"name": f"{joint.name}_trans"})
+        ET.SubElement(transmission, "type").text = "transmission_interface/SimpleTransmission"
+        ET.SubElement(transmission, "joint", {"name": joint.name})
+        actuator = ET.SubElement(transmission, "actuator", {"name": f"{joint.name}_motor"})
+        ET.SubElement(actuator, "mechanicalReduction").text = "1"
+        ET.SubElement(actuator, f"{{{DRAKE_NAMESPACE}}}rotor_inertia", {
+            "value": _format([value])})
+        ET.SubElement(actuator, f"{{{DRAKE_NAMESPACE}}}gear_ratio", {"value": "1"})
+
+
 def robot_to_urdf(robot: RobotModel) -> str:
     """Describe the biped as URDF text (root ``pelvis``, REP 103 axes, SI units).
 
@@ -320,7 +360,8 @@ def robot_to_urdf(robot: RobotModel) -> str:
         ``JOINT_NAMES``, their values are the paper's q1..q12 [rad] and their limits
         (position [rad], effort [N m], velocity [rad/s]) are ``robot.limits``. Links carry
         the internal model's mass properties, so both models have the same kinematics and
-        dynamics.
+        dynamics; joints with a rotor inertia get a ``<transmission>`` carrying it as
+        ``drake:rotor_inertia``. The feet's sole boxes are the only ``<collision>`` shapes.
     """
     frames = link_frames_zero_pose(robot)
     bodies = _body_of_link()
@@ -356,6 +397,7 @@ def robot_to_urdf(robot: RobotModel) -> str:
         ET.SubElement(element, "limit", {
             "lower": _format([limits.lower[k]]), "upper": _format([limits.upper[k]]),
             "effort": _format([limits.torque[k]]), "velocity": _format([limits.velocity[k]])})
+    _add_rotor_inertias(root, joints, limits.armature)
     for name, parent, child in SOLE_JOINTS:
         element = ET.SubElement(root, "joint", {"name": name, "type": "fixed"})
         ET.SubElement(element, "parent", {"link": parent})

@@ -15,7 +15,9 @@ Every half step is sampled at the same local times (:func:`sample_times` of Ts, 
 included), so an impact instant k Ts appears exactly once, as the last sample of half step
 k - 1: the pre-impact state. The post-impact velocities of half step k start right after.
 The trajectory for controllers, the playback and the recorded joint states all come from
-:func:`walk_samples`.
+:func:`walk_samples`; the physics simulation samples the same chaining at its own clock with
+:func:`walk_at_times`, where a boundary k Ts belongs to the start of half step k (after the
+impact).
 """
 
 from __future__ import annotations
@@ -27,7 +29,9 @@ import numpy as np
 
 from .evaluation import GridEvaluation, GridEvaluator
 from .frames import mirror_transform
+from .gait import HalfStep
 from .kinematics import frame_placements
+from .model import RobotModel
 from .solver import GaitSolution
 
 #: Largest accepted sampling rate of walks [Hz].
@@ -191,6 +195,86 @@ def walk_samples(solution: GaitSolution, half_steps: int, rate: float,
                 half_step=half_step, step_duration=float(duration))
 
 
+@dataclass(frozen=True)
+class WalkSamples:
+    """The planned walk sampled at given times.
+
+    Attributes:
+        times: (N,) [s] from the start of the walk.
+        half_step_index: (N,) index k of the half step each sample belongs to.
+        local_times: (N,) time since the start of that half step [s].
+        position, velocity, effort: (N, 12) physical joint values [rad], [rad/s] and planned
+            torques [N m] in q1..q12 order (mirrored by E in left-stance half steps).
+        pelvis: (N, 4, 4) pelvis poses in the walk frame.
+        stance_sole: (N, 4, 4) pose of the stance sole in the walk frame.
+    """
+
+    times: np.ndarray
+    half_step_index: np.ndarray
+    local_times: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+    pelvis: np.ndarray
+    stance_sole: np.ndarray
+
+
+def stance_sole_poses(step: np.ndarray, steps: int) -> np.ndarray:
+    """Poses S_0 .. S_steps (steps + 1, 4, 4) of the stance soles in the walk frame.
+
+    Args:
+        step: pose (4x4) of the new stance (left) sole in r_sole at the planned impact.
+        steps: number of half steps.
+    """
+    soles = [np.eye(4)]
+    for k in range(check_half_steps(steps)):
+        soles.append(soles[-1] @ (step if k % 2 == 0 else mirror_transform(step)))
+    return np.array(soles)
+
+
+def walk_at_times(robot: RobotModel, half_step: HalfStep, steps: int,
+                  times: np.ndarray) -> WalkSamples:
+    """Sample ``steps`` chained half steps at arbitrary ``times`` (e.g. a simulator's clock).
+
+    Args:
+        robot: the biped.
+        half_step: the planned (right-stance) half step.
+        steps: number of half steps, >= 1.
+        times: sample times (N,) in [0, steps * Ts] [s]; a time on a boundary k Ts belongs
+            to the start of half step k (after the impact), except t = steps * Ts.
+
+    Raises:
+        ValueError: bad ``steps`` or times outside the walk.
+    """
+    steps = check_half_steps(steps)
+    times = np.asarray(times, dtype=float)
+    duration = half_step.duration
+    if times.size and (times.min() < 0.0 or times.max() > steps * duration * (1 + 1e-12)):
+        raise ValueError(f"times must lie in [0, {steps * duration:g}] s, got "
+                         f"[{times.min():g}, {times.max():g}]")
+    index = np.minimum(np.floor(times / duration + 1e-12).astype(int), steps - 1)
+    local = np.clip(times - index * duration, 0.0, duration)
+    unique, inverse = np.unique(np.round(local, 12), return_inverse=True)
+    evaluation = GridEvaluator(robot, duration, unique).evaluate(half_step)
+    exchange = robot.exchange
+    mirrored = (index % 2 == 1)[:, None]
+
+    def physical(values: np.ndarray) -> np.ndarray:
+        values = values[inverse]
+        return np.where(mirrored, values @ exchange.T, values)
+
+    data = robot.new_data()
+    pelvis_in_stance = np.array([frame_placements(robot, q, ["pelvis"], data=data)["pelvis"]
+                                 for q in evaluation.q])[inverse]
+    mirrored_pelvis = np.array([mirror_transform(pose) for pose in pelvis_in_stance])
+    pelvis_in_stance = np.where(mirrored[:, :, None], mirrored_pelvis, pelvis_in_stance)
+    stance = stance_sole_poses(half_step.step, steps)[index]
+    return WalkSamples(times=times, half_step_index=index, local_times=local,
+                       position=physical(evaluation.q), velocity=physical(evaluation.dq),
+                       effort=physical(evaluation.torque),
+                       pelvis=stance @ pelvis_in_stance, stance_sole=stance)
+
+
 __all__ = ['END_MERGE_TOLERANCE', 'MAX_HALF_STEPS', 'MAX_SAMPLE_RATE', 'Walk',
-           'check_half_steps', 'check_rate', 'sample_half_step', 'sample_times',
-           'walk_samples']
+           'WalkSamples', 'check_half_steps', 'check_rate', 'sample_half_step',
+           'sample_times', 'stance_sole_poses', 'walk_at_times', 'walk_samples']
