@@ -26,12 +26,13 @@ constraints:
   max_post_impact_joint_speed: 5.0   # |q_dot^+| of every joint [rad/s]
 
 solver:
-  method: SLSQP
+  method: sqp                # sqp (ours, DAQP on screened rows) | slsqp (scipy, the reference)
   max_iterations: 400
-  tolerance: 1.0e-8          # SLSQP ftol on the scaled cost
+  tolerance: 1.0e-8          # convergence: change of the scaled cost (SLSQP: ftol)
   max_solve_time: 120.0      # wall-clock limit [s]
   gradient: exact              # exact | finite-difference
   feasibility_tolerance: 1.0e-6   # scaled constraint violation accepted as feasible
+  hessian: gauss-newton      # sqp: BFGS starts/resets from J's Gauss-Newton Hessian | identity
 
 initial_guess:
   step_length: 0.16          # distance between the two ankles along the walk [m]

@@ -259,8 +259,11 @@ def test_default_request_returns_the_cores_solution(default_plan: DefaultPlan,
     for got, want in zip(trajectory.points, expected.points):
         assert got.time_from_start == want.time_from_start
         for field in ('positions', 'velocities', 'accelerations', 'effort'):
+            # two solves in two processes agree to rounding; q'' (up to ~200 rad/s^2, the
+            # spline's second derivative) amplifies it to a few 1e-9
             np.testing.assert_allclose(getattr(got, field), getattr(want, field), rtol=0,
-                                       atol=1e-9, err_msg=field)
+                                       atol=1e-7 if field == 'accelerations' else 1e-9,
+                                       err_msg=field)
     data = summary(solution)
     metrics = response.metrics
     assert metrics.feasible is True

@@ -1,11 +1,12 @@
 """SIGTERM and SIGINT end the node within 2 s with exit code 0, idle or in the middle of a solve.
 
-Each try starts ``python -m spejbl_gait_planner.ros.node`` (real planner, packaged configs) in
-a child process, waits until its service answers, optionally starts a default solve (about
-10-30 s on this machine), sends the signal and measures the time to the process's exit. A
-request cancelled by the shutdown must be answered like any failure: ``success`` false, a
-message saying so, NaN metrics, and no error on the way out (no traceback, no failed rosout
-publication). The figures go to ``build/reliability.json`` (README, "Reliability").
+Each try starts ``python -m spejbl_gait_planner.ros.node`` (real planner) in a child process,
+waits until its service answers, optionally starts a slow solve (SLSQP on a fine grid: many
+seconds; the default SQP plans in a fraction of a second), sends the signal and measures the
+time to the process's exit. A request cancelled by the shutdown must be answered like any
+failure: ``success`` false, a message saying so, NaN metrics, and no error on the way out (no
+traceback, no failed rosout publication). The figures go to ``build/reliability.json``
+(README, "Reliability").
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner.ros.node import CANCELLED_MESSAGE
 
 TRIES = 20
+#: A gait config whose solve takes many seconds, so that a signal lands in the middle of it.
+SLOW_GAIT_YAML = 'grid_intervals: 120\nsolver:\n  method: slsqp\n'
 #: Longest accepted time from the signal to the exit [s].
 EXIT_WITHIN = 2.0
 #: Time into a solve at which the signal is sent [s].
@@ -36,7 +39,11 @@ CASES = list(itertools.islice(itertools.cycle(
 def _try(directory: Path, domain: int, side: RosSide | None, sig: int, mid_solve: bool
          ) -> tuple[float, RosSide, str, object]:
     """One start, (solve,) signal and exit; (seconds to exit, side, stderr, response)."""
-    process = NodeProcess(directory, domain, {'bag_directory': directory / 'bags'})
+    slow = directory / 'gait_slow.yaml'
+    directory.mkdir(parents=True, exist_ok=True)
+    slow.write_text(SLOW_GAIT_YAML)
+    process = NodeProcess(directory, domain, {'bag_directory': directory / 'bags',
+                                              'gait_config': slow})
     side = side if side is not None else RosSide(process)
     client = side.node.create_client(PlanGait, process.service)
     try:
