@@ -57,9 +57,10 @@ class PlanRequest:
 
     ``step_duration_min`` and ``step_duration_max`` (both > 0) make Ts a variable in
     [min, max] (``step_duration``, when given, is then its initial value); a
-    ``step_duration`` alone fixes Ts. ``validate_in_simulation`` is reserved: a request
-    that sets it is refused until the planner supports it. ``half_steps`` is the length of
-    the walk made of the plan (0 = the caller's default); it does not change the plan.
+    ``step_duration`` alone fixes Ts. ``validate_in_simulation`` walks a verified gait
+    :data:`VALIDATION_HALF_STEPS` half steps in the physics simulation before it is
+    accepted. ``half_steps`` is the length of the walk made of the plan (0 = the caller's
+    default); it does not change the plan.
     """
 
     step_duration: float = 0.0
@@ -78,6 +79,27 @@ class PlanRequest:
     validate_in_simulation: bool = False
 
 
+#: Half steps a verified gait is walked in the physics simulation when a request asks for it.
+VALIDATION_HALF_STEPS = 6
+
+
+@dataclass(frozen=True)
+class SimulationVerdict:
+    """A plan walked in the physics simulation (``simulation.py``, MuJoCo).
+
+    Attributes:
+        walked: it walked all ``half_steps`` without falling.
+        half_steps: half steps simulated.
+        message: one line saying what happened, with the figures that matter.
+        metrics: the simulation's figures of merit (``SimulationResult.metrics``, SI units).
+    """
+
+    walked: bool
+    half_steps: int
+    message: str
+    metrics: dict
+
+
 @dataclass
 class PlanOutcome:
     """Result of a request: a solution (possibly infeasible) or an error message.
@@ -87,12 +109,39 @@ class PlanOutcome:
         message: what happened, naming the offending field or constraints on failure.
         solution: the solution when the solver ran to an end, else None.
         options: the options the request resolved to (None for a rejected request).
+        simulation: the simulation verdict when the request asked for one and the gait was
+            verified feasible; a gait that falls there is not a success.
     """
 
     success: bool
     message: str
     solution: GaitSolution | None
     options: GaitOptions | None
+    simulation: SimulationVerdict | None = None
+
+
+def validate_in_simulation(solution: GaitSolution, half_steps: int = VALIDATION_HALF_STEPS,
+                           settings: object | None = None) -> SimulationVerdict:
+    """Walk a solution ``half_steps`` half steps in MuJoCo (feedforward torques + joint PD).
+
+    Args:
+        solution: the verified solution.
+        half_steps: half steps to walk, >= 1.
+        settings: ``simulation.SimulationSettings`` (default: its documented defaults).
+    """
+    from .simulation import simulate_solution  # MuJoCo is loaded only when asked for
+
+    result = simulate_solution(solution, half_steps, settings)
+    metrics = result.metrics
+    if result.walked:
+        message = (f"walks {half_steps} half steps in simulation: "
+                   f"{metrics['distance_m']:.3f} m (planned "
+                   f"{metrics['planned_distance_m']:.3f} m), impact peak "
+                   f"{metrics['max_impact_peak_body_weights']:.1f} x body weight")
+    else:
+        message = (f"falls in simulation at {metrics['fell_at_s']:.2f} s, after "
+                   f"{metrics['half_steps_completed']} of {half_steps} half steps")
+    return SimulationVerdict(bool(result.walked), int(half_steps), message, dict(metrics))
 
 
 def check_field(name: str, value: float) -> float | None:
@@ -138,13 +187,6 @@ def resolve_half_steps(request: PlanRequest, default: int) -> int:
     return int(half_steps)
 
 
-def _check_reserved(request: PlanRequest) -> None:
-    """Refuse the reserved fields that this planner does not support yet."""
-    if request.validate_in_simulation not in (False, 0):
-        raise RequestError("validate_in_simulation", request.validate_in_simulation,
-                           "must be false: no simulator is available yet")
-
-
 def _duration_bounds(request: PlanRequest) -> tuple[float, float] | None:
     """Return the requested Ts bounds [s], or None (Ts fixed or the configured bounds)."""
     lower = check_field("step_duration_min", request.step_duration_min)
@@ -167,7 +209,6 @@ def resolve_options(request: PlanRequest, defaults: GaitOptions) -> GaitOptions:
         RequestError: naming the first invalid field.
     """
     duration = check_field("step_duration", request.step_duration)
-    _check_reserved(request)
     friction = check_field("friction_coefficient", request.friction_coefficient)
     target = None
     if request.constrain_velocity:
@@ -215,10 +256,18 @@ def plan(robot: RobotModel, request: PlanRequest, defaults: GaitOptions,
         return PlanOutcome(False, f"planning failed: {error}", None, options)
     if solution.success:
         step = solution.half_step
-        return PlanOutcome(True, f"verified feasible gait: step {step.step_length:.4f} m, "
-                                 f"{step.velocity:.4f} m/s, J = {solution.report.cost:.4g}, "
-                                 f"{solution.iterations} iterations in "
-                                 f"{solution.solve_time:.2f} s", solution, options)
+        message = (f"verified feasible gait: step {step.step_length:.4f} m, "
+                   f"{step.velocity:.4f} m/s, J = {solution.report.cost:.4g}, "
+                   f"{solution.iterations} iterations in {solution.solve_time:.2f} s")
+        if not request.validate_in_simulation:
+            return PlanOutcome(True, message, solution, options)
+        try:
+            verdict = validate_in_simulation(solution)
+        except GaitPlannerError as error:
+            return PlanOutcome(False, f"{message}; simulation failed: {error}", solution,
+                               options)
+        return PlanOutcome(verdict.walked, f"{message}; {verdict.message}", solution, options,
+                           simulation=verdict)
     violations = solution.report.violations
     shown = violations[:5] + [item for item in violations[5:] if item[0] == "target_velocity"]
     details = ", ".join(f"{name} by {amount:.3g}" for name, amount in shown)

@@ -35,6 +35,7 @@ from .model import build_robot_model, RobotModel
 from .mujoco_model import (build_mujoco_biped, ContactSettings, foot_normal_forces,
                            place_on_ground)
 from .parameters import GaitParameters, PARAMETER_COUNT
+from .solver import GaitSolution
 from .walk import check_half_steps, walk_at_times
 
 
@@ -298,13 +299,28 @@ def half_step_from_summary(robot: RobotModel, summary: dict[str, Any]) -> HalfSt
     """
     parameters = summary.get("parameters")
     duration = summary.get("step_duration")
-    if not isinstance(parameters, list) or len(parameters) != PARAMETER_COUNT:
+    if not isinstance(parameters, list) or len(parameters) not in (PARAMETER_COUNT,
+                                                                   PARAMETER_COUNT + 1):
         raise ConfigError("summary.json parameters", parameters,
-                          f"must be a list of {PARAMETER_COUNT} numbers (a solved plan)")
+                          f"must be a list of {PARAMETER_COUNT} numbers, or "
+                          f"{PARAMETER_COUNT + 1} with Ts last (a solved plan)")
     if not isinstance(duration, (int, float)) or not duration > 0:
         raise ConfigError("summary.json step_duration", duration, "must be a number > 0")
-    return build_half_step(robot, GaitParameters.from_vector(np.array(parameters, float)),
-                           float(duration))
+    if len(parameters) > PARAMETER_COUNT and not math.isclose(
+            parameters[-1], duration, rel_tol=1e-9):
+        raise ConfigError("summary.json parameters", parameters[-1],
+                          f"the last parameter (Ts) differs from step_duration {duration}")
+    return build_half_step(robot, GaitParameters.from_vector(
+        np.array(parameters[:PARAMETER_COUNT], float)), float(duration))
+
+
+def simulate_solution(solution: GaitSolution, steps: int,
+                      settings: SimulationSettings | None = None) -> SimulationResult:
+    """Simulate ``steps`` half steps of a solution in memory (its robot's URDF, sole boxes)."""
+    from .urdf_export import robot_to_urdf
+
+    return simulate_half_step(solution.robot, solution.half_step,
+                              robot_to_urdf(solution.robot), steps, settings)
 
 
 def simulate_plan(plan_dir: str | Path, steps: int, robot: RobotModel | None = None,
@@ -350,5 +366,6 @@ def write_simulation(result: SimulationResult, out: Path, figures: bool = True) 
 
 
 __all__ = ["SimulationResult", "SimulationSettings", "SimulationTrace",
-           "half_step_from_summary", "simulate_half_step", "simulate_plan", "walk_metrics",
+           "half_step_from_summary", "simulate_half_step", "simulate_plan",
+           "simulate_solution", "walk_metrics",
            "write_simulation"]

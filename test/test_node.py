@@ -45,7 +45,7 @@ from spejbl_gait_planner.ros.parameters import parameter_specs
 from spejbl_gait_planner.config import load_robot_config
 from spejbl_gait_planner.model import build_robot_model, JOINT_NAMES
 from spejbl_gait_planner.options import load_gait_options
-from spejbl_gait_planner.planning import plan, PlanOutcome, PlanRequest
+from spejbl_gait_planner.planning import plan, PlanOutcome, PlanRequest, VALIDATION_HALF_STEPS
 from spejbl_gait_planner.results import summary
 from spejbl_gait_planner.urdf_export import robot_to_urdf
 from spejbl_gait_planner.walk import sample_times, walk_samples
@@ -345,7 +345,6 @@ BAD_REQUESTS = {
     'one_step_duration_bound': (dict(step_duration_min=0.3), 'step_duration_max'),
     'crossed_step_duration_bounds': (dict(step_duration_min=0.7, step_duration_max=0.3),
                                      'step_duration_max'),
-    'simulation': (dict(validate_in_simulation=True), 'validate_in_simulation'),
 }
 
 
@@ -369,6 +368,25 @@ def test_bad_request_is_refused_naming_the_field(case: str, ros: RosSide,
     messages = read_bag_any(bag)
     assert messages['/gait_planner/status'][0][1].data == response.message
     assert_same(request.request, messages['/gait_planner/plan_gait/request'][0][1], 'request')
+
+
+@pytest.mark.slow
+def test_validated_plan_carries_the_simulation_verdict(ros: RosSide,
+                                                       planner: NodeProcess) -> None:
+    """validate_in_simulation: the gait walks in MuJoCo first; metrics and bag say so."""
+    response = ros.call(plan_gait_request(validate_in_simulation=True, publish=False,
+                                          record=True), timeout=PLAN_TIMEOUT)
+    assert response.success, response.message
+    assert f'walks {VALIDATION_HALF_STEPS} half steps in simulation' in response.message
+    metrics = response.metrics
+    assert metrics.simulated and metrics.simulation_walked and metrics.feasible
+    assert metrics.simulation_message in response.message
+    recorded = read_bag_any(Path(response.bag_path))['/gait_planner/gait_metrics'][0][1]
+    assert recorded.simulated and recorded.simulation_walked
+    assert recorded.simulation_message == metrics.simulation_message
+    plain = ros.call(plan_gait_request(publish=False, record=False), timeout=PLAN_TIMEOUT)
+    assert plain.success and not plain.metrics.simulated
+    assert plain.metrics.simulation_message == ''
 
 
 @pytest.mark.slow

@@ -8,7 +8,10 @@ from helpers import spejbl
 import numpy as np
 import pytest
 from spejbl_gait_planner.cli import main
+from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.options import load_gait_options
+from spejbl_gait_planner.planning import (plan, PlanRequest, VALIDATION_HALF_STEPS,
+                                          validate_in_simulation)
 from spejbl_gait_planner.results import write_summary
 from spejbl_gait_planner.simulation import (half_step_from_summary, simulate_half_step,
                                             SimulationSettings)
@@ -101,3 +104,30 @@ def test_summary_rebuilds_the_planned_half_step(solution, plan_dir):
     summary = json.loads((plan_dir / "summary.json").read_text())
     rebuilt = half_step_from_summary(solution.robot, summary)
     assert np.array_equal(rebuilt.knots, solution.half_step.knots)
+
+
+@pytest.mark.slow
+def test_planning_validates_in_simulation(solution):
+    """A request with validate_in_simulation walks the verified gait; a fall is no success."""
+    robot = solution.robot
+    outcome = plan(robot, PlanRequest(validate_in_simulation=True), load_gait_options())
+    assert outcome.success, outcome.message
+    verdict = outcome.simulation
+    assert verdict.walked and verdict.half_steps == VALIDATION_HALF_STEPS
+    assert verdict.metrics["half_steps_completed"] == VALIDATION_HALF_STEPS
+    assert verdict.message in outcome.message
+    assert plan(robot, PlanRequest(), load_gait_options()).simulation is None
+    fallen = validate_in_simulation(solution, 2, SimulationSettings(kp=0.0, kd=0.0))
+    assert not fallen.walked and fallen.message.startswith("falls in simulation at ")
+    assert fallen.metrics["fell_at_s"] < 2 * solution.half_step.duration
+
+
+def test_summary_with_a_free_step_duration_rebuilds_the_half_step(solution):
+    """A plan with Ts free stores 44 parameters, Ts last; it must agree with step_duration."""
+    summary = {"parameters": [*solution.x.tolist(), solution.half_step.duration],
+               "step_duration": solution.half_step.duration}
+    rebuilt = half_step_from_summary(solution.robot, summary)
+    assert rebuilt.q_final == pytest.approx(solution.half_step.q_final, abs=1e-12)
+    summary["parameters"][-1] += 0.01
+    with pytest.raises(ConfigError, match="Ts"):
+        half_step_from_summary(solution.robot, summary)

@@ -302,15 +302,19 @@ def gait_metrics(source: GaitSolution | PlanOutcome, stamp: int | Time,
     Every field comes from :func:`spejbl_gait_planner.results.summary`. An outcome without a
     solution (a rejected or cancelled request, or a solve that could not start) gives
     ``feasible`` false, NaN in every float field (except ``step_duration`` when the request
-    resolved to options) and 0 iterations. ``simulated`` is false: no simulation is run.
+    resolved to options) and 0 iterations. ``simulated``, ``simulation_walked`` and
+    ``simulation_message`` carry the outcome's simulation verdict, when it has one.
 
     Args:
         source: a :class:`GaitSolution` or a :class:`PlanOutcome`.
         stamp: header stamp, when the plan was made [ns since the epoch] or a Time.
         frame_id: header frame (the stance sole frame).
     """
+    verdict = source.simulation if isinstance(source, PlanOutcome) else None
     message = GaitMetrics(header=Header(stamp=time_message(stamp), frame_id=frame_id),
-                          simulated=False, simulation_walked=False, simulation_message='')
+                          simulated=verdict is not None,
+                          simulation_walked=verdict is not None and verdict.walked,
+                          simulation_message=verdict.message if verdict is not None else '')
     solution = source.solution if isinstance(source, PlanOutcome) else source
     if solution is None:
         for name in FLOAT_METRICS:

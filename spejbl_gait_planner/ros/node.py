@@ -27,6 +27,7 @@ a failure) and end the node with exit code 0.
 
 from __future__ import annotations
 
+from dataclasses import replace
 import os
 from pathlib import Path
 import signal
@@ -254,6 +255,8 @@ class GaitPlannerNode(Node):
     def _serve(self, message: GaitRequest, response: PlanGait.Response) -> PlanGait.Response:
         settings = self.settings()
         request = plan_request_from_message(message)
+        if settings.validate_in_simulation:
+            request = replace(request, validate_in_simulation=True)
         self.get_logger().info(f'plan_gait: {request}')
         outcome, half_steps = self._plan(request, settings)
         stamp_ns = self.get_clock().now().nanoseconds

@@ -73,6 +73,9 @@ def parameter_specs() -> dict[str, ParameterSpec]:
         'default_half_steps': _request_default(
             'half_steps', 'half steps of the walk of requests with half_steps 0',
             allow_zero=False),
+        'validate_in_simulation': spec(False, 'walk every verified gait in the physics '
+                                              'simulation before it is published (as the '
+                                              'request flag does)'),
         'trajectory_effort': spec(False, 'fill the effort fields of ~/joint_trajectory (for '
                                          'effort-commanded joints only)'),
         'trajectory_plan_stamp': spec(False, 'stamp ~/joint_trajectory with the plan time '
@@ -146,6 +149,7 @@ class Settings:
     options: GaitOptions | None
     options_error: str
     default_half_steps: int
+    validate_in_simulation: bool
     record: bool
     bag_directory: str
     trajectory_sample_rate: float
@@ -169,6 +173,7 @@ def settings_from_values(values: dict[str, Any], gait_options: GaitOptions) -> S
     return Settings(
         options=options, options_error=error,
         default_half_steps=int(values['default_half_steps']),
+        validate_in_simulation=bool(values['validate_in_simulation']),
         record=bool(values['record']), bag_directory=values['bag_directory'],
         trajectory_sample_rate=float(values['trajectory_sample_rate']),
         playback_rate=float(values['playback_rate']),
