@@ -15,7 +15,7 @@ TESTS ?= test
 TEST_ROS_DOMAIN_ID ?= 57
 ENV := scripts/venv-env.sh
 
-.PHONY: setup test plan bench clean
+.PHONY: setup test plan bench study clean
 
 setup:
 	@scripts/bootstrap.sh
@@ -31,6 +31,15 @@ SWEEP_VELOCITIES ?= 0.15,0.2,0.25,0.3,0.35,0.4,0.45,0.5,0.55,0.6
 plan: setup
 	$(ENV) $(VENV)/bin/spejbl-gait plan --out out/plan
 	$(ENV) $(VENV)/bin/spejbl-gait sweep --velocities $(SWEEP_VELOCITIES) --out out/sweep
+
+# The paper_gap design study (README "Design studies") on a LocalCluster, or on a running Dask
+# scheduler: make study STUDY_ARGS='--scheduler tcp://host:8786'; add --resume to continue.
+STUDY ?= config/studies/paper_gap.yaml
+STUDY_OUT ?= out/study
+STUDY_ARGS ?=
+
+study: setup
+	$(ENV) $(VENV)/bin/spejbl-gait study $(STUDY) --out $(STUDY_OUT) $(STUDY_ARGS)
 
 bench: setup
 	$(ENV) $(PY) bench/benchmark.py

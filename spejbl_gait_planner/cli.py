@@ -70,6 +70,16 @@ def _parser() -> argparse.ArgumentParser:
                        help="Ts values to try per velocity (default: the configured Ts)")
     sweep.add_argument("--workers", type=int, help="worker processes (default: cores)")
 
+    study = commands.add_parser("study", help="design study on Dask (see config/studies/)")
+    study.add_argument("study_file", type=Path, help="study YAML")
+    study.add_argument("--out", type=Path, required=True, help="output directory")
+    study.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 "
+                                           "(default: a LocalCluster on this machine)")
+    study.add_argument("--workers", type=int, help="LocalCluster worker processes "
+                                                   "(default: cores)")
+    study.add_argument("--resume", action="store_true",
+                       help="keep the finished variants of DIR/results.csv, run the rest")
+
     export = commands.add_parser("export-urdf", help="write the robot as URDF (REP 103)")
     export.add_argument("path", type=Path)
     export.add_argument("--config", type=Path, help="robot YAML (default: packaged SPEJBL)")
@@ -203,11 +213,19 @@ def _run_export(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _run_study(args: argparse.Namespace) -> int:
+    from .study_runner import run_study_command
+
+    return run_study_command(args.study_file, args.out, scheduler=args.scheduler,
+                             workers=args.workers, resume=args.resume)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``spejbl-gait``; returns the exit code."""
     parser = _parser()
     args = parser.parse_args(argv)
-    handlers = {"plan": _run_plan, "sweep": _run_sweep, "export-urdf": _run_export}
+    handlers = {"plan": _run_plan, "sweep": _run_sweep, "export-urdf": _run_export,
+                "study": _run_study}
     try:
         return handlers[args.command](args)
     except GaitPlannerError as error:

@@ -1,0 +1,186 @@
+"""Study files: paths into the robot and gait files, designs, and refusal of bad studies."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from spejbl_gait_planner.cli import EXIT_BAD_INPUT, main
+from spejbl_gait_planner.config import load_yaml_file, robot_config_from_mapping
+from spejbl_gait_planner.errors import ConfigError
+from spejbl_gait_planner.options import GaitOptions
+from spejbl_gait_planner.resources import config_file
+from spejbl_gait_planner.study import (load_study, resolve_path, STEP_DURATION_BOUNDS_FIELD,
+                                       study_from_mapping)
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _robot():
+    return load_yaml_file(config_file('spejbl.yaml'))
+
+
+def _study(parameters, design='one_at_a_time', **extra):
+    return study_from_mapping({'name': 't', 'design': design, 'parameters': parameters,
+                               'speeds': [0.3], **extra})
+
+
+def test_paths_name_scalars_wildcards_and_indices():
+    robot = _robot()
+    [(parent, key, where)] = resolve_path(robot, 'segments.pelvis.com[2]', 'k')
+    assert (parent[key], where) == (0.06, 'segments.pelvis.com[2]')
+    speeds = resolve_path(robot, 'joints.*.velocity_limit', 'k')
+    assert sorted(where for _, _, where in speeds) == sorted(
+        f'joints.{j}.velocity_limit' for j in robot['joints'])
+    assert [p[k] for p, k, _ in resolve_path(robot, 'segments.foot.inertia[*]', 'k')] == \
+        robot['segments']['foot']['inertia']
+    assert resolve_path(robot, 'foot.length', 'k')[0][2] == 'foot.length'
+
+
+@pytest.mark.parametrize('path, words', [
+    ('segments.pelvs.com[2]', ["unknown key 'pelvs' at 'segments'", 'pelvis']),
+    ('segments.pelvis.com[3]', ["no item [3] at 'segments.pelvis.com'"]),
+    ('segments.pelvis', ['must name numbers']),
+    ('foot.length[0]', ['not a list']),
+    ('foot..length', ['empty key']),
+    ('foot.length]', ['is not a path']),
+    ('name', ['must name numbers']),
+])
+def test_bad_paths_are_refused_naming_the_path(path, words):
+    with pytest.raises(ConfigError) as error:
+        resolve_path(_robot(), path, 'parameters[0].robot')
+    text = str(error.value)
+    assert 'parameters[0].robot' in text and repr(path) in text
+    for word in words:
+        assert word in text
+
+
+def test_grid_is_the_product_of_the_levels_and_sets_every_matched_value():
+    study = _study([{'robot': 'foot.length', 'values': [0.17, 0.178]},
+                    {'robot': 'joints.*.velocity_limit', 'values': [7.0, 10.0]}], 'grid')
+    assert len(study.variants) == 4
+    seen = set()
+    for variant in study.variants:
+        config = robot_config_from_mapping(variant.robot)
+        speeds = {j.velocity_limit for j in config.joints.values()}
+        assert len(speeds) == 1
+        seen.add((config.foot_length, speeds.pop()))
+        assert variant.changes == {'foot.length': config.foot_length,
+                                   'joints.*.velocity_limit': config.joints['knee']
+                                   .velocity_limit}
+    assert seen == {(0.17, 7.0), (0.17, 10.0), (0.178, 7.0), (0.178, 10.0)}
+
+
+def test_one_at_a_time_changes_one_parameter_around_the_nominal():
+    study = _study([{'robot': 'geometry.l1', 'values': [-0.11, -0.095, -0.08]},
+                    {'robot': 'segments.foot.inertia[*]', 'scale': [0.5, 2.0]},
+                    {'gait': 'constraints.cop_margin', 'values': [0.0]}])
+    names = [v.name for v in study.variants]
+    # the level equal to the nominal (-0.095) is the nominal variant itself
+    assert names == ['nominal', 'geometry.l1=-0.11', 'geometry.l1=-0.08',
+                     'segments.foot.inertia[*]*0.5', 'segments.foot.inertia[*]*2',
+                     'constraints.cop_margin=0']
+    nominal = study.variants[0]
+    base = _robot()
+    assert nominal.robot == base
+    doubled = study.variants[4]
+    assert doubled.robot['segments']['foot']['inertia'] == [
+        2 * v for v in base['segments']['foot']['inertia']]
+    assert doubled.robot['geometry'] == base['geometry']
+    assert study.variants[5].gait['constraints']['cop_margin'] == 0.0
+    assert study.variants[5].robot == base
+    assert nominal.gait['constraints']['cop_margin'] == 0.005
+
+
+def test_latin_hypercube_is_seeded_and_stratified():
+    parameters = [{'robot': 'segments.pelvis.com[2]', 'range': [0.02, 0.12]},
+                  {'robot': 'joints.*.torque_limit', 'scale_range': [0.5, 2.0]}]
+    first = _study(parameters, 'latin_hypercube', samples=8, seed=3)
+    again = _study(parameters, 'latin_hypercube', samples=8, seed=3)
+    other = _study(parameters, 'latin_hypercube', samples=8, seed=4)
+    assert [v.changes for v in first.variants] == [v.changes for v in again.variants]
+    assert [v.changes for v in first.variants] != [v.changes for v in other.variants]
+    samples = first.variants[1:]
+    assert first.variants[0].name == 'nominal' and len(samples) == 8
+    heights = np.array([v.robot['segments']['pelvis']['com'][2] for v in samples])
+    torques = np.array([v.robot['joints']['knee']['torque_limit'] for v in samples])
+    # one sample in each eighth of each range
+    assert sorted(np.floor((heights - 0.02) / 0.1 * 8).astype(int)) == list(range(8))
+    assert sorted(np.floor((torques / 2.5 - 0.5) / 1.5 * 8).astype(int)) == list(range(8))
+
+
+@pytest.mark.parametrize('parameter, named', [
+    ({'robot': 'geometry.l1', 'values': [-0.2]}, 'geometry.l1'),        # ankle off the sole
+    ({'robot': 'foot.length', 'values': [0.05]}, 'foot.length'),        # shorter than l1
+    ({'robot': 'joints.knee.upper', 'values': [-2.5]}, 'joints.knee.upper'),
+    ({'robot': 'segments.shin.mass', 'values': [0.0]}, 'segments.shin.mass'),
+    ({'robot': 'segments.foot.inertia[2]', 'values': [0.01]}, 'segments.foot.inertia[2]'),
+    ({'gait': 'constraints.cop_margin', 'values': [-0.01]}, 'constraints.cop_margin'),
+])
+def test_a_value_that_makes_an_invalid_file_is_refused_naming_the_path(parameter, named):
+    with pytest.raises(ConfigError) as error:
+        _study([{'robot': 'foot.width', 'values': [0.1]}, parameter])
+    assert error.value.key == named
+    assert 'makes an invalid' in str(error.value)
+
+
+@pytest.mark.parametrize('change, key', [
+    ({'design': 'random'}, 'design'),
+    ({'speeds': [0.3, -1]}, 'speeds'),
+    ({'step_durations': []}, 'step_durations'),
+    ({'solver': {'max_iterations': 0}}, 'solver.max_iterations'),
+    ({'solver': {'budget': 3}}, 'solver.budget'),
+    ({'colour': 'red'}, 'colour'),
+    ({'parameters': [{'robot': 'foot.length'}]}, 'parameters[0]'),
+    ({'parameters': [{'robot': 'foot.length', 'gait': 'step_duration', 'values': [1]}]},
+     'parameters[0]'),
+    ({'parameters': [{'robot': 'foot.length', 'range': [0.1, 0.2]}]}, 'parameters[0]'),
+    ({'parameters': [{'robot': 'foot.length', 'scale': [-1]}]}, 'parameters[0].scale'),
+])
+def test_malformed_studies_are_refused(change, key):
+    data = {'parameters': [{'robot': 'foot.length', 'values': [0.178]}], 'speeds': [0.3],
+            **change}
+    with pytest.raises(ConfigError) as error:
+        study_from_mapping(data)
+    assert error.value.key == key
+
+
+def test_step_duration_bounds_follow_the_planner():
+    data = {'parameters': [{'robot': 'foot.length', 'values': [0.178]}],
+            'step_durations': {'bounds': [0.4, 0.8]}}
+    if STEP_DURATION_BOUNDS_FIELD in GaitOptions.__dataclass_fields__:
+        assert study_from_mapping(data).step_duration_bounds == (0.4, 0.8)
+    else:
+        with pytest.raises(ConfigError, match='keeps Ts fixed'):
+            study_from_mapping(data)
+    assert study_from_mapping({**data, 'step_durations': [0.5, 0.58]}).step_durations == (
+        0.5, 0.58)
+
+
+def test_paper_gap_study_covers_every_assumed_value():
+    study = load_study(REPO / 'config' / 'studies' / 'paper_gap.yaml')
+    assert study.design == 'one_at_a_time'
+    robot_paths = {p for parameter in study.parameters if parameter.target == 'robot'
+                   for p in parameter.paths}
+    for segment in ('foot', 'ankle', 'shin', 'thigh', 'hip_pitch_roll', 'hip_roll_yaw',
+                    'pelvis'):
+        assert any(p.startswith(f'segments.{segment}.com') for p in robot_paths), segment
+        assert any(p.startswith(f'segments.{segment}.inertia') for p in robot_paths), segment
+    assert {'geometry.l1', 'joints.*.torque_limit', 'joints.*.velocity_limit'} <= robot_paths
+    margins = {p for parameter in study.parameters if parameter.target == 'gait'
+               for p in parameter.paths}
+    assert margins == {f'constraints.{name}' for name in yaml.safe_load(
+        config_file('gait.yaml').read_text())['constraints']}
+
+
+def test_cli_refuses_a_bad_study_before_any_work(tmp_path, capsys):
+    study = tmp_path / 'bad.yaml'
+    study.write_text(yaml.safe_dump({'parameters': [
+        {'robot': 'segments.pelvis.com[2]', 'values': [0.1]},
+        {'robot': 'segments.torso.com[2]', 'values': [0.1]}]}))
+    out = tmp_path / 'out'
+    assert main(['study', str(study), '--out', str(out), '--scheduler',
+                 'tcp://127.0.0.1:1']) == EXIT_BAD_INPUT
+    assert 'segments.torso.com[2]' in capsys.readouterr().err
+    assert not out.exists()

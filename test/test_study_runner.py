@@ -1,0 +1,193 @@
+"""Studies on Dask: same rows as serial plans, a killed worker, resume, external scheduler.
+
+Every cluster is on 127.0.0.1 with two single-threaded worker processes. The studies are tiny
+and bounded by iteration counts, not by time, so that their results are deterministic.
+"""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from spejbl_gait_planner.errors import ConfigError
+from spejbl_gait_planner.study import study_from_mapping
+from spejbl_gait_planner.study_runner import (expected_keys, make_client, read_rows,
+                                              RESULTS_NAME, run_serially, run_study,
+                                              TIMING_FIELDS)
+
+GRID = {'name': 'grid2x2', 'design': 'grid',
+        'parameters': [{'robot': 'foot.length', 'values': [0.17, 0.178]},
+                       {'robot': 'joints.*.velocity_limit', 'values': [7.0, 10.0]}],
+        'speeds': [0.3], 'solver': {'max_iterations': 25, 'max_solve_time': 120,
+                                    'point_time_budget': 300}}
+
+
+def _comparable(rows):
+    return sorted(tuple((k, v) for k, v in row.items() if k not in TIMING_FIELDS)
+                  for row in rows)
+
+
+@pytest.fixture(scope='module')
+def client():
+    client = make_client(workers=2)
+    yield client
+    cluster = client.cluster
+    client.close()
+    cluster.close()
+
+
+@pytest.fixture(scope='module')
+def grid():
+    return study_from_mapping(GRID)
+
+
+@pytest.fixture(scope='module')
+def serial_rows(grid):
+    return run_serially(grid)
+
+
+def test_cluster_gives_the_same_rows_as_serial_plans(client, grid, serial_rows, tmp_path):
+    run = run_study(grid, tmp_path, client=client, progress=None)
+    assert (run.solved, run.failed, run.skipped) == (4, 0, 0)
+    assert len(run.rows) == 4 * 2
+    assert {(r['variant'], r['target_velocity'], r['step_duration_setting'])
+            for r in run.rows} == set().union(*(expected_keys(grid, v) for v in grid.variants))
+    assert _comparable(run.rows) == _comparable(serial_rows)
+    # the work was spread over both worker processes
+    assert len({r['worker_pid'] for r in run.rows}) == 2
+    assert all(r['worker_pid'] != str(os.getpid()) for r in run.rows)
+    # the rows carry physics, not placeholders: J > 0 wherever a candidate was verified
+    assert all(float(r['cost']) > 0 for r in run.rows if r['cost'] != 'nan')
+
+
+def test_resume_skips_finished_variants(client, grid, serial_rows, tmp_path):
+    run_study(grid, tmp_path, client=client, progress=None)
+    results = tmp_path / RESULTS_NAME
+    lines = results.read_text().splitlines(keepends=True)
+    first = read_rows(results)[0]['variant']
+    keep = [line for line in lines[1:] if line.startswith(f'"{first}",')]
+    assert len(keep) == 2
+    # a run killed while appending: one finished variant and half a row of the next
+    results.write_text(lines[0] + ''.join(keep) + lines[-1][:40])
+    ran = []
+    run = run_study(grid, tmp_path, client=client, resume=True, progress=None,
+                    on_row_batch=lambda rows: ran.append(rows[0]['variant']))
+    assert run.skipped == 1 and run.solved == 3
+    assert first not in ran and len(ran) == 3
+    assert _comparable(run.rows) == _comparable(serial_rows)
+    assert results.read_text().startswith(lines[0] + ''.join(keep))
+    # all done: a second resume submits nothing and needs no cluster at all
+    again = run_study(grid, tmp_path, scheduler='tcp://127.0.0.1:1', resume=True,
+                      progress=None)
+    assert (again.skipped, again.solved) == (4, 0)
+    assert _comparable(again.rows) == _comparable(serial_rows)
+
+
+def test_existing_results_are_not_overwritten_and_resume_checks_the_study(
+        client, grid, tmp_path):
+    (tmp_path / RESULTS_NAME).write_text('keep me\n')
+    with pytest.raises(ConfigError, match='--resume'):
+        run_study(grid, tmp_path, client=client, progress=None)
+    assert (tmp_path / RESULTS_NAME).read_text() == 'keep me\n'
+    (tmp_path / RESULTS_NAME).unlink()
+    small = study_from_mapping({**GRID, 'speeds': []})
+    run_study(small, tmp_path, client=client, progress=None)
+    with pytest.raises(ConfigError, match='another study'):
+        run_study(grid, tmp_path, client=client, resume=True, progress=None)
+
+
+def _kill_first_busy_worker(client, killed, stop):
+    """Kill (SIGKILL) the process of the first worker seen running a task for >= 0.5 s."""
+    pids = client.run(os.getpid)
+    busy_since = {}
+    while not stop.is_set():
+        for address, keys in client.processing().items():
+            if keys:
+                started = busy_since.setdefault(address, time.monotonic())
+                if time.monotonic() - started >= 0.5 and address in pids:
+                    os.kill(pids[address], signal.SIGKILL)
+                    killed.append(pids[address])
+                    return
+            else:
+                busy_since.pop(address, None)
+        time.sleep(0.1)
+
+
+@pytest.mark.slow
+def test_a_study_whose_worker_is_killed_mid_task_completes(grid, tmp_path):
+    # tasks long enough (a few seconds) to be caught running
+    study = study_from_mapping({**GRID, 'name': 'killed',
+                                'solver': {'max_iterations': 50, 'max_solve_time': 120,
+                                           'point_time_budget': 300}})
+    client = make_client(workers=2)
+    killed, stop = [], threading.Event()
+    killer = threading.Thread(target=_kill_first_busy_worker, args=(client, killed, stop))
+    try:
+        killer.start()
+        run = run_study(study, tmp_path, client=client, progress=None)
+    finally:
+        stop.set()
+        killer.join()
+        cluster = client.cluster
+        client.close()
+        cluster.close()
+    assert len(killed) == 1
+    assert run.failed == 0 and run.solved == 4
+    assert all(row['status'] == 'ok' for row in run.rows)
+    assert {(r['variant'], r['target_velocity']) for r in run.rows} == {
+        (v.name, t) for v in study.variants for t in ('free', '0.3')}
+    assert str(killed[0]) not in {row['worker_pid'] for row in run.rows}
+
+
+def _start(args, log):
+    return subprocess.Popen([sys.executable, '-m', 'distributed.cli.' + args[0], *args[1:]],
+                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+@pytest.mark.slow
+def test_a_separate_scheduler_and_two_workers_give_identical_rows(grid, serial_rows,
+                                                                  tmp_path):
+    scheduler_file = tmp_path / 'scheduler.json'
+    log = (tmp_path / 'dask.log').open('w')
+    processes = [_start(['dask_scheduler', '--host', '127.0.0.1', '--port', '0',
+                         '--no-dashboard', '--scheduler-file', str(scheduler_file)], log)]
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        for _ in range(2):
+            processes.append(_start(['dask_worker', '--scheduler-file', str(scheduler_file),
+                                     '--host', '127.0.0.1', '--nthreads', '1',
+                                     '--no-dashboard'], log))
+        import json
+
+        from distributed import Client
+        address = json.loads(scheduler_file.read_text())['address']
+        assert address.startswith('tcp://127.0.0.1:')
+        with Client(address, timeout='60s') as probe:
+            probe.wait_for_workers(2, timeout=60)
+        run = run_study(grid, tmp_path / 'out', scheduler=address, progress=None)
+    finally:
+        for process in reversed(processes):
+            os.killpg(process.pid, signal.SIGTERM)
+        for process in processes:
+            process.wait(timeout=30)
+        log.close()
+    assert run.failed == 0
+    assert _comparable(run.rows) == _comparable(serial_rows)
+    assert len({r['worker_pid'] for r in run.rows}) == 2
+
+
+def test_rows_survive_a_round_trip_through_the_csv(grid, serial_rows, tmp_path):
+    path = Path(tmp_path) / RESULTS_NAME
+    from spejbl_gait_planner.study_runner import ResultsWriter
+
+    writer = ResultsWriter(path, [])
+    writer.write(serial_rows)
+    writer.close()
+    assert _comparable(read_rows(path)) == _comparable(serial_rows)
