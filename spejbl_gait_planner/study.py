@@ -301,7 +301,7 @@ def _is_nominal(parameter: StudyParameter, level: float) -> bool:
 
 
 def _culprit(error_key: str, written: Mapping[str, list[str]]) -> str:
-    """The study parameter whose written path the validation error points at."""
+    """Return the study parameter whose written paths the validation error points at."""
     for label, paths in written.items():
         if any(error_key == p or p.startswith(error_key + ".") or p.startswith(error_key + "[")
                or error_key.startswith(p + ".") for p in paths):
@@ -374,8 +374,8 @@ def _base_file(value: Any, key: str, directory: Path, default: str) -> Path:
         try:
             candidate = config_file(value)
         except FileNotFoundError:
-            raise ConfigError(key, value, f"no such file (looked beside the study file, in "
-                                          f"the working directory and in config/)") from None
+            raise ConfigError(key, value, "no such file (looked beside the study file, in "
+                                          "the working directory and in config/)") from None
     return candidate
 
 

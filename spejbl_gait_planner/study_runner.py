@@ -72,7 +72,7 @@ class VariantTask:
 
 
 def make_task(study: Study, variant: Variant) -> VariantTask:
-    """The task of one variant of ``study``."""
+    """Return the task of one variant of ``study``."""
     return VariantTask(
         variant=(variant.name, variant.parameter, variant.level,
                  json.dumps(variant.changes, sort_keys=True)),
@@ -313,7 +313,7 @@ def _prepare(study: Study, out: Path, resume: bool) -> list[dict[str, str]]:
 
 
 def make_client(scheduler: str | None = None, workers: int | None = None):
-    """A Dask client: of the scheduler at ``scheduler``, or of a new LocalCluster.
+    """Return a Dask client of the scheduler at ``scheduler``, or of a new LocalCluster.
 
     The LocalCluster has ``workers`` single-threaded worker processes (default: the number
     of cores) and listens on 127.0.0.1 only (its dashboard too, on a free port).
