@@ -11,7 +11,8 @@ file are validated, so a bad path or a value that makes an invalid robot raises
 Paths: keys separated by dots, list items by ``[i]``; ``*`` (a key) or ``[*]`` (an index)
 stands for every entry, e.g. ``segments.pelvis.com[2]``, ``foot.length``,
 ``joints.*.velocity_limit``, ``segments.foot.inertia[*]``. Robot paths go into the robot
-file, gait paths into the gait options (``constraints.cop_margin``).
+file, gait paths into the gait options (``constraints.cop_margin``). A ``base`` section sets
+values for every variant (the nominal included) before the parameters are varied.
 """
 
 from __future__ import annotations
@@ -395,6 +396,26 @@ def _step_durations(value: Any) -> tuple[tuple[float, ...] | None, tuple[float, 
     return _numbers(value, "step_durations", positive=True), None
 
 
+def _apply_base(section: Any, bases: dict[str, Any]) -> dict[str, Any]:
+    """Set the study's fixed changes (``base: {robot: {PATH: value}, gait: {...}}``)."""
+    section = _mapping(section, "base")
+    _check_keys(section, "base", TARGETS)
+    for target in TARGETS:
+        changes = _mapping(section.get(target, {}), f"base.{target}")
+        for path, value in changes.items():
+            key = f"base.{target}.{path}"
+            number = _finite(value, key)
+            for parent, last, _ in resolve_path(bases[target], path, key):
+                parent[last] = number
+        try:
+            (robot_config_from_mapping if target == "robot" else gait_options_from_mapping)(
+                bases[target])
+        except ConfigError as error:
+            raise ConfigError(f"base.{target}", dict(changes),
+                              f"makes an invalid {target} file: {error}") from error
+    return bases
+
+
 def study_from_mapping(data: Any, directory: Path = Path(".")) -> Study:
     """Validate a parsed study mapping and build every variant (see the module docstring).
 
@@ -404,7 +425,7 @@ def study_from_mapping(data: Any, directory: Path = Path(".")) -> Study:
     """
     root = _mapping(data, "<root>")
     _check_keys(root, "", ("name", "robot_file", "gait_file", "design", "samples", "seed",
-                           "parameters", "speeds", "step_durations", "solver"))
+                           "base", "parameters", "speeds", "step_durations", "solver"))
     name = root.get("name", "study")
     if not isinstance(name, str) or not name:
         raise ConfigError("name", name, "must be a non-empty string")
@@ -416,7 +437,7 @@ def study_from_mapping(data: Any, directory: Path = Path(".")) -> Study:
     robot_config_from_mapping(robot_base)
     gait_path = _base_file(root.get("gait_file"), "gait_file", directory, "gait.yaml")
     gait_base = asdict(load_gait_options(gait_path))
-    bases = {"robot": robot_base, "gait": gait_base}
+    bases = _apply_base(root.get("base", {}), {"robot": robot_base, "gait": gait_base})
     entries = root.get("parameters")
     if not isinstance(entries, list) or not entries:
         raise ConfigError("parameters", entries, "must be a non-empty list")

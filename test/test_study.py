@@ -184,3 +184,21 @@ def test_cli_refuses_a_bad_study_before_any_work(tmp_path, capsys):
                  'tcp://127.0.0.1:1']) == EXIT_BAD_INPUT
     assert 'segments.torso.com[2]' in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_base_changes_apply_to_every_variant_and_are_validated():
+    study = _study([{'robot': 'foot.length', 'values': [0.178]}],
+                   base={'robot': {'joints.*.torque_limit': 10.0},
+                         'gait': {'constraints.max_hip_ankle_distance': 0.2399}})
+    assert len(study.variants) == 2
+    for variant in study.variants:
+        assert {j['torque_limit'] for j in variant.robot['joints'].values()} == {10.0}
+        assert variant.gait['constraints']['max_hip_ankle_distance'] == 0.2399
+    with pytest.raises(ConfigError) as error:
+        _study([{'robot': 'foot.length', 'values': [0.178]}],
+               base={'robot': {'joints.*.torque': 10.0}})
+    assert error.value.key == 'base.robot.joints.*.torque'
+    with pytest.raises(ConfigError, match='makes an invalid robot file') as error:
+        _study([{'robot': 'foot.length', 'values': [0.178]}],
+               base={'robot': {'joints.*.torque_limit': -1.0}})
+    assert error.value.key == 'base.robot'
