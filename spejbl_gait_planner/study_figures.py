@@ -120,8 +120,12 @@ def plot_tornado(summaries: Sequence[VariantSummary], metric: str, label: str,
     colours = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
     for row, (parameter, levels) in enumerate(reversed(groups)):
         ordered = sorted(levels)
-        for index, (level, value) in enumerate(ordered):
-            colour = colours[min(index, len(colours) - 1)]
+        colour_of = {level: colours[min(i, len(colours) - 1)] for i, (level, _) in
+                     enumerate(ordered)}
+        # the longest bar first, so that a shorter one on the same side stays visible
+        for level, value in sorted(ordered, key=lambda item: -abs(item[1] - nominal)
+                                   if math.isfinite(item[1]) else 0.0):
+            colour = colour_of[level]
             if not math.isfinite(value):
                 axis.plot([nominal], [row], "x", color="tab:red", ms=9)
                 axis.annotate(f"{level:.4g}: none", (nominal, row), fontsize=7,

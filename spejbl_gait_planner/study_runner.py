@@ -40,9 +40,10 @@ RESULT_FIELDS: tuple[str, ...] = (
     "solve_time_s", "worker_pid", "message")
 #: Columns that depend on the machine (left out when results are compared).
 TIMING_FIELDS = ("solve_time_s", "worker_pid")
-#: A family binds when its smallest verified scaled row is below this: 5 % of a torque, speed
-#: or joint range limit, 0.5 mm of a distance, 5 % of the weight for forces.
-BINDING_THRESHOLD = 0.05
+#: A family binds when its smallest verified scaled row is below this: 6 % of a torque
+#: or joint-speed limit, 0.06 rad of a joint range, 0.6 mm of a distance (the optimiser keeps 1 %
+#: and 0.5 mm), 6 % of the weight for forces.
+BINDING_THRESHOLD = 0.06
 FREE = "free"
 MANIFEST_NAME, RESULTS_NAME = "study.json", "results.csv"
 

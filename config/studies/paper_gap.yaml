@@ -12,8 +12,8 @@ speeds: [0.5, 0.63]
 step_durations: [0.58]
 solver:
   max_iterations: 400
-  max_solve_time: 30.0       # one solve [s]
-  point_time_budget: 8.0     # one prescribed speed, continuation included [s]
+  max_solve_time: 120.0      # one solve [s] (iterations, not time, should end it)
+  point_time_budget: 10.0    # one prescribed speed, continuation included [s]
 
 parameters:
   # geometry and foot (the paper gives neither l1 nor where the ankle sits on the sole)
