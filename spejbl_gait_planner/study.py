@@ -27,7 +27,8 @@ from pathlib import Path
 import re
 from typing import Any, Iterator, Mapping, Sequence
 
-from .config import load_yaml_file, robot_config_from_mapping
+from .config import (_check_keys as _check_config_keys, _number as _finite,
+                     _require_mapping, load_yaml_file, robot_config_from_mapping)
 from .errors import ConfigError
 from .options import gait_options_from_mapping, GaitOptions, load_gait_options
 from .resources import config_file
@@ -196,18 +197,6 @@ def resolve_path(data: Any, path: str, key: str) -> list[tuple[Any, str | int, s
     return [(parent, last, where) for parent, last, where in nodes]
 
 
-def _finite(value: Any, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(key, value, "must be a number")
-    try:
-        number = float(value)
-    except OverflowError:
-        raise ConfigError(key, value, "too large for a float") from None
-    if not math.isfinite(number):
-        raise ConfigError(key, value, "must be finite")
-    return number
-
-
 def _numbers(value: Any, key: str, *, positive: bool = False, size: int | None = None
              ) -> tuple[float, ...]:
     if not isinstance(value, (list, tuple)) or not value:
@@ -221,21 +210,11 @@ def _numbers(value: Any, key: str, *, positive: bool = False, size: int | None =
 
 
 def _check_keys(mapping: Mapping[str, Any], key: str, allowed: Sequence[str]) -> None:
-    for name in mapping:
-        if name not in allowed:
-            where = f"{key}.{name}" if key else str(name)
-            raise ConfigError(where, mapping[name],
-                              f"unknown key; expected one of {sorted(allowed)}")
-
-
-def _mapping(value: Any, key: str) -> Mapping[str, Any]:
-    if not isinstance(value, Mapping):
-        raise ConfigError(key, value, "must be a mapping")
-    return value
+    _check_config_keys(mapping, key, (), tuple(allowed))
 
 
 def _parameter(entry: Any, key: str, bases: Mapping[str, Any], design: str) -> StudyParameter:
-    entry = _mapping(entry, key)
+    entry = _require_mapping(entry, key)
     _check_keys(entry, key, ("robot", "gait", "label", "values", "scale", "range",
                              "scale_range"))
     targets = [t for t in TARGETS if t in entry]
@@ -398,10 +377,10 @@ def _step_durations(value: Any) -> tuple[tuple[float, ...] | None, tuple[float, 
 
 def _apply_base(section: Any, bases: dict[str, Any]) -> dict[str, Any]:
     """Set the study's fixed changes (``base: {robot: {PATH: value}, gait: {...}}``)."""
-    section = _mapping(section, "base")
+    section = _require_mapping(section, "base")
     _check_keys(section, "base", TARGETS)
     for target in TARGETS:
-        changes = _mapping(section.get(target, {}), f"base.{target}")
+        changes = _require_mapping(section.get(target, {}), f"base.{target}")
         for path, value in changes.items():
             key = f"base.{target}.{path}"
             number = _finite(value, key)
@@ -423,7 +402,7 @@ def study_from_mapping(data: Any, directory: Path = Path(".")) -> Study:
         data: the parsed YAML.
         directory: folder of the study file (relative robot/gait files are looked up there).
     """
-    root = _mapping(data, "<root>")
+    root = _require_mapping(data, "<root>")
     _check_keys(root, "", ("name", "robot_file", "gait_file", "design", "samples", "seed",
                            "base", "parameters", "speeds", "step_durations", "solver"))
     name = root.get("name", "study")
@@ -456,7 +435,7 @@ def study_from_mapping(data: Any, directory: Path = Path(".")) -> Study:
     speeds = _numbers(root["speeds"], "speeds", positive=True) if root.get("speeds") else ()
     durations, duration_bounds = _step_durations(
         root.get("step_durations", [gait_base["step_duration"]]))
-    solver = _mapping(root.get("solver", {}), "solver")
+    solver = _require_mapping(root.get("solver", {}), "solver")
     _check_keys(solver, "solver", tuple(SolverBudget.__dataclass_fields__))
     budget = SolverBudget(**solver)
     if (isinstance(budget.max_iterations, bool) or not isinstance(budget.max_iterations, int)
