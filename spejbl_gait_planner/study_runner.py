@@ -434,7 +434,8 @@ def run_study_command(study_file: Path, out: Path, *, scheduler: str | None = No
     print(f"study {study.name}: {study.design}, {len(study.parameters)} parameters, "
           f"{len(study.variants)} variants x (free + {len(study.speeds)} speeds) x Ts "
           f"{durations} s, on {where}", file=sys.stderr)
-    run = run_study(study, Path(out), scheduler=scheduler, workers=workers, resume=resume)
+    run = run_study(study, Path(out), scheduler=scheduler, workers=workers, resume=resume,
+                    progress=sys.stderr)
     figures = plot_study(run.rows, Path(out) / "figures")
     print(f"{'variant':<44} {'J':>8} {'d [m]':>7} {'v [m/s]':>7} {'v max':>6}  binding")
     for summary in summarise(run.rows):

@@ -191,3 +191,22 @@ def test_rows_survive_a_round_trip_through_the_csv(grid, serial_rows, tmp_path):
     writer.write(serial_rows)
     writer.close()
     assert _comparable(read_rows(path)) == _comparable(serial_rows)
+
+
+def test_cli_runs_a_study_on_a_given_scheduler(client, serial_rows, tmp_path, capsys):
+    import yaml
+
+    from spejbl_gait_planner.cli import EXIT_OK, main
+
+    study_file = tmp_path / 'grid.yaml'
+    study_file.write_text(yaml.safe_dump(GRID))
+    out = tmp_path / 'out'
+    assert main(['study', str(study_file), '--out', str(out), '--scheduler',
+                 client.scheduler.address]) == EXIT_OK
+    captured = capsys.readouterr()
+    assert '4/4 variants' in captured.err and '4 variants solved' in captured.err
+    assert _comparable(read_rows(out / RESULTS_NAME)) == _comparable(serial_rows)
+    assert (out / 'figures' / 'j_of_v.png').stat().st_size > 1000
+    assert main(['study', str(study_file), '--out', str(out), '--scheduler',
+                 client.scheduler.address, '--resume']) == EXIT_OK
+    assert '0 variants solved, 4 already done' in capsys.readouterr().err
