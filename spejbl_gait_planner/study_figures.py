@@ -177,6 +177,7 @@ def plot_curves(summaries: Sequence[VariantSummary], path: Path,
                 axis.plot([summary.velocity], [summary.cost], "*", ms=9,
                           color=line.get_color())
         axis.set_title(title, fontsize=8)
+        axis.ticklabel_format(axis="y", useOffset=False)
         axis.legend(fontsize=6)
         axis.grid(alpha=0.3)
     for axis in axes.ravel()[len(panels):]:
@@ -186,7 +187,7 @@ def plot_curves(summaries: Sequence[VariantSummary], path: Path,
     for axis in axes[:, 0]:
         axis.set_ylabel("J [N² m s]")
     figure.suptitle("J(v) per variant (stars: free optimum; missing points: no verified gait)")
-    figure.tight_layout()
+    figure.tight_layout(rect=(0, 0, 1, 1 - 0.4 / (3 * rows)))
     _save(figure, path)
     plt.close(figure)
     return path
