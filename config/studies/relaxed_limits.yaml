@@ -17,7 +17,7 @@ speeds: [0.5, 0.63]
 step_durations: [0.58]
 solver:
   max_iterations: 400
-  max_solve_time: 30.0
+  max_solve_time: 120.0
   point_time_budget: 10.0
 
 parameters:
