@@ -40,10 +40,10 @@ RESULT_FIELDS: tuple[str, ...] = (
     "solve_time_s", "worker_pid", "message")
 #: Columns that depend on the machine (left out when results are compared).
 TIMING_FIELDS = ("solve_time_s", "worker_pid")
-#: A family binds when its smallest verified scaled row is below this: 6 % of a torque
-#: or joint-speed limit, 0.06 rad of a joint range, 0.6 mm of a distance (the optimiser keeps 1 %
-#: and 0.5 mm), 6 % of the weight for forces.
-BINDING_THRESHOLD = 0.06
+#: A family binds when its smallest scaled row on the dense grid, judged with the constraints
+#: the optimiser holds (its tightened margins and limits), is below this: 2 % of a torque or
+#: speed limit, 0.02 rad of a joint range, 0.2 mm of a distance, 2 % of the weight.
+BINDING_TOLERANCE = 0.02
 FREE = "free"
 MANIFEST_NAME, RESULTS_NAME = "study.json", "results.csv"
 
@@ -98,13 +98,24 @@ def expected_keys(study: Study, variant: Variant) -> set[tuple[str, str, str]]:
     return {(variant.name, target, label) for label, _ in _settings(task) for target in targets}
 
 
+def _optimiser_context(solution) -> ConstraintContext:
+    """The constraints as the optimiser holds them (tightened), or as configured."""
+    try:
+        from .problem import LIMIT_SAFETY, tightened
+    except ImportError:  # a solver without these: judge against the configured values
+        return ConstraintContext(solution.robot, solution.options.constraints,
+                                 solution.friction)
+    return ConstraintContext(solution.robot, tightened(solution.options.constraints),
+                             solution.friction, limit_scale=LIMIT_SAFETY)
+
+
 def _binding(solution) -> tuple[list[str], list[str]]:
-    """Families whose verified scaled margin is below BINDING_THRESHOLD, and violated ones."""
-    context = ConstraintContext(solution.robot, solution.options.constraints, solution.friction)
+    """Families the optimiser holds active (see BINDING_TOLERANCE), and the violated ones."""
+    context = _optimiser_context(solution)
     binding = []
     for family in default_families():
         values = family.values(solution.report.evaluation, context)
-        if values.size and float(values.min()) < BINDING_THRESHOLD:
+        if values.size and float(values.min()) < BINDING_TOLERANCE:
             binding.append(family.name)
     return binding, [name for name, _ in solution.report.violations]
 
