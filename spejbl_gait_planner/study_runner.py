@@ -99,7 +99,7 @@ def expected_keys(study: Study, variant: Variant) -> set[tuple[str, str, str]]:
 
 
 def _optimiser_context(solution) -> ConstraintContext:
-    """The constraints as the optimiser holds them (tightened), or as configured."""
+    """Return the constraints as the optimiser holds them (tightened), or as configured."""
     try:
         from .problem import LIMIT_SAFETY, tightened
     except ImportError:  # a solver without these: judge against the configured values

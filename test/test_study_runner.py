@@ -1,7 +1,8 @@
 """Studies on Dask: same rows as serial plans, a killed worker, resume, external scheduler.
 
-Every cluster is on 127.0.0.1 with two single-threaded worker processes. The studies are tiny
-and bounded by iteration counts, not by time, so that their results are deterministic.
+Every cluster is on 127.0.0.1 with two single-threaded worker processes. The studies are tiny,
+their plans converge (an unconverged SQP amplifies round-off) and their time limits are far
+away, so that their results do not depend on the machine's load.
 """
 
 import os
@@ -17,19 +18,44 @@ import pytest
 from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.study import study_from_mapping
 from spejbl_gait_planner.study_runner import (expected_keys, make_client, read_rows,
-                                              RESULTS_NAME, run_serially, run_study,
-                                              TIMING_FIELDS)
+                                              RESULT_FIELDS, RESULTS_NAME, run_serially,
+                                              run_study, TIMING_FIELDS)
+
+#: Every test here starts or uses a Dask cluster and solves converged plans (a few seconds each).
+pytestmark = pytest.mark.slow
 
 GRID = {'name': 'grid2x2', 'design': 'grid',
         'parameters': [{'robot': 'foot.length', 'values': [0.17, 0.178]},
-                       {'robot': 'joints.*.velocity_limit', 'values': [7.0, 10.0]}],
-        'speeds': [0.3], 'solver': {'max_iterations': 25, 'max_solve_time': 120,
-                                    'point_time_budget': 300}}
+                       {'robot': 'segments.pelvis.com[2]', 'values': [0.05, 0.07]}],
+        'speeds': [0.3], 'solver': {'max_iterations': 400, 'max_solve_time': 300,
+                                    'point_time_budget': 600}}
 
 
-def _comparable(rows):
-    return sorted(tuple((k, v) for k, v in row.items() if k not in TIMING_FIELDS)
-                  for row in rows)
+def _same_rows(actual, expected):
+    """Assert equal keys, verdicts and binding sets, and numbers equal to the solver's tolerance.
+
+    SLSQP stops when J changes by less than its tolerance (1e-8 of the scaled J), so the last
+    bits of round-off, which differ with a process's history, can change the SQP's path (its
+    iteration count) and move J by ~1e-8 and the margins along flat directions by ~1e-5 of
+    their value. Timing columns, iteration counts and messages (which quote the solve time)
+    are not compared.
+    """
+    def key(row):
+        return (row['variant'], row['target_velocity'], row['step_duration_setting'])
+    actual, expected = sorted(actual, key=key), sorted(expected, key=key)
+    assert [key(r) for r in actual] == [key(r) for r in expected]
+    for got, want in zip(actual, expected):
+        for name in RESULT_FIELDS:
+            if name in TIMING_FIELDS or name in ('message', 'iterations'):
+                continue
+            a, b = str(got[name]), str(want[name])
+            if name in ('cost', 'step_length', 'velocity', 'step_duration') \
+                    or name.startswith('margin_'):
+                tolerance = 1e-6 if not name.startswith('margin_') else 1e-3
+                assert float(a) == pytest.approx(float(b), rel=tolerance, abs=1e-9,
+                                                 nan_ok=True), (key(got), name)
+            else:
+                assert a == b, (key(got), name)
 
 
 @pytest.fixture(scope='module')
@@ -57,12 +83,13 @@ def test_cluster_gives_the_same_rows_as_serial_plans(client, grid, serial_rows, 
     assert len(run.rows) == 4 * 2
     assert {(r['variant'], r['target_velocity'], r['step_duration_setting'])
             for r in run.rows} == set().union(*(expected_keys(grid, v) for v in grid.variants))
-    assert _comparable(run.rows) == _comparable(serial_rows)
+    _same_rows(run.rows, serial_rows)
     # the work was spread over both worker processes
     assert len({r['worker_pid'] for r in run.rows}) == 2
     assert all(r['worker_pid'] != str(os.getpid()) for r in run.rows)
-    # the rows carry physics, not placeholders: J > 0 wherever a candidate was verified
-    assert all(float(r['cost']) > 0 for r in run.rows if r['cost'] != 'nan')
+    # converged, verified gaits with J > 0, which the parameters change
+    assert all(r['feasible'] == 'True' and float(r['cost']) > 0 for r in run.rows)
+    assert len({r['cost'] for r in run.rows}) == 8
 
 
 def test_resume_skips_finished_variants(client, grid, serial_rows, tmp_path):
@@ -79,13 +106,13 @@ def test_resume_skips_finished_variants(client, grid, serial_rows, tmp_path):
                     on_row_batch=lambda rows: ran.append(rows[0]['variant']))
     assert run.skipped == 1 and run.solved == 3
     assert first not in ran and len(ran) == 3
-    assert _comparable(run.rows) == _comparable(serial_rows)
+    _same_rows(run.rows, serial_rows)
     assert results.read_text().startswith(lines[0] + ''.join(keep))
     # all done: a second resume submits nothing and needs no cluster at all
     again = run_study(grid, tmp_path, scheduler='tcp://127.0.0.1:1', resume=True,
                       progress=None)
     assert (again.skipped, again.solved) == (4, 0)
-    assert _comparable(again.rows) == _comparable(serial_rows)
+    _same_rows(again.rows, serial_rows)
 
 
 def test_existing_results_are_not_overwritten_and_resume_checks_the_study(
@@ -118,7 +145,6 @@ def _kill_first_busy_worker(client, killed, stop):
         time.sleep(0.1)
 
 
-@pytest.mark.slow
 def test_a_study_whose_worker_is_killed_mid_task_completes(grid, tmp_path):
     # tasks long enough (a few seconds) to be caught running
     study = study_from_mapping({**GRID, 'name': 'killed',
@@ -149,7 +175,6 @@ def _start(args, log):
                             stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
 
-@pytest.mark.slow
 def test_a_separate_scheduler_and_two_workers_give_identical_rows(grid, serial_rows,
                                                                   tmp_path):
     scheduler_file = tmp_path / 'scheduler.json'
@@ -179,7 +204,7 @@ def test_a_separate_scheduler_and_two_workers_give_identical_rows(grid, serial_r
             process.wait(timeout=30)
         log.close()
     assert run.failed == 0
-    assert _comparable(run.rows) == _comparable(serial_rows)
+    _same_rows(run.rows, serial_rows)
     assert len({r['worker_pid'] for r in run.rows}) == 2
 
 
@@ -190,7 +215,7 @@ def test_rows_survive_a_round_trip_through_the_csv(grid, serial_rows, tmp_path):
     writer = ResultsWriter(path, [])
     writer.write(serial_rows)
     writer.close()
-    assert _comparable(read_rows(path)) == _comparable(serial_rows)
+    assert read_rows(path) == serial_rows  # exact: repr of every float
 
 
 def test_cli_runs_a_study_on_a_given_scheduler(client, serial_rows, tmp_path, capsys):
@@ -205,7 +230,7 @@ def test_cli_runs_a_study_on_a_given_scheduler(client, serial_rows, tmp_path, ca
                  client.scheduler.address]) == EXIT_OK
     captured = capsys.readouterr()
     assert '4/4 variants' in captured.err and '4 variants solved' in captured.err
-    assert _comparable(read_rows(out / RESULTS_NAME)) == _comparable(serial_rows)
+    _same_rows(read_rows(out / RESULTS_NAME), serial_rows)
     assert (out / 'figures' / 'j_of_v.png').stat().st_size > 1000
     assert main(['study', str(study_file), '--out', str(out), '--scheduler',
                  client.scheduler.address, '--resume']) == EXIT_OK
