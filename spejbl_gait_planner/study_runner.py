@@ -46,6 +46,8 @@ TIMING_FIELDS = ("solve_time_s", "worker_pid")
 BINDING_TOLERANCE = 0.02
 FREE = "free"
 MANIFEST_NAME, RESULTS_NAME = "study.json", "results.csv"
+#: How long to try to reach a scheduler given by address.
+CONNECT_TIMEOUT = "30s"
 
 
 @dataclass(frozen=True)
@@ -333,7 +335,7 @@ def make_client(scheduler: str | None = None, workers: int | None = None):
     from distributed import Client, LocalCluster
 
     if scheduler:
-        return Client(scheduler, timeout="30s")
+        return Client(scheduler, timeout=CONNECT_TIMEOUT)
     import logging
 
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
@@ -384,16 +386,20 @@ def run_study(study: Study, out: Path, *, scheduler: str | None = None,
     kept = _prepare(study, out, resume)
     done = {row["variant"] for row in kept}
     pending = [v for v in study.variants if v.name not in done]
+    own = client is None and bool(pending)
+    if own:
+        try:
+            client = make_client(scheduler, workers)
+        except (OSError, TimeoutError) as error:  # results.csv is not touched then
+            raise ConfigError("--scheduler", scheduler, f"cannot start or reach the Dask "
+                                                        f"cluster: {error}") from error
     writer = ResultsWriter(out / RESULTS_NAME, kept)
     bar = ProgressBar(len(study.variants), len(done), progress)
     failed = 0
-    own = client is None and pending
-    if own:
-        client = make_client(scheduler, workers)
     try:
         futures = {client.submit(solve_variant, make_task(study, variant), retries=1,
                                  key=f"{study.name}-{study.fingerprint}-{index}"): variant
-                   for index, variant in enumerate(study.variants) if variant in pending}
+                   for index, variant in enumerate(study.variants) if variant.name not in done}
         for future in as_completed(list(futures)):
             variant = futures.pop(future)
             try:

@@ -235,3 +235,11 @@ def test_cli_runs_a_study_on_a_given_scheduler(client, serial_rows, tmp_path, ca
     assert main(['study', str(study_file), '--out', str(out), '--scheduler',
                  client.scheduler.address, '--resume']) == EXIT_OK
     assert '0 variants solved, 4 already done' in capsys.readouterr().err
+
+
+def test_an_unreachable_scheduler_is_refused_and_nothing_is_written(
+        grid, tmp_path, monkeypatch):
+    monkeypatch.setattr('spejbl_gait_planner.study_runner.CONNECT_TIMEOUT', '2s')
+    with pytest.raises(ConfigError, match='cannot start or reach'):
+        run_study(grid, tmp_path, scheduler='tcp://127.0.0.1:1', progress=None)
+    assert not (tmp_path / RESULTS_NAME).exists()
