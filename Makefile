@@ -15,7 +15,7 @@ TESTS ?= test
 TEST_ROS_DOMAIN_ID ?= 57
 ENV := scripts/venv-env.sh
 
-.PHONY: setup test plan bench clean
+.PHONY: setup test plan bench study clean
 
 setup:
 	@scripts/bootstrap.sh
@@ -36,6 +36,15 @@ plan: setup
 	$(ENV) $(VENV)/bin/spejbl-gait plan --gait-config config/gait_robot.yaml --out out/plan_robot
 	$(ENV) $(VENV)/bin/spejbl-gait simulate out/plan_robot --steps 20
 	$(ENV) $(VENV)/bin/spejbl-gait sweep --velocities $(SWEEP_VELOCITIES) --out out/sweep
+
+# The paper_gap design study (README "Design studies") on a LocalCluster, or on a running Dask
+# scheduler: make study STUDY_ARGS='--scheduler tcp://host:8786'; add --resume to continue.
+STUDY ?= config/studies/paper_gap.yaml
+STUDY_OUT ?= out/study
+STUDY_ARGS ?=
+
+study: setup
+	$(ENV) $(VENV)/bin/spejbl-gait study $(STUDY) --out $(STUDY_OUT) $(STUDY_ARGS)
 
 bench: setup
 	$(ENV) $(PY) bench/benchmark.py
