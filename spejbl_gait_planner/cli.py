@@ -12,9 +12,7 @@ import sys
 import time
 from typing import Sequence
 
-from .errors import GaitPlannerError
-
-EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
+from .errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK, GaitPlannerError  # noqa: F401
 
 
 def _positive_float(text: str) -> float:

@@ -9,7 +9,7 @@ import argparse
 from dataclasses import replace
 import sys
 
-from .cli import EXIT_BAD_INPUT, EXIT_INFEASIBLE as EXIT_FELL, EXIT_OK as EXIT_WALKED
+from .errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE as EXIT_FELL, EXIT_OK as EXIT_WALKED
 from .config import load_robot_config
 from .model import build_robot_model
 from .simulation import SimulationSettings, simulate_plan

@@ -64,3 +64,8 @@ class PlanningError(GaitPlannerError):
 
 class RecordingError(GaitPlannerError, OSError):
     """Writing a bag failed; bags written before are untouched."""
+
+
+#: Exit codes of the command-line tools: success (a verified gait, a walk that did not fall),
+#: no verified gait / the robot fell (files are still written), bad input.
+EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2

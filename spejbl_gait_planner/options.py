@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 import math
 from pathlib import Path
 from typing import Any, Mapping
@@ -245,6 +245,18 @@ def gait_options_from_mapping(data: Any) -> GaitOptions:
                           initial_guess=_section(data, "initial_guess", InitialGuessOptions))
     validate_gait_options(options)
     return options
+
+
+def gait_options_to_mapping(options: GaitOptions) -> dict[str, Any]:
+    """Return the gait-file mapping that :func:`gait_options_from_mapping` reads back.
+
+    A bounded Ts is written as ``step_duration: [min, max]`` (its initial value is not kept).
+    """
+    data = asdict(options)
+    bounds = data.pop("step_duration_bounds")
+    if bounds is not None:
+        data["step_duration"] = list(bounds)
+    return data
 
 
 def load_gait_options(path: str | Path | None = None) -> GaitOptions:

@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
 from .figures import _pyplot, _save
 from .model import JOINT_NAMES
-
-if TYPE_CHECKING:  # pragma: no cover - typing only
-    from .simulation import SimulationResult
 
 
 def _label(axis, xlabel: str, ylabel: str, title: str = "", **legend) -> None:
@@ -30,8 +27,12 @@ def _write(plt, figure, path: Path) -> Path:
     return path
 
 
-def plot_simulation(result: SimulationResult, directory: Path) -> list[Path]:
+def plot_simulation(result: Any, directory: Path) -> list[Path]:
     """Write ``pelvis_path.png``, ``normal_forces.png`` and ``tracking_error.png``.
+
+    Args:
+        result: a ``simulation.SimulationResult`` (its ``trace`` and ``metrics``).
+        directory: where the PNGs go (created).
 
     Returns:
         The paths written.

@@ -30,7 +30,8 @@ from typing import Any, Iterator, Mapping, Sequence
 from .config import (_check_keys as _check_config_keys, _number as _finite,
                      _require_mapping, load_yaml_file, robot_config_from_mapping)
 from .errors import ConfigError
-from .options import gait_options_from_mapping, GaitOptions, load_gait_options
+from .options import (gait_options_from_mapping, gait_options_to_mapping, GaitOptions,
+                      load_gait_options)
 from .resources import config_file
 
 DESIGNS = ("grid", "one_at_a_time", "latin_hypercube")
@@ -415,7 +416,7 @@ def study_from_mapping(data: Any, directory: Path = Path(".")) -> Study:
     robot_base = load_yaml_file(robot_path)
     robot_config_from_mapping(robot_base)
     gait_path = _base_file(root.get("gait_file"), "gait_file", directory, "gait.yaml")
-    gait_base = asdict(load_gait_options(gait_path))
+    gait_base = gait_options_to_mapping(load_gait_options(gait_path))
     bases = _apply_base(root.get("base", {}), {"robot": robot_base, "gait": gait_base})
     entries = root.get("parameters")
     if not isinstance(entries, list) or not entries:

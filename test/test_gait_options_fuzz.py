@@ -17,7 +17,7 @@ load it from a file: ConfigError or valid options, nothing else (YAML is loaded 
 from __future__ import annotations
 
 import copy
-from dataclasses import fields, is_dataclass
+from dataclasses import fields, is_dataclass, replace
 import math
 from pathlib import Path
 import random
@@ -29,8 +29,9 @@ from hardening_helpers import record_figures
 import pytest
 from spejbl_gait_planner.config import robot_config_from_mapping
 from spejbl_gait_planner.errors import ConfigError
-from spejbl_gait_planner.options import (gait_options_from_mapping, GaitOptions,
-                                         load_gait_options, validate_gait_options)
+from spejbl_gait_planner.options import (gait_options_from_mapping, gait_options_to_mapping,
+                                         GaitOptions, load_gait_options,
+                                         validate_gait_options)
 from spejbl_gait_planner.resources import config_file
 import test_config_fuzz as robot_fuzz
 import yaml
@@ -200,3 +201,16 @@ def test_record_robot_config_fuzz_figures() -> None:
                    text_cases=robot_fuzz.TEXT_CASES_PER_KIND * len(robot_fuzz.TEXT_MUTATIONS),
                    mapping_cases_refused=refused,
                    mapping_cases_loaded=robot_fuzz.MAPPING_CASES - refused)
+
+
+@pytest.mark.parametrize('bounds', [None, (0.3, 0.8)])
+def test_options_round_trip_through_their_mapping(bounds) -> None:
+    """gait_options_to_mapping is read back by gait_options_from_mapping unchanged."""
+    options = load_gait_options()
+    if bounds is not None:
+        options = options.with_step_duration_bounds(bounds)
+    back = gait_options_from_mapping(gait_options_to_mapping(options))
+    if bounds is not None:  # the initial Ts of a bounded one is not part of the file
+        assert back.step_duration_bounds == bounds
+        back = replace(back, step_duration=options.step_duration)
+    assert back == options
