@@ -368,21 +368,20 @@ def default_node(tmp_path_factory: pytest.TempPathFactory):
 def test_max_solve_time_is_honoured_through_the_node(default_node: tuple, limit: float) -> None:
     """The answer comes within 1.1 x max_solve_time + 1 s (measured as a service round trip).
 
-    A default solve takes 0.2-0.5 s with the SQP, so a limit may or may not be reached:
-    either the solve stops at the limit, or it finished before it (its reported solve time is
-    below the limit).
+    A default solve ends in 0.2-0.5 s with the SQP, before these limits; an unreachable
+    target velocity (2.5 m/s) keeps the solver iterating, so the limit is what stops it.
     """
     process, side = default_node
     client = side.client()
     started = time.monotonic()
-    response = side.call(client, plan_gait_request(max_solve_time=limit), timeout=120.0)
+    response = side.call(client, plan_gait_request(max_solve_time=limit, constrain_velocity=True,
+                                                   target_velocity=2.5), timeout=120.0)
     round_trip = time.monotonic() - started
     stopped = f'time limit of {limit:g} s' in response.message
-    assert stopped or response.metrics.solve_time_s < limit, response.message
+    assert stopped, response.message
     assert round_trip <= 1.1 * limit + 1.0, f'{round_trip:.2f} s for a {limit} s limit'
-    if stopped:
-        assert not response.success
-        assert response.metrics.solve_time_s == pytest.approx(limit, abs=0.1 * limit + 1.0)
+    assert not response.success
+    assert response.metrics.solve_time_s == pytest.approx(limit, abs=0.1 * limit + 1.0)
     record_figures(f'time_limit_{limit:g}s', limit_s=limit, stopped_at_the_limit=stopped,
                    service_round_trip_s=round(round_trip, 3),
                    overshoot_s=round(round_trip - limit, 3),
