@@ -65,11 +65,6 @@ def plan_gait_request(**fields: Any) -> PlanGait.Request:
     return PlanGait.Request(request=GaitRequest(**fields))
 
 
-def read_bag_any(bag_dir: Path) -> dict[str, list[tuple[int, Any]]]:
-    """Every message of a bag, deserialised by rosbags' AnyReader with the bag's own types."""
-    return read_bag(bag_dir)
-
-
 def read_bag(bag_dir: Path, store: Any = None) -> dict[str, list[tuple[int, Any]]]:
     """Every message of a bag, deserialised by rosbags: topic -> [(log time [ns], message)].
 

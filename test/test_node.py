@@ -34,7 +34,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from ros_helpers import (assert_same, guess_solution, plan_gait_request, read_bag_any, REPO,
+from ros_helpers import (assert_same, guess_solution, plan_gait_request, read_bag, REPO,
                          ros_subprocess_env)
 from sensor_msgs.msg import JointState
 from spejbl_gait_msgs.msg import GaitMetrics, GroundReactionProfile
@@ -365,7 +365,7 @@ def test_bad_request_is_refused_naming_the_field(case: str, ros: RosSide,
     # the outcome's message.
     bag = Path(response.bag_path)
     assert bag.parent == planner.bag_directory, response.bag_path
-    messages = read_bag_any(bag)
+    messages = read_bag(bag)
     assert messages['/gait_planner/status'][0][1].data == response.message
     assert_same(request.request, messages['/gait_planner/plan_gait/request'][0][1], 'request')
 
@@ -381,7 +381,7 @@ def test_validated_plan_carries_the_simulation_verdict(ros: RosSide,
     metrics = response.metrics
     assert metrics.simulated and metrics.simulation_walked and metrics.feasible
     assert metrics.simulation_message in response.message
-    recorded = read_bag_any(Path(response.bag_path))['/gait_planner/gait_metrics'][0][1]
+    recorded = read_bag(Path(response.bag_path))['/gait_planner/gait_metrics'][0][1]
     assert recorded.simulated and recorded.simulation_walked
     assert recorded.simulation_message == metrics.simulation_message
     plain = ros.call(plan_gait_request(publish=False, record=False), timeout=PLAN_TIMEOUT)
@@ -442,7 +442,7 @@ def test_bag_of_the_default_plan_holds_what_was_returned(default_plan: DefaultPl
     bag = Path(response.bag_path)
     assert bag.parent == planner.bag_directory
     assert re.fullmatch(r'plan_\d{8}_\d{6}_\d{4}', bag.name), bag.name
-    messages = read_bag_any(bag)  # the bag's own types, no registration by hand
+    messages = read_bag(bag)  # the bag's own types, no registration by hand
     # The bag holds the trajectory as published (no efforts: trajectory_effort is off); the
     # planned torques are in the response and in the bag's /joint_states.
     assert_same(rm.without_effort(response.trajectory),

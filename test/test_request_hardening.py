@@ -22,7 +22,7 @@ from hardening_helpers import (assert_bag_directory_sound, BAG_NAME, new_domain_
                                write_fast_gait_config)
 import pytest
 from request_fuzz import generate, GeneratedRequest, invalid_fields
-from ros_helpers import assert_same, FAST_GAIT_YAML, plan_gait_request, read_bag_any
+from ros_helpers import assert_same, FAST_GAIT_YAML, plan_gait_request, read_bag
 from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner.config import load_robot_config
 from spejbl_gait_planner.model import build_robot_model
@@ -196,7 +196,7 @@ def test_generated_requests_are_all_answered(fast_node: NodeProcess, fast_side: 
         _assert_answer(case, response)
         bag = Path(response.bag_path)
         assert bag.parent == fast_dir / 'bags' and BAG_NAME.fullmatch(bag.name), bag
-        recorded = read_bag_any(bag)
+        recorded = read_bag(bag)
         assert recorded['/gait_planner/status'][0][1].data == response.message
         assert_same(message.request, recorded['/gait_planner/plan_gait/request'][0][1],
                     'request')
@@ -405,7 +405,7 @@ def test_infeasible_request_lists_the_violated_constraints(default_node: tuple) 
     assert listed and all(float(amount) > 0 for _, amount in listed), response.message
     assert 'target_velocity' in dict(listed), response.message
     bag = Path(response.bag_path)  # an infeasible plan is recorded for review
-    messages = read_bag_any(bag)
+    messages = read_bag(bag)
     assert messages['/gait_planner/status'][0][1].data == response.message
     assert messages['/gait_planner/joint_trajectory']
     process.assert_no_crash(process.stop())
