@@ -138,14 +138,33 @@ class ImpactResult:
             after impact, (6,) linear [m/s] then angular [rad/s], r_sole axes at its origin.
         impulse: impulse of the ground on the left foot (6,): linear [N s] then angular
             [N m s] at the l_sole origin, in l_sole axes.
-        kinetic_energy_before, kinetic_energy_after: [J].
+        velocity_before, velocity_after: generalized velocities (18,) (free flyer, joints).
+        mass_matrix: joint-space inertia (18, 18) at the impact configuration (upper
+            triangle as Pinocchio fills it; the energies symmetrise it).
+        new_stance_sole: 4x4 pose of the left sole in r_sole at the impact configuration.
     """
 
     dq_after: np.ndarray
     stance_foot_velocity_after: np.ndarray
     impulse: np.ndarray
-    kinetic_energy_before: float
-    kinetic_energy_after: float
+    velocity_before: np.ndarray
+    velocity_after: np.ndarray
+    mass_matrix: np.ndarray
+    new_stance_sole: np.ndarray
+
+    def _kinetic_energy(self, velocity: np.ndarray) -> float:
+        upper = np.triu(self.mass_matrix)
+        return float(0.5 * velocity @ (upper + np.triu(upper, 1).T) @ velocity)
+
+    @property
+    def kinetic_energy_before(self) -> float:
+        """Kinetic energy just before the impact [J]."""
+        return self._kinetic_energy(self.velocity_before)
+
+    @property
+    def kinetic_energy_after(self) -> float:
+        """Kinetic energy just after the impact [J]."""
+        return self._kinetic_energy(self.velocity_after)
 
 
 def impact(robot: RobotModel, q: np.ndarray, dq_before: np.ndarray,
@@ -154,28 +173,28 @@ def impact(robot: RobotModel, q: np.ndarray, dq_before: np.ndarray,
 
     The whole robot (free-flyer right foot + joints) receives an impulse on the left sole
     that brings the left sole's 6-D velocity to zero; the right foot is free to leave.
-    Solved with Pinocchio's impulse dynamics (restitution 0).
+    Solved with Pinocchio's impulse dynamics (restitution 0). The pose of the left sole
+    comes from the same forward-kinematics pass (``new_stance_sole``).
     """
     data = data if data is not None else robot.new_data()
     model = robot.model
     configuration = robot.pin_configuration(q)
-    velocity_before = np.concatenate([_ZERO6, dq_before])
+    velocity_before = np.zeros(18)
+    velocity_before[6:] = dq_before
+    frame = robot.frame_ids["l_sole"]
     pin.computeJointJacobians(model, data, configuration)
-    pin.framesForwardKinematics(model, data, configuration)
-    jacobian = pin.getFrameJacobian(model, data, robot.frame_ids["l_sole"], pin.LOCAL)
+    new_stance_sole = pin.updateFramePlacement(model, data, frame).homogeneous.copy()
+    jacobian = pin.getFrameJacobian(model, data, frame, pin.LOCAL)
     velocity_after = pin.impulseDynamics(model, data, configuration, velocity_before,
                                          jacobian, 0.0, 0.0).copy()
-    impulse = data.impulse_c.copy()
-    mass_matrix = data.M.copy()
-    mass_matrix = np.triu(mass_matrix) + np.triu(mass_matrix, 1).T
-    energy_before = 0.5 * velocity_before @ mass_matrix @ velocity_before
-    energy_after = 0.5 * velocity_after @ mass_matrix @ velocity_after
-    foot_velocity = np.concatenate([R_REP_FROM_PAPER @ velocity_after[:3],
-                                    R_REP_FROM_PAPER @ velocity_after[3:6]])
+    foot_velocity = np.empty(6)
+    np.matmul(R_REP_FROM_PAPER, velocity_after[:3], out=foot_velocity[:3])
+    np.matmul(R_REP_FROM_PAPER, velocity_after[3:6], out=foot_velocity[3:])
     return ImpactResult(dq_after=velocity_after[6:].copy(),
-                        stance_foot_velocity_after=foot_velocity, impulse=impulse,
-                        kinetic_energy_before=float(energy_before),
-                        kinetic_energy_after=float(energy_after))
+                        stance_foot_velocity_after=foot_velocity,
+                        impulse=data.impulse_c.copy(), velocity_before=velocity_before,
+                        velocity_after=velocity_after, mass_matrix=data.M.copy(),
+                        new_stance_sole=new_stance_sole)
 
 
 def point_velocities(spatial_velocity: np.ndarray, points: np.ndarray) -> np.ndarray:

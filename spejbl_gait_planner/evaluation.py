@@ -3,7 +3,8 @@
 For a half step and a grid of times this computes the joint trajectory, the Newton-Euler
 torques and stance-foot wrench (RNEA), the positions of the swing-sole corners, knees and
 ankles, plus the double-support and impact quantities. Nothing is computed twice: the three
-spline samples come from one matrix product, there is one ``pin.rnea`` call per sample, and
+spline samples come from one matrix product, the RNEA of every sample is one batched call
+(``pin.rneaInParallel`` on one thread), and
 the joint placements, tracked points and sole corners are computed for the whole grid at
 once (:class:`ChainKinematics`); the derivative pass reuses those placements and points.
 """
@@ -203,7 +204,8 @@ class GridEvaluator:
         self.points = point_set(robot)
         count = self.times.size
         self.kinematics = ChainKinematics(robot, count)
-        self._data = robot.model.createData()
+        # one-thread pool: the batched RNEA (one C++ call for the grid, no per-sample binding)
+        self._pool = pin.ModelPool(robot.model, 1)
         self._configuration = np.tile(robot.pin_configuration(np.zeros(12)), (count, 1))
         self._velocity = np.zeros((count, 18))
         self._acceleration = np.zeros((count, 18))
@@ -220,7 +222,6 @@ class GridEvaluator:
         """Sample the half step on the grid (one RNEA per sample, batched kinematics)."""
         if half_step.duration != self.duration:
             self._set_duration(float(half_step.duration))
-        model, data = self.robot.model, self._data
         count = self.times.size
         samples = self.stacked_basis @ half_step.knots
         q, dq, ddq = samples[:count], samples[count:2 * count], samples[2 * count:]
@@ -229,9 +230,9 @@ class GridEvaluator:
         configuration[:, 7:] = q
         velocity[:, 6:] = dq
         acceleration[:, 6:] = ddq
-        rnea = pin.rnea
-        generalized = np.array([rnea(model, data, c, v, a)
-                                for c, v, a in zip(configuration, velocity, acceleration)])
+        generalized = np.empty((count, 18))  # transposed: the (18, N) column-major batch
+        pin.rneaInParallel(1, self._pool, configuration.T, velocity.T, acceleration.T,
+                           generalized.T)
         placements = self.kinematics.placements(q)
         points = np.einsum("npij,pj->npi", placements[:, self.points.joints],
                            self.points.local)

@@ -19,6 +19,11 @@ R_REP_FROM_PAPER: np.ndarray = np.array([[0.0, 0.0, 1.0],
 #: Reflection about the sagittal (x-z) plane, in REP 103 axes.
 SAGITTAL_MIRROR: np.ndarray = np.diag([1.0, -1.0, 1.0])
 
+#: Signs of a rigid transform's entries under the sagittal mirror (M R M and M t).
+_MIRROR_SIGNS: np.ndarray = np.array([[1.0, -1.0, 1.0, 1.0], [-1.0, 1.0, -1.0, -1.0],
+                                      [1.0, -1.0, 1.0, 1.0], [1.0, 1.0, 1.0, 1.0]])
+_HOMOGENEOUS_LAST_ROW: np.ndarray = np.array([0.0, 0.0, 0.0, 1.0])
+
 
 def paper_to_rep(vector_paper: np.ndarray) -> np.ndarray:
     """Convert vectors (..., 3) from the paper's R0 axes to REP 103 axes."""
@@ -58,8 +63,13 @@ def homogeneous(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
 
 def invert(transform: np.ndarray) -> np.ndarray:
     """Invert a 4x4 rigid transform."""
-    rotation = transform[:3, :3]
-    return homogeneous(rotation.T, -rotation.T @ transform[:3, 3])
+    inverse = np.empty((4, 4))
+    rotation_t = transform[:3, :3].T
+    inverse[:3, :3] = rotation_t
+    np.matmul(rotation_t, transform[:3, 3], out=inverse[:3, 3])
+    np.negative(inverse[:3, 3], out=inverse[:3, 3])
+    inverse[3] = _HOMOGENEOUS_LAST_ROW
+    return inverse
 
 
 def mirror_transform(transform: np.ndarray) -> np.ndarray:
@@ -69,10 +79,8 @@ def mirror_transform(transform: np.ndarray) -> np.ndarray:
     in mirror(A), where the mirror reflects about the sagittal plane (y -> -y) and both
     frames have REP 103 axes (so their mirror images are proper frames again).
     """
-    mirrored = np.eye(4)
-    mirrored[:3, :3] = SAGITTAL_MIRROR @ transform[:3, :3] @ SAGITTAL_MIRROR
-    mirrored[:3, 3] = SAGITTAL_MIRROR @ transform[:3, 3]
-    return mirrored
+    # M R M and M t with M = diag(1, -1, 1) only flip signs: one elementwise product
+    return transform * _MIRROR_SIGNS
 
 
 def yaw_of(rotation: np.ndarray) -> float:

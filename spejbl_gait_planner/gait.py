@@ -12,10 +12,11 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+import pinocchio as pin
 
 from .dynamics import impact, ImpactResult
 from .frames import yaw_of
-from .kinematics import double_support_configuration, step_transform
+from .kinematics import double_support_configuration
 from .model import RobotModel
 from .parameters import GaitParameters
 from .spline import knot_matrix, spline_basis
@@ -80,20 +81,23 @@ def cycle_displacement(step: np.ndarray) -> np.ndarray:
     return np.array([x + c * x + s * y, y + s * x - c * y])
 
 
-def build_half_step(robot: RobotModel, parameters: GaitParameters, duration: float
-                    ) -> HalfStep:
+def build_half_step(robot: RobotModel, parameters: GaitParameters, duration: float,
+                    data: pin.Data | None = None) -> HalfStep:
     """Assemble the half step defined by the parameters (IK, exchange, impact, splines).
+
+    Args:
+        data: Pinocchio scratch data owned by the caller (a new one when None).
 
     Raises:
         InverseKinematicsError: when the double-support pose is out of reach.
     """
     q_initial = double_support_configuration(robot, parameters.pose, check=False, clamp=True)
     q_final = robot.exchange @ q_initial
-    impact_result = impact(robot, q_final, parameters.dq_minus)
+    impact_result = impact(robot, q_final, parameters.dq_minus, data)
     dq_initial = robot.exchange @ impact_result.dq_after
     knots = knot_matrix(q_initial, parameters.q_int1, parameters.q_int2, q_final,
                         dq_initial, parameters.dq_minus)
     return HalfStep(duration=duration, parameters=parameters, q_initial=q_initial,
                     q_final=q_final, dq_initial=dq_initial,
                     dq_before_impact=parameters.dq_minus.copy(), impact=impact_result,
-                    knots=knots, step=step_transform(robot, q_final))
+                    knots=knots, step=impact_result.new_stance_sole)

@@ -22,6 +22,7 @@ The pelvis roll and yaw are fixed to zero, as in the paper.
 from __future__ import annotations
 
 from dataclasses import astuple, dataclass
+import math
 import weakref
 
 import numpy as np
@@ -60,14 +61,16 @@ class DoubleSupportPose:
         return cls(*map(float, values))
 
     def swing_foot_pose(self) -> np.ndarray:
-        """Pose of the left sole in the right sole frame (on the ground)."""
-        return homogeneous(rot_z(self.swing_foot_yaw),
-                           np.array([self.swing_foot_x, self.swing_foot_y, 0.0]))
+        """Pose of the left sole in the right sole frame (on the ground): R_z(yaw), (x, y, 0)."""
+        c, s = math.cos(self.swing_foot_yaw), math.sin(self.swing_foot_yaw)
+        return np.array([[c, -s, 0.0, self.swing_foot_x], [s, c, 0.0, self.swing_foot_y],
+                         [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 
     def pelvis_pose(self) -> np.ndarray:
-        """Pose of the pelvis frame (middle of the hips) in the right sole frame."""
-        return homogeneous(rot_y(self.pelvis_pitch),
-                           np.array([self.pelvis_x, self.pelvis_y, self.pelvis_z]))
+        """Pose of the pelvis frame (middle of the hips) in the right sole frame: R_y(pitch)."""
+        c, s = math.cos(self.pelvis_pitch), math.sin(self.pelvis_pitch)
+        return np.array([[c, 0.0, s, self.pelvis_x], [0.0, 1.0, 0.0, self.pelvis_y],
+                         [-s, 0.0, c, self.pelvis_z], [0.0, 0.0, 0.0, 1.0]])
 
 
 def frame_placements(robot: RobotModel, q: np.ndarray, names: list[str],
@@ -79,8 +82,11 @@ def frame_placements(robot: RobotModel, q: np.ndarray, names: list[str],
 
 
 def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray,
-                      clamp: bool = False) -> np.ndarray:
+                      clamp: bool = False) -> list[float]:
     """Analytic IK of the right leg: q1..q6 [rad] placing the pelvis at the given pose.
+
+    Scalar arithmetic in ``math`` (a candidate of the optimiser solves both legs, so this is
+    on the hot path); R_03 = R_z(q1) R_x(pi/2) R_z(q2 + q3) is written out by its columns.
 
     Args:
         pelvis_in_sole: pose of the pelvis frame in the right sole frame (4x4).
@@ -97,37 +103,37 @@ def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray,
         raise InverseKinematicsError(
             f"the analytic leg IK assumes l4 = 0, got geometry.l4 = {config.l4!r}")
     constants = _leg_constants(robot)
-    link6_in_sole = pelvis_in_sole @ constants.link6_from_pelvis
-    # frame 0 has paper axes, same origin
-    link6_in_frame0 = constants.paper_from_rep @ link6_in_sole
-    hip = link6_in_frame0[:3, 3]
-    ankle_to_hip = hip - constants.ankle
-    q1 = np.arctan2(ankle_to_hip[1], ankle_to_hip[0])
-    c1, s1 = np.cos(q1), np.sin(q1)
-    u = c1 * ankle_to_hip[0] + s1 * ankle_to_hip[1]
-    w = ankle_to_hip[2]
+    # pose of link 6 in frame 0 (paper axes, same origin as r_sole)
+    (r00, r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z), _ = (
+        constants.paper_from_rep @ pelvis_in_sole @ constants.link6_from_pelvis).tolist()
+    ankle_x, ankle_y, ankle_z = constants.ankle_values
+    hip_x, hip_y, w = x - ankle_x, y - ankle_y, z - ankle_z
+    q1 = math.atan2(hip_y, hip_x)
+    c1, s1 = math.cos(q1), math.sin(q1)
+    u = c1 * hip_x + s1 * hip_y
     reach_sq = u * u + w * w
-    cos_knee = (reach_sq - config.d3 ** 2 - config.d4 ** 2) / (2.0 * config.d3 * config.d4)
+    d3, d4 = config.d3, config.d4
+    cos_knee = (reach_sq - d3 ** 2 - d4 ** 2) / (2.0 * d3 * d4)
     if clamp:
         cos_knee = min(1.0, max(-1.0, cos_knee))
     if not -1.0 <= cos_knee <= 1.0:
         raise InverseKinematicsError(
-            f"hip out of reach: ankle-hip distance {np.sqrt(reach_sq):.4f} m outside "
-            f"[{abs(config.d3 - config.d4):.4f}, {config.d3 + config.d4:.4f}] m")
-    q3 = -np.arccos(cos_knee)  # knee bent forward (human-like)
-    s3, c3 = np.sin(q3), np.cos(q3)
-    q2 = np.arctan2(w, u) - np.arctan2(config.d4 * s3, config.d3 + config.d4 * c3)
-    rotation_03 = (rot_z(q1) @ constants.rot_x_half_pi @ rot_z(q2) @ rot_z(q3))
-    m = rotation_03.T @ link6_in_frame0[:3, :3]
-    q4 = np.arctan2(m[1, 2], m[0, 2])
-    q5 = np.arctan2(-np.hypot(m[0, 2], m[1, 2]), -m[2, 2]) + np.pi / 2
-    q6 = np.arctan2(-m[2, 1], m[2, 0])
-    return np.array([q1, q2, q3, q4, q5, q6])
-
-
-def _rot_x(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+            f"hip out of reach: ankle-hip distance {math.sqrt(reach_sq):.4f} m outside "
+            f"[{abs(d3 - d4):.4f}, {d3 + d4:.4f}] m")
+    q3 = -math.acos(cos_knee)  # knee bent forward (human-like)
+    s3, c3 = math.sin(q3), math.cos(q3)
+    q2 = math.atan2(w, u) - math.atan2(d4 * s3, d3 + d4 * c3)
+    c23, s23 = math.cos(q2 + q3), math.sin(q2 + q3)
+    # columns of R_03 and m = R_03^T R (only the entries the wrist angles need)
+    a0, a1, a2 = c1 * c23, s1 * c23, s23
+    b0, b1, b2 = -c1 * s23, -s1 * s23, c23
+    m02 = a0 * r02 + a1 * r12 + a2 * r22
+    m12 = b0 * r02 + b1 * r12 + b2 * r22
+    m20, m21, m22 = s1 * r00 - c1 * r10, s1 * r01 - c1 * r11, s1 * r02 - c1 * r12
+    q4 = math.atan2(m12, m02)
+    q5 = math.atan2(-math.hypot(m02, m12), -m22) + math.pi / 2
+    q6 = math.atan2(-m21, m20)
+    return [q1, q2, q3, q4, q5, q6]
 
 
 @dataclass(frozen=True)
@@ -140,8 +146,7 @@ class _LegConstants:
 
     link6_from_pelvis: np.ndarray
     paper_from_rep: np.ndarray
-    ankle: np.ndarray
-    rot_x_half_pi: np.ndarray
+    ankle_values: tuple[float, float, float]
     hips_in_pelvis: tuple[np.ndarray, np.ndarray]
     ankles_in_sole: tuple[np.ndarray, np.ndarray]
 
@@ -160,7 +165,7 @@ def _leg_constants(robot: RobotModel) -> _LegConstants:
     constants = _LegConstants(
         link6_from_pelvis=invert(pelvis_in_link6),
         paper_from_rep=homogeneous(R_REP_FROM_PAPER.T, np.zeros(3)),
-        ankle=np.array([config.d1, 0.0, config.l1]), rot_x_half_pi=_rot_x(np.pi / 2),
+        ankle_values=(float(config.d1), 0.0, float(config.l1)),
         hips_in_pelvis=tuple(invert(zero["pelvis"]) @ zero[name]
                              for name in ("r_hip", "l_hip")),
         ankles_in_sole=(zero["r_ankle"], invert(zero["l_sole"]) @ zero["l_ankle"]))

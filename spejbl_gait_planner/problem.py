@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 from typing import Iterable, Sequence
 
 import numpy as np
+import pinocchio as pin
 
 from .constraints import constraint_terms
 from .criterion import TorqueCriterion
@@ -104,6 +105,7 @@ class GaitProblem:
         if evaluator is None:
             evaluator = GridEvaluator(robot, options.step_duration, optimiser_grid(options))
         self.evaluator = evaluator
+        self._half_step_data = robot.new_data()
         self.context = ConstraintContext(robot, tightened(options.constraints), self.friction,
                                          limit_scale=LIMIT_SAFETY)
         self.lower, self.upper = variable_bounds(robot, options)
@@ -147,7 +149,7 @@ class GaitProblem:
 
     def half_step(self, x: np.ndarray) -> HalfStep:
         """Build the half step of the variables x (43, or 44 with Ts last when Ts is free)."""
-        return half_step_of(self.robot, self.options, x)
+        return half_step_of(self.robot, self.options, x, self._half_step_data)
 
     def evaluate(self, x: np.ndarray) -> GridEvaluation:
         """Evaluate parameter vector x on the grid (cached for the last x)."""
@@ -378,11 +380,17 @@ def variable_bounds(robot: RobotModel, options: GaitOptions) -> tuple[np.ndarray
     return np.append(lower, low), np.append(upper, high)
 
 
-def half_step_of(robot: RobotModel, options: GaitOptions, x: np.ndarray) -> HalfStep:
-    """Build the half step of the variables x (43, or 44 with Ts at DURATION_INDEX)."""
+def half_step_of(robot: RobotModel, options: GaitOptions, x: np.ndarray,
+                 data: pin.Data | None = None) -> HalfStep:
+    """Build the half step of the variables x (43, or 44 with Ts at DURATION_INDEX).
+
+    Args:
+        data: Pinocchio scratch data owned by the caller (a new one when None).
+    """
     x = np.asarray(x, dtype=float)
     duration = float(x[DURATION_INDEX]) if options.free_step_duration else options.step_duration
-    return build_half_step(robot, GaitParameters.from_vector(x[:PARAMETER_COUNT]), duration)
+    return build_half_step(robot, GaitParameters.from_vector(x[:PARAMETER_COUNT]), duration,
+                           data)
 
 
 def initial_variables(robot: RobotModel, options: GaitOptions,
