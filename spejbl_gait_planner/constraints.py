@@ -36,7 +36,12 @@ ConstraintFamily = InequalityFamily
 
 
 def _symmetric_limit_rows(value: np.ndarray, limit: np.ndarray) -> np.ndarray:
-    return np.concatenate([((limit - value) / limit).ravel(), ((limit + value) / limit).ravel()])
+    """Rows (limit - value) / limit, then (limit + value) / limit, of value (R, 12)."""
+    rows = np.empty((2,) + value.shape)
+    np.subtract(limit, value, out=rows[0])
+    np.add(limit, value, out=rows[1])
+    rows /= limit
+    return rows.reshape(-1)
 
 
 def _symmetric_limit_jacobian(blocks: list[np.ndarray], limit: np.ndarray,
@@ -116,8 +121,7 @@ class VelocityLimits(InequalityFamily):
     name, unit = "joint_velocity", "rad/s"
 
     def _velocities(self, ev):
-        step = ev.half_step
-        return np.vstack([ev.dq, step.impact.dq_after[None, :]])
+        return np.concatenate((ev.dq, ev.half_step.impact.dq_after[None, :]))
 
     def values(self, ev, ctx):
         return _symmetric_limit_rows(self._velocities(ev), ctx.velocity_limit)
@@ -228,19 +232,26 @@ class SwingClearance(MarginFamily):
 
     name, unit = "clearance", "m"
 
-    @staticmethod
-    def _inside(ev):
-        duration = ev.half_step.duration
-        return (ev.times > 1e-12) & (ev.times < duration - 1e-12)
+    def __init__(self) -> None:
+        self._grid: tuple | None = None  # (times, duration, height, inside, profile)
+
+    def _profile(self, ev, ctx) -> tuple[np.ndarray, np.ndarray]:
+        """Return the inner samples (mask) and the profile there [m] (kept per grid)."""
+        duration, height = ev.half_step.duration, ctx.options.clearance_height
+        grid = self._grid
+        if grid is None or grid[0] is not ev.times or grid[1:3] != (duration, height):
+            times = ev.times
+            inside = (times > 1e-12) & (times < duration - 1e-12)
+            profile = height * np.sin(np.pi * times[inside] / duration)**3
+            grid = self._grid = (times, duration, height, inside, profile[:, None])
+        return grid[3], grid[4]
 
     def _margins(self, ev, ctx):
-        duration = ev.half_step.duration
-        inside = self._inside(ev)
-        profile = ctx.options.clearance_height * np.sin(np.pi * ev.times[inside] / duration)**3
-        return (ev.swing_corners[inside, :, 2] - profile[:, None]).ravel()
+        inside, profile = self._profile(ev, ctx)
+        return (ev.swing_corners[inside, :, 2] - profile).ravel()
 
     def jacobian(self, ev, ctx, d, out=None):
-        corners = d.swing_corners[self._inside(ev), :, 2]
+        corners = d.swing_corners[self._profile(ev, ctx)[0], :, 2]
         out = _output(out, corners.shape[0] * corners.shape[1])
         np.multiply(corners, 1.0 / CENTIMETRE, out=out.reshape(corners.shape))
         return out

@@ -31,7 +31,8 @@ def criterion(ev: GridEvaluation) -> float:
     length = ev.half_step.step_length
     if length <= 0.0:
         return float("inf")
-    return torque_integral(ev.times, ev.torque) / length
+    weights = ev.weights if ev.weights is not None else trapezoid_weights(ev.times)
+    return float(weights @ np.einsum("ij,ij->i", ev.torque, ev.torque)) / length
 
 
 class TorqueCriterion(Cost):

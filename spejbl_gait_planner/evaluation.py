@@ -16,10 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .frames import R_REP_FROM_PAPER
 from .gait import HalfStep
 from .model import RobotModel
 from .spline import spline_basis, SplineBasis
+
+#: Column order and signs that turn the free-flyer force and moment (paper R0 axes) into the
+#: wrench in r_sole axes: x = z0, y = -y0, z = x0 (R_REP_FROM_PAPER, a signed permutation).
+_WRENCH_FROM_PAPER = np.array([2, 1, 0, 5, 4, 3])
+_WRENCH_SIGNS = np.array([1.0, -1.0, 1.0, 1.0, -1.0, 1.0])
 
 #: Frames whose world positions are sampled along the half step.
 TRACKED_POINTS: tuple[str, ...] = ("l_sole", "r_knee", "l_knee", "r_ankle", "l_ankle")
@@ -41,6 +45,7 @@ class GridEvaluation:
             (used by the derivatives), or None.
         all_points: (N, P, 3) the TRACKED_POINTS then the four swing-sole corners [m] (the
             arrays in ``points`` and ``swing_corners`` are views of it), or None.
+        weights: (N,) trapezoid weights of ``times`` [s] (``trapezoid_weights``), or None.
     """
 
     times: np.ndarray
@@ -54,6 +59,7 @@ class GridEvaluation:
     half_step: HalfStep
     joint_placements: np.ndarray | None = None
     all_points: np.ndarray | None = None
+    weights: np.ndarray | None = None
 
 
 def uniform_grid(duration: float, intervals: int, end_refinement: int = 0) -> np.ndarray:
@@ -159,9 +165,13 @@ class ChainKinematics:
         self._rotations = np.zeros((count, 12, 4, 4))
         self._rotations[:, :, 2, 2] = 1.0
         self._rotations[:, :, 3, 3] = 1.0
+        self._steps = np.empty((count, 12, 4, 4))
 
     def placements(self, q: np.ndarray) -> np.ndarray:
         """Return [R | t] (N, 12, 3, 4) of the joint frames 1..12 in the world frame.
+
+        The chain runs over joints, each step one batched product over the samples, in a
+        joint-major buffer (12, N, 3, 4); the result is its (N, 12, 3, 4) view.
 
         Args:
             q: joint positions (N, 12) [rad].
@@ -173,13 +183,14 @@ class ChainKinematics:
         rotations[:, :, 0, 0] = cosine
         rotations[:, :, 1, 1] = cosine
         rotations[:, :, 1, 0] = sine
-        rotations[:, :, 0, 1] = -sine
-        steps = self._placements @ rotations
-        result = np.empty((q.shape[0], 12, 3, 4))
-        np.matmul(self._base, steps[:, 0], out=result[:, 0])
+        np.negative(sine, out=rotations[:, :, 0, 1])
+        np.matmul(self._placements, rotations, out=self._steps)
+        steps = self._steps.transpose(1, 0, 2, 3)
+        chain = np.empty((12, q.shape[0], 3, 4))
+        np.matmul(self._base, steps[0], out=chain[0])
         for k in range(1, 12):
-            np.matmul(result[:, k - 1], steps[:, k], out=result[:, k])
-        return result
+            np.matmul(chain[k - 1], steps[k], out=chain[k])
+        return chain.transpose(1, 0, 2, 3)
 
 
 class GridEvaluator:
@@ -215,6 +226,7 @@ class GridEvaluator:
         self.duration = duration
         self.times = self.normalised_times * duration if times is None else times
         self.basis: SplineBasis = spline_basis(duration, self.times)
+        self.weights = trapezoid_weights(self.times)
         self.stacked_basis = np.vstack([self.basis.position, self.basis.velocity,
                                         self.basis.acceleration])
 
@@ -236,14 +248,14 @@ class GridEvaluator:
         placements = self.kinematics.placements(q)
         points = np.einsum("npij,pj->npi", placements[:, self.points.joints],
                            self.points.local)
-        torque = np.ascontiguousarray(generalized[:, 6:])
-        wrench = np.empty((count, 6))
-        wrench[:, :3] = generalized[:, :3] @ R_REP_FROM_PAPER.T
-        wrench[:, 3:] = generalized[:, 3:6] @ R_REP_FROM_PAPER.T
+        torque = generalized[:, 6:].copy()
+        # R_REP_FROM_PAPER is a signed permutation: the wrench in r_sole axes, exactly
+        wrench = generalized[:, _WRENCH_FROM_PAPER]
+        wrench *= _WRENCH_SIGNS
         tracked = len(TRACKED_POINTS)
         return GridEvaluation(times=self.times, q=q, dq=dq, ddq=ddq, torque=torque,
                               wrench=wrench, swing_corners=points[:, tracked:],
                               points={name: points[:, k]
                                       for k, name in enumerate(TRACKED_POINTS)},
                               half_step=half_step, joint_placements=placements,
-                              all_points=points)
+                              all_points=points, weights=self.weights)

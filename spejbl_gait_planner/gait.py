@@ -86,6 +86,9 @@ def build_half_step(robot: RobotModel, parameters: GaitParameters, duration: flo
     """Assemble the half step defined by the parameters (IK, exchange, impact, splines).
 
     Args:
+        robot: the biped.
+        parameters: the 43 parameters.
+        duration: Ts [s].
         data: Pinocchio scratch data owned by the caller (a new one when None).
 
     Raises:

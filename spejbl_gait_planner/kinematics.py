@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import InverseKinematicsError
-from .frames import homogeneous, invert, mirror_transform, R_REP_FROM_PAPER, rot_y, rot_z
+from .frames import homogeneous, invert, mirror_transform, R_REP_FROM_PAPER
 from .model import EXCHANGE_SIGNS, RobotModel
 
 
@@ -138,17 +138,15 @@ def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray,
 
 @dataclass(frozen=True)
 class _LegConstants:
-    """Constant transforms of the leg IK and of eq. (19), computed once per robot model.
-
-    They are the very products the functions used to recompute on every call, so caching
-    them leaves every result bit-for-bit unchanged.
-    """
+    """Constant transforms and points of the leg IK and of eq. (19), once per robot model."""
 
     link6_from_pelvis: np.ndarray
     paper_from_rep: np.ndarray
     ankle_values: tuple[float, float, float]
     hips_in_pelvis: tuple[np.ndarray, np.ndarray]
     ankles_in_sole: tuple[np.ndarray, np.ndarray]
+    #: ((right hip, left hip) in the pelvis frame, (right, left) ankle in its sole frame) [m]
+    leg_points: tuple[tuple[tuple[float, float, float], ...], ...]
 
 
 _LEG_CONSTANTS: dict[int, tuple[weakref.ref, _LegConstants]] = {}
@@ -162,13 +160,15 @@ def _leg_constants(robot: RobotModel) -> _LegConstants:
         return entry[1]
     zero, config = robot.zero_pose_world, robot.config
     pelvis_in_link6 = invert(zero["mdh_frame_6"]) @ zero["pelvis"]
+    hips_in_pelvis = tuple(invert(zero["pelvis"]) @ zero[name] for name in ("r_hip", "l_hip"))
+    ankles_in_sole = (zero["r_ankle"], invert(zero["l_sole"]) @ zero["l_ankle"])
     constants = _LegConstants(
         link6_from_pelvis=invert(pelvis_in_link6),
         paper_from_rep=homogeneous(R_REP_FROM_PAPER.T, np.zeros(3)),
         ankle_values=(float(config.d1), 0.0, float(config.l1)),
-        hips_in_pelvis=tuple(invert(zero["pelvis"]) @ zero[name]
-                             for name in ("r_hip", "l_hip")),
-        ankles_in_sole=(zero["r_ankle"], invert(zero["l_sole"]) @ zero["l_ankle"]))
+        hips_in_pelvis=hips_in_pelvis, ankles_in_sole=ankles_in_sole,
+        leg_points=tuple(tuple(tuple(map(float, transform[:3, 3])) for transform in pair)
+                         for pair in (hips_in_pelvis, ankles_in_sole)))
     _LEG_CONSTANTS[key] = (weakref.ref(robot, lambda _, key=key: _LEG_CONSTANTS.pop(key, None)),
                            constants)
     return constants
@@ -231,16 +231,22 @@ def hip_ankle_distances(robot: RobotModel, pose: DoubleSupportPose) -> np.ndarra
     """Target distances [m] hip centre to ankle centre of the right and left leg (eq. 19).
 
     Computed from the pose itself (not from the IK), so it is defined and smooth even where
-    the pose is out of reach.
+    the pose is out of reach: hip = p + R_y(pitch) h (pelvis frame), right ankle fixed in
+    r_sole, left ankle = (x, y, 0) + R_z(yaw) a (left sole frame).
     """
     constants = _leg_constants(robot)
-    pelvis = pose.pelvis_pose()
-    left_sole = pose.swing_foot_pose()
-    hips_in_pelvis = constants.hips_in_pelvis
-    ankles_in_sole = constants.ankles_in_sole
-    right = (pelvis @ hips_in_pelvis[0])[:3, 3] - ankles_in_sole[0][:3, 3]
-    left = (pelvis @ hips_in_pelvis[1])[:3, 3] - (left_sole @ ankles_in_sole[1])[:3, 3]
-    return np.array([np.linalg.norm(right), np.linalg.norm(left)])
+    (right_hip, left_hip), (right_ankle, left_ankle) = constants.leg_points
+    c, s = math.cos(pose.pelvis_pitch), math.sin(pose.pelvis_pitch)
+    cz, sz = math.cos(pose.swing_foot_yaw), math.sin(pose.swing_foot_yaw)
+
+    def hip(offset: tuple[float, float, float]) -> tuple[float, float, float]:
+        return (pose.pelvis_x + c * offset[0] + s * offset[2], pose.pelvis_y + offset[1],
+                pose.pelvis_z - s * offset[0] + c * offset[2])
+
+    r_hip, l_hip = hip(right_hip), hip(left_hip)
+    l_ankle = (pose.swing_foot_x + cz * left_ankle[0] - sz * left_ankle[1],
+               pose.swing_foot_y + sz * left_ankle[0] + cz * left_ankle[1], left_ankle[2])
+    return np.array([math.dist(r_hip, right_ankle), math.dist(l_hip, l_ankle)])
 
 
 def step_transform(robot: RobotModel, q_final: np.ndarray) -> np.ndarray:

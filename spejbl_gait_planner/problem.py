@@ -50,6 +50,7 @@ class _Candidate:
     """What has been computed for one parameter vector (the problem keeps the last one)."""
 
     x: np.ndarray
+    key: bytes  # x.tobytes(): the cache test (same bits, same candidate)
     evaluation: GridEvaluation
     cost: float
     inequalities: np.ndarray
@@ -129,8 +130,9 @@ class GaitProblem:
 
     def _candidate(self, x: np.ndarray) -> _Candidate:
         x = np.asarray(x, dtype=float)
+        key = x.tobytes()
         last = self._last
-        if last is not None and np.array_equal(last.x, x):
+        if last is not None and last.key == key and last.x.shape == x.shape:
             return last
         half_step = self.half_step(x)
         evaluation = self.evaluator.evaluate(half_step)
@@ -141,7 +143,7 @@ class GaitProblem:
         equalities = [family.values(evaluation, self.context)
                       for family in self.equality_families]
         self._last = _Candidate(
-            x=x.copy(), evaluation=evaluation,
+            x=x.copy(), key=key, evaluation=evaluation,
             cost=self.cost_term.value(evaluation) / self.cost_term.scale,
             inequalities=np.concatenate(blocks) if blocks else np.zeros(0),
             equalities=np.concatenate(equalities) if equalities else np.zeros(0))
@@ -385,6 +387,9 @@ def half_step_of(robot: RobotModel, options: GaitOptions, x: np.ndarray,
     """Build the half step of the variables x (43, or 44 with Ts at DURATION_INDEX).
 
     Args:
+        robot: the biped.
+        options: the gait options (whether Ts is a variable, else its value).
+        x: the variables.
         data: Pinocchio scratch data owned by the caller (a new one when None).
     """
     x = np.asarray(x, dtype=float)
