@@ -35,11 +35,13 @@ assembles them; this module knows neither the terms nor the problem).
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 
 import numpy as np
 import pinocchio as pin
 
 from .evaluation import GridEvaluation, GridEvaluator, TRACKED_POINTS
+from .dynamics import impact, ImpactResult
 from .frames import R_REP_FROM_PAPER
 from .kinematics import _leg_constants, double_support_configuration, DoubleSupportPose
 from .model import RobotModel
@@ -172,7 +174,8 @@ def _ik_jacobian_by_differences(robot: RobotModel, pose: DoubleSupportPose) -> n
 
 
 def impact_jacobians(robot: RobotModel, q_final: np.ndarray, dq_minus: np.ndarray,
-                     data: pin.Data | None = None) -> ImpactJacobians:
+                     data: pin.Data | None = None,
+                     result: ImpactResult | None = None) -> ImpactJacobians:
     """Return the derivatives of the impact map w.r.t. q_f and dq^- (joint columns).
 
     The impact (``dynamics.impact``, restitution 0) solves the KKT system
@@ -187,22 +190,24 @@ def impact_jacobians(robot: RobotModel, q_final: np.ndarray, dq_minus: np.ndarra
         q_final: configuration at impact (12,) [rad].
         dq_minus: joint velocities before impact (12,) [rad/s].
         data: Pinocchio data to work in (default: a new one).
+        result: the impact at (q_final, dq_minus) (``dynamics.impact``), whose velocities,
+            impulse and inertia are reused; solved here when None.
     """
     model = robot.model
     data = data if data is not None else model.createData()
     frame_id = robot.frame_ids["l_sole"]
     frame = model.frames[frame_id]
     configuration = robot.pin_configuration(q_final)
-    before = np.concatenate([np.zeros(6), dq_minus])
     pin.computeJointJacobians(model, data, configuration)
     contact = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL)
     sole_jacobian = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)[:, 6:]
-    after = pin.impulseDynamics(model, data, configuration, before, contact, 0.0, 0.0).copy()
-    impulse = data.impulse_c.copy()
-    mass = np.triu(data.M) + np.triu(data.M, 1).T
+    if result is None:
+        result = impact(robot, q_final, dq_minus, data)
+    before, after, impulse = result.velocity_before, result.velocity_after, result.impulse
+    upper = np.triu(result.mass_matrix)
+    mass = upper + np.triu(upper, 1).T
     forces = pin.StdVec_Force()
-    for _ in range(model.njoints):
-        forces.append(pin.Force.Zero())
+    forces.extend([pin.Force.Zero()] * model.njoints)
     forces[frame.parentJoint] = frame.placement.act(pin.Force(impulse))
     balance_dq = pin.computeRNEADerivatives(model, data, configuration, np.zeros(model.nv),
                                             after - before, forces)[0].copy()
@@ -228,31 +233,38 @@ def impact_jacobians(robot: RobotModel, q_final: np.ndarray, dq_minus: np.ndarra
 
 
 def hip_ankle_jacobian(robot: RobotModel, pose: DoubleSupportPose) -> np.ndarray:
-    """Return d(hip-ankle distances)/d pose (2, 7) of ``kinematics.hip_ankle_distances``."""
-    constants = _leg_constants(robot)
-    pelvis = pose.pelvis_pose()
-    sole = pose.swing_foot_pose()
-    pitch, yaw = pose.pelvis_pitch, pose.swing_foot_yaw
-    d_pitch = np.array([[-np.sin(pitch), 0.0, np.cos(pitch)], [0.0, 0.0, 0.0],
-                        [-np.cos(pitch), 0.0, -np.sin(pitch)]])
-    d_yaw = np.array([[-np.sin(yaw), -np.cos(yaw), 0.0], [np.cos(yaw), -np.sin(yaw), 0.0],
-                      [0.0, 0.0, 0.0]])
+    """Return d(hip-ankle distances)/d pose (2, 7) of ``kinematics.hip_ankle_distances``.
+
+    Each distance is |v| with v = hip - ankle, so its derivative is u . dv (u = v / |v|):
+    the pelvis position moves the hips one to one, the pitch turns them about y, and the
+    swing-foot position and yaw move the left ankle.
+    """
+    (right_hip, left_hip), (right_ankle, left_ankle) = _leg_constants(robot).leg_points
+    c, s = math.cos(pose.pelvis_pitch), math.sin(pose.pelvis_pitch)
+    cz, sz = math.cos(pose.swing_foot_yaw), math.sin(pose.swing_foot_yaw)
     jacobian = np.zeros((2, 7))
-    for row in range(2):
-        hip = constants.hips_in_pelvis[row][:3, 3]
-        ankle_local = constants.ankles_in_sole[row][:3, 3]
+    rows = jacobian.tolist()
+    for row, (hip, ankle) in enumerate(((right_hip, right_ankle), (left_hip, left_ankle))):
         if row == 0:
-            vector = (pelvis @ constants.hips_in_pelvis[0])[:3, 3] - ankle_local
+            ankle_world = ankle
         else:
-            vector = (pelvis @ constants.hips_in_pelvis[1])[:3, 3] - (
-                sole @ constants.ankles_in_sole[1])[:3, 3]
-        unit = vector / np.linalg.norm(vector)
-        jacobian[row, 3:6] = unit                              # pelvis x, y, z
-        jacobian[row, 6] = unit @ (d_pitch @ hip)              # pelvis pitch
+            ankle_world = (pose.swing_foot_x + cz * ankle[0] - sz * ankle[1],
+                           pose.swing_foot_y + sz * ankle[0] + cz * ankle[1], ankle[2])
+        vector = (pose.pelvis_x + c * hip[0] + s * hip[2] - ankle_world[0],
+                  pose.pelvis_y + hip[1] - ankle_world[1],
+                  pose.pelvis_z - s * hip[0] + c * hip[2] - ankle_world[2])
+        length = math.sqrt(vector[0] ** 2 + vector[1] ** 2 + vector[2] ** 2)
+        ux, uy, uz = vector[0] / length, vector[1] / length, vector[2] / length
+        values = rows[row]
+        values[3:6] = ux, uy, uz                                       # pelvis x, y, z
+        # d hip / d pitch = (-s h0 + c h2, 0, -c h0 - s h2)
+        values[6] = ux * (-s * hip[0] + c * hip[2]) + uz * (-c * hip[0] - s * hip[2])
         if row == 1:
-            jacobian[row, 0:2] = -unit[:2]                     # swing foot x, y
-            jacobian[row, 2] = -unit @ (d_yaw @ ankle_local)   # swing foot yaw
-    return jacobian
+            values[0:2] = -ux, -uy                                     # swing foot x, y
+            # d ankle / d yaw = (-sz a0 - cz a1, cz a0 - sz a1, 0)
+            values[2] = -(ux * (-sz * ankle[0] - cz * ankle[1])
+                          + uy * (cz * ankle[0] - sz * ankle[1]))      # swing foot yaw
+    return np.array(rows)
 
 
 def step_jacobian(step: np.ndarray, sole_jacobian: np.ndarray) -> np.ndarray:
@@ -335,6 +347,7 @@ class DerivativeEvaluator:
             self._duration_unit[DURATION_INDEX] = 1.0
         self._samples = np.empty((3 * count, 12 * n))
         self._dynamics = np.empty((count, 18, 36))
+        self._rnea_derivatives = np.empty((count, 3, 18, 18))
         self._generalized = np.empty((count, 18, n))
         self._wrench = np.empty((count, 6, n))
         points = evaluator.points
@@ -372,7 +385,8 @@ class DerivativeEvaluator:
         count = self.count
         # knots
         q_initial_pose = ik_jacobian(robot, parameters.pose, step.q_initial, self._impact_data)
-        impact = impact_jacobians(robot, step.q_final, parameters.dq_minus, self._impact_data)
+        impact = impact_jacobians(robot, step.q_final, parameters.dq_minus, self._impact_data,
+                                  step.impact)
         q_final_pose = exchange @ q_initial_pose
 
         def chain(blocks: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
@@ -402,15 +416,12 @@ class DerivativeEvaluator:
         configuration[:, 7:] = ev.q
         velocity[:, 6:] = ev.dq
         acceleration[:, 6:] = ev.ddq
-        dynamics = self._dynamics
+        blocks = self._rnea_derivatives   # (N, 3, 18, 18): d/dq, d/dv, d/da per sample
         derivatives = pin.computeRNEADerivatives
-        for i in range(count):
-            d_q, d_v, d_a = derivatives(model, data, configuration[i], velocity[i],
-                                        acceleration[i])
-            row = dynamics[i]
-            row[:, :12] = d_q[:, 6:]
-            row[:, 12:24] = d_v[:, 6:]
-            row[:, 24:] = d_a[:, 6:]
+        for i in range(count):  # the returned arrays are views of data: copied at once
+            blocks[i] = derivatives(model, data, configuration[i], velocity[i], acceleration[i])
+        dynamics = self._dynamics
+        dynamics.reshape(count, 18, 3, 12)[:] = blocks[:, :, :, 6:].transpose(0, 2, 1, 3)
         generalized = np.matmul(dynamics, samples, out=self._generalized)
         wrench = self._wrench
         np.matmul(R_REP_FROM_PAPER, generalized[:, :3], out=wrench[:, :3])
