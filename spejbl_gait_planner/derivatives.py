@@ -204,8 +204,7 @@ def impact_jacobians(robot: RobotModel, q_final: np.ndarray, dq_minus: np.ndarra
     if result is None:
         result = impact(robot, q_final, dq_minus, data)
     before, after, impulse = result.velocity_before, result.velocity_after, result.impulse
-    upper = np.triu(result.mass_matrix)
-    mass = upper + np.triu(upper, 1).T
+    mass = result.symmetric_mass_matrix
     forces = pin.StdVec_Force()
     forces.extend([pin.Force.Zero()] * model.njoints)
     forces[frame.parentJoint] = frame.placement.act(pin.Force(impulse))
@@ -225,7 +224,7 @@ def impact_jacobians(robot: RobotModel, q_final: np.ndarray, dq_minus: np.ndarra
     rhs[:18, 12:] = mass[:, 6:]
     solution = np.linalg.solve(kkt, rhs)   # rows: v+ (18), lambda (6); columns: q_f, dq^-
     after_d, impulse_d = solution[:18], solution[18:]
-    foot = np.vstack([R_REP_FROM_PAPER @ after_d[:3], R_REP_FROM_PAPER @ after_d[3:6]])
+    foot = np.concatenate((R_REP_FROM_PAPER @ after_d[:3], R_REP_FROM_PAPER @ after_d[3:6]))
     return ImpactJacobians(dq_after=(after_d[6:, :12], after_d[6:, 12:]),
                            impulse=(impulse_d[:, :12], impulse_d[:, 12:]),
                            stance_foot_velocity_after=(foot[:, :12], foot[:, 12:]),

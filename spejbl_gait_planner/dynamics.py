@@ -11,6 +11,7 @@ angular impulse [N m s] of the ground on the left foot at the l_sole origin, l_s
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property, lru_cache
 
 import numpy as np
 import pinocchio as pin
@@ -152,9 +153,14 @@ class ImpactResult:
     mass_matrix: np.ndarray
     new_stance_sole: np.ndarray
 
+    @cached_property
+    def symmetric_mass_matrix(self) -> np.ndarray:
+        """The inertia (18, 18) with its lower triangle filled from the upper one."""
+        upper, strictly_upper = _triangle_masks(self.mass_matrix.shape[0])
+        return self.mass_matrix * upper + (self.mass_matrix * strictly_upper).T
+
     def _kinetic_energy(self, velocity: np.ndarray) -> float:
-        upper = np.triu(self.mass_matrix)
-        return float(0.5 * velocity @ (upper + np.triu(upper, 1).T) @ velocity)
+        return float(0.5 * velocity @ self.symmetric_mass_matrix @ velocity)
 
     @property
     def kinetic_energy_before(self) -> float:
@@ -165,6 +171,13 @@ class ImpactResult:
     def kinetic_energy_after(self) -> float:
         """Kinetic energy just after the impact [J]."""
         return self._kinetic_energy(self.velocity_after)
+
+
+@lru_cache(maxsize=4)
+def _triangle_masks(size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Masks (size, size) of the upper triangle with and without the diagonal."""
+    upper = np.triu(np.ones((size, size)))
+    return upper, upper - np.eye(size)
 
 
 def impact(robot: RobotModel, q: np.ndarray, dq_before: np.ndarray,

@@ -170,6 +170,24 @@ def test_impact_does_not_create_energy(impact_cases):
         assert result.kinetic_energy_after <= result.kinetic_energy_before + 1e-12
 
 
+def test_impact_reports_the_inertia_and_the_new_stance_sole(impact_cases):
+    """The stored inertia is CRBA's (symmetric), the sole pose is the left sole's FK."""
+    robot, cases = impact_cases
+    data = robot.model.createData()
+    for q, dq, result in cases:
+        configuration = robot.pin_configuration(q)
+        mass = pin.crba(robot.model, data, configuration)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        np.testing.assert_allclose(result.symmetric_mass_matrix, mass, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(result.velocity_before[6:], dq)
+        energy = 0.5 * result.velocity_before @ mass @ result.velocity_before
+        assert result.kinetic_energy_before == pytest.approx(energy, rel=1e-12)
+        pin.framesForwardKinematics(robot.model, data, configuration)
+        np.testing.assert_allclose(result.new_stance_sole,
+                                   data.oMf[robot.frame_ids["l_sole"]].homogeneous,
+                                   rtol=0, atol=1e-12)
+
+
 def test_impulse_balances_momentum_jump(impact_cases):
     """The change of linear and angular momentum equals the impulse on the left sole."""
     robot, cases = impact_cases
