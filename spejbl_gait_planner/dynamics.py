@@ -155,7 +155,7 @@ class ImpactResult:
 
     @cached_property
     def symmetric_mass_matrix(self) -> np.ndarray:
-        """The inertia (18, 18) with its lower triangle filled from the upper one."""
+        """Return the inertia (18, 18) with its lower triangle filled from the upper one."""
         upper, strictly_upper = _triangle_masks(self.mass_matrix.shape[0])
         return self.mass_matrix * upper + (self.mass_matrix * strictly_upper).T
 
