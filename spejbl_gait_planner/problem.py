@@ -104,8 +104,7 @@ class GaitProblem:
         if evaluator is None:
             evaluator = GridEvaluator(robot, options.step_duration, optimiser_grid(options))
         self.evaluator = evaluator
-        self.context = ConstraintContext(robot, tightened(options.constraints), self.friction,
-                                         limit_scale=LIMIT_SAFETY)
+        self.context = optimiser_context(robot, options)
         self.lower, self.upper = variable_bounds(robot, options)
         self.variable_count = self.lower.size
         self.evaluations = 0
@@ -340,6 +339,17 @@ def problem_friction(robot: RobotModel, options: GaitOptions) -> float:
     """Return mu: the options' override, else the robot's."""
     return (options.friction_coefficient if options.friction_coefficient is not None
             else robot.config.friction_coefficient)
+
+
+def optimiser_context(robot: RobotModel, options: GaitOptions) -> ConstraintContext:
+    """Return the constraint context the optimiser holds its families to.
+
+    Its margins are ``tightened(options.constraints)``, its torque and speed limits scaled
+    by ``LIMIT_SAFETY``, mu from :func:`problem_friction`; the dense verification uses the
+    configured values instead.
+    """
+    return ConstraintContext(robot, tightened(options.constraints),
+                             problem_friction(robot, options), limit_scale=LIMIT_SAFETY)
 
 
 def optimiser_grid(options: GaitOptions) -> np.ndarray:

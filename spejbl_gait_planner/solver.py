@@ -56,6 +56,9 @@ class GaitSolution:
         solve_time: wall-clock time of the optimisation [s].
         converged: the SQP reported success.
         solver_message: the SQP's own message.
+        stopped_at_time_limit: the solve ended on ``max_solve_time`` (the optimiser was
+            stopped, or a grid refinement was not started), so the result depends on the
+            machine's speed and load; otherwise it ended on iterations or convergence alone.
     """
 
     robot: RobotModel
@@ -68,6 +71,7 @@ class GaitSolution:
     solve_time: float
     converged: bool
     solver_message: str
+    stopped_at_time_limit: bool = False
 
     @property
     def success(self) -> bool:
@@ -81,6 +85,8 @@ class _Timeout(Exception):
 
 #: Grid refinements tried when the dense verification finds a violation between samples.
 MAX_GRID_REFINEMENTS = 2
+#: How the optimisers' messages begin when ``max_solve_time`` stopped them.
+TIME_LIMIT_MESSAGE = "stopped at the time limit"
 
 
 def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
@@ -114,6 +120,9 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
     for refinement in range(MAX_GRID_REFINEMENTS + 1):
         remaining = options.solver.max_solve_time - (time.monotonic() - started)
         if refinement and remaining <= 0:
+            solution.stopped_at_time_limit = True
+            solution.solver_message += (f"; grid refinement not started: {TIME_LIMIT_MESSAGE} "
+                                        f"of {options.solver.max_solve_time:g} s")
             break
         attempt_options = attempt_options.with_solver(
             max_solve_time=max(remaining, 1e-3) if refinement else options.solver.max_solve_time)
@@ -127,7 +136,8 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
                                 half_step=half_step, report=report,
                                 iterations=total_iterations,
                                 solve_time=time.monotonic() - started, converged=converged,
-                                solver_message=message)
+                                solver_message=message,
+                                stopped_at_time_limit=message.startswith(TIME_LIMIT_MESSAGE))
         if solution.success or not converged:
             break
         x0 = x  # converged on the coarse grid but violated in between: refine and go on
@@ -182,7 +192,7 @@ def _run_sqp(problem: GaitProblem, x0: np.ndarray,
                      gauss_newton=options.hessian == "gauss-newton")
     message = result.message
     if "time limit" in message:
-        message = f"stopped at the time limit of {options.max_solve_time:g} s"
+        message = f"{TIME_LIMIT_MESSAGE} of {options.max_solve_time:g} s"
     x = np.clip(result.x, problem.lower, problem.upper)
     return result, result.iterations, time.monotonic() - start, message, result.converged, x
 
@@ -239,7 +249,7 @@ def _run_slsqp(problem: GaitProblem, x0: np.ndarray,
     except _Timeout:
         x = state["x"]
         iterations = state["iteration"]
-        message = f"stopped at the time limit of {options.max_solve_time:g} s"
+        message = f"{TIME_LIMIT_MESSAGE} of {options.max_solve_time:g} s"
         converged = False
     elapsed = time.monotonic() - start
     if converged:

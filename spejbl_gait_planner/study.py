@@ -31,13 +31,11 @@ from .config import (_check_keys as _check_config_keys, _number as _finite,
                      _require_mapping, load_yaml_file, robot_config_from_mapping)
 from .errors import ConfigError
 from .options import (gait_options_from_mapping, gait_options_to_mapping, GaitOptions,
-                      load_gait_options)
+                      load_gait_options, MAX_STEP_DURATION)
 from .resources import config_file
 
 DESIGNS = ("grid", "one_at_a_time", "latin_hypercube")
 TARGETS = ("robot", "gait")
-#: Name of the GaitOptions field that makes Ts a bounded variable, once the planner has it.
-STEP_DURATION_BOUNDS_FIELD = "step_duration_bounds"
 _TOKEN = re.compile(r"([^.\[\]]+)|\[(\*|-?\d+)\]|(\.)")
 
 
@@ -68,17 +66,28 @@ class StudyParameter:
 
 @dataclass(frozen=True)
 class SolverBudget:
-    """Limits of every plan of a study.
+    """Limits of every plan of a study: iterations, so that the results do not depend on time.
 
     Attributes:
-        max_iterations: SQP iterations per solve.
-        max_solve_time: wall-clock limit of one solve [s].
-        point_time_budget: wall-clock limit of one prescribed speed, continuation included [s].
+        max_iterations: SQP iterations of one solve (a warm-started solve of a prescribed
+            speed stops at ``sweep.POINT_MAX_ITERATIONS`` when that is fewer).
+        point_iteration_budget: SQP iterations of one prescribed speed, continuation
+            included (``sweep.solve_point``).
+        max_solve_time: wall-clock limit of one solve [s], only a safety net: a row that
+            ends on it has ``status`` ``time_limit`` (its result depends on the machine).
     """
 
     max_iterations: int = 400
-    max_solve_time: float = 60.0
-    point_time_budget: float = 20.0
+    point_iteration_budget: int = 1000
+    max_solve_time: float = 600.0
+
+
+#: Keys of older study files, refused with what replaces them.
+RETIRED_SOLVER_KEYS = {
+    "point_time_budget": "replaced by 'point_iteration_budget' (SQP iterations of one "
+                         "prescribed speed, continuation included): a wall-clock budget "
+                         "made the rows depend on the machine's load",
+}
 
 
 @dataclass(frozen=True)
@@ -361,19 +370,35 @@ def _base_file(value: Any, key: str, directory: Path, default: str) -> Path:
 
 
 def _step_durations(value: Any) -> tuple[tuple[float, ...] | None, tuple[float, float] | None]:
+    """Return the fixed Ts values, or the bounds of Ts as a variable (``{bounds: [lo, hi]}``)."""
     if isinstance(value, Mapping):
         _check_keys(value, "step_durations", ("bounds",))
         low, high = _numbers(value.get("bounds"), "step_durations.bounds", positive=True,
                              size=2)
-        if not low < high:
-            raise ConfigError("step_durations.bounds", value["bounds"], "must be low < high")
-        if STEP_DURATION_BOUNDS_FIELD not in GaitOptions.__dataclass_fields__:
+        try:
+            GaitOptions().with_step_duration_bounds((low, high))
+        except ConfigError as error:
             raise ConfigError("step_durations.bounds", value["bounds"],
-                              "this planner keeps Ts fixed (GaitOptions has no "
-                              f"'{STEP_DURATION_BOUNDS_FIELD}' yet); give a list of fixed "
-                              "step durations instead")
+                              "must be [low, high] with 0 < low < high <= "
+                              f"{MAX_STEP_DURATION:g} s") from error
         return None, (low, high)
     return _numbers(value, "step_durations", positive=True), None
+
+
+def _solver_budget(section: Any) -> SolverBudget:
+    section = _require_mapping(section, "solver")
+    for key, reason in RETIRED_SOLVER_KEYS.items():
+        if key in section:
+            raise ConfigError(f"solver.{key}", section[key], reason)
+    _check_keys(section, "solver", tuple(SolverBudget.__dataclass_fields__))
+    budget = SolverBudget(**section)
+    for key in ("max_iterations", "point_iteration_budget"):
+        value = getattr(budget, key)
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 100000:
+            raise ConfigError(f"solver.{key}", value, "must be an integer in [1, 100000]")
+    if _finite(budget.max_solve_time, "solver.max_solve_time") <= 0:
+        raise ConfigError("solver.max_solve_time", budget.max_solve_time, "must be > 0")
+    return budget
 
 
 def _apply_base(section: Any, bases: dict[str, Any]) -> dict[str, Any]:
@@ -434,18 +459,11 @@ def study_from_mapping(data: Any, directory: Path = Path(".")) -> Study:
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError("seed", seed, "must be an integer >= 0")
     speeds = _numbers(root["speeds"], "speeds", positive=True) if root.get("speeds") else ()
-    durations, duration_bounds = _step_durations(
-        root.get("step_durations", [gait_base["step_duration"]]))
-    solver = _require_mapping(root.get("solver", {}), "solver")
-    _check_keys(solver, "solver", tuple(SolverBudget.__dataclass_fields__))
-    budget = SolverBudget(**solver)
-    if (isinstance(budget.max_iterations, bool) or not isinstance(budget.max_iterations, int)
-            or budget.max_iterations < 1):
-        raise ConfigError("solver.max_iterations", budget.max_iterations,
-                          "must be an integer >= 1")
-    for key in ("max_solve_time", "point_time_budget"):
-        if _finite(getattr(budget, key), f"solver.{key}") <= 0:
-            raise ConfigError(f"solver.{key}", getattr(budget, key), "must be > 0")
+    # default: the gait file's Ts, fixed, or bounded when it gives [min, max]
+    default = gait_base["step_duration"]
+    durations, duration_bounds = _step_durations(root.get(
+        "step_durations", {"bounds": default} if isinstance(default, list) else [default]))
+    budget = _solver_budget(root.get("solver", {}))
     variants = tuple(_design_variants(design, parameters, samples, seed, bases))
     names = [v.name for v in variants]
     if len(set(names)) != len(names):

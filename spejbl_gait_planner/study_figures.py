@@ -52,7 +52,7 @@ def _number(text: Any) -> float:
 
 
 def _feasible(row: Mapping[str, str]) -> bool:
-    return row["status"] == "ok" and row["feasible"] == "True"
+    return row["status"] != "failed" and row["feasible"] == "True"
 
 
 def summarise(rows: Sequence[Mapping[str, str]]) -> list[VariantSummary]:

@@ -27,9 +27,10 @@ from typing import Any, Callable, Iterable, Sequence, TextIO
 
 import numpy as np
 
-from .constraints import ConstraintContext, default_families
+from .constraints import default_families
 from .errors import ConfigError
-from .study import Study, STEP_DURATION_BOUNDS_FIELD, Variant
+from .problem import optimiser_context
+from .study import Study, Variant
 
 #: Columns of results.csv, in order ("margin_<family>" are the verified physical margins).
 MARGIN_FAMILIES: tuple[str, ...] = tuple(family.name for family in default_families())
@@ -38,8 +39,12 @@ RESULT_FIELDS: tuple[str, ...] = (
     "status", "feasible", "converged", "cost", "step_length", "velocity", "step_duration",
     "binding", "violated", *(f"margin_{name}" for name in MARGIN_FAMILIES), "iterations",
     "solve_time_s", "worker_pid", "message")
-#: Columns that depend on the machine (left out when results are compared).
+#: Columns that depend on the machine (left out when results are compared); every other
+#: column depends on the study alone, unless ``status`` is ``time_limit``.
 TIMING_FIELDS = ("solve_time_s", "worker_pid")
+#: ``status`` of a row: ended on iterations or convergence; ended on the wall-clock safety
+#: net ``max_solve_time`` (machine-dependent); the variant's task failed.
+STATUS_OK, STATUS_TIME_LIMIT, STATUS_FAILED = "ok", "time_limit", "failed"
 #: A family binds when its smallest scaled row on the dense grid, judged with the constraints
 #: the optimiser holds (its tightened margins and limits), is below this: 2 % of a torque or
 #: speed limit, 0.02 rad of a joint range, 0.2 mm of a distance, 2 % of the weight.
@@ -60,7 +65,8 @@ class VariantTask:
         speeds: prescribed velocities [m/s].
         step_durations: fixed Ts values [s], or None when Ts is a bounded variable.
         step_duration_bounds: (low, high) of Ts [s] or None.
-        max_iterations, max_solve_time, point_time_budget: solver budget (see SolverBudget).
+        max_iterations, point_iteration_budget, max_solve_time: solver budget (see
+            SolverBudget).
     """
 
     variant: tuple[str, str, float, str]
@@ -70,8 +76,8 @@ class VariantTask:
     step_durations: tuple[float, ...] | None
     step_duration_bounds: tuple[float, float] | None
     max_iterations: int
+    point_iteration_budget: int
     max_solve_time: float
-    point_time_budget: float
 
 
 def make_task(study: Study, variant: Variant) -> VariantTask:
@@ -81,16 +87,17 @@ def make_task(study: Study, variant: Variant) -> VariantTask:
                  json.dumps(variant.changes, sort_keys=True)),
         robot=variant.robot, gait=variant.gait, speeds=study.speeds,
         step_durations=study.step_durations, step_duration_bounds=study.step_duration_bounds,
-        max_iterations=study.budget.max_iterations, max_solve_time=study.budget.max_solve_time,
-        point_time_budget=study.budget.point_time_budget)
+        max_iterations=study.budget.max_iterations,
+        point_iteration_budget=study.budget.point_iteration_budget,
+        max_solve_time=study.budget.max_solve_time)
 
 
-def _settings(task: VariantTask) -> list[tuple[str, float]]:
-    """(label, initial Ts) of each step-duration setting of a task."""
+def _settings(task: VariantTask) -> list[tuple[str, float | None]]:
+    """(label, fixed Ts, or None when Ts is a variable) of each step-duration setting."""
     if task.step_durations is not None:
         return [(repr(float(d)), float(d)) for d in task.step_durations]
     low, high = task.step_duration_bounds
-    return [(f"[{low:g}, {high:g}]", float(task.gait["step_duration"]))]
+    return [(f"[{low:g}, {high:g}]", None)]
 
 
 def expected_keys(study: Study, variant: Variant) -> set[tuple[str, str, str]]:
@@ -100,20 +107,9 @@ def expected_keys(study: Study, variant: Variant) -> set[tuple[str, str, str]]:
     return {(variant.name, target, label) for label, _ in _settings(task) for target in targets}
 
 
-def _optimiser_context(solution) -> ConstraintContext:
-    """Return the constraints as the optimiser holds them (tightened), or as configured."""
-    try:
-        from .problem import LIMIT_SAFETY, tightened
-    except ImportError:  # a solver without these: judge against the configured values
-        return ConstraintContext(solution.robot, solution.options.constraints,
-                                 solution.friction)
-    return ConstraintContext(solution.robot, tightened(solution.options.constraints),
-                             solution.friction, limit_scale=LIMIT_SAFETY)
-
-
 def _binding(solution) -> tuple[list[str], list[str]]:
     """Families the optimiser holds active (see BINDING_TOLERANCE), and the violated ones."""
-    context = _optimiser_context(solution)
+    context = optimiser_context(solution.robot, solution.options)
     binding = []
     for family in default_families():
         values = family.values(solution.report.evaluation, context)
@@ -123,16 +119,23 @@ def _binding(solution) -> tuple[list[str], list[str]]:
 
 
 def _row(task: VariantTask, target: float | None, setting: str, solution, message: str,
-         elapsed: float) -> dict[str, Any]:
+         elapsed: float, iterations: int | None = None, timed_out: bool = False
+         ) -> dict[str, Any]:
+    """One row of results.csv.
+
+    ``iterations``: SQP iterations of the row (a prescribed speed's continuation included);
+    None: the solution's own. ``timed_out``: a wall-clock limit ended a solve of the row.
+    """
     name, parameter, level, changes = task.variant
     row: dict[str, Any] = {
         "variant": name, "parameter": parameter, "level": level, "changes": changes,
         "target_velocity": FREE if target is None else repr(float(target)),
-        "step_duration_setting": setting, "status": "ok", "feasible": False,
+        "step_duration_setting": setting,
+        "status": STATUS_TIME_LIMIT if timed_out else STATUS_OK, "feasible": False,
         "converged": False, "cost": math.nan, "step_length": math.nan, "velocity": math.nan,
         "step_duration": math.nan, "binding": "", "violated": "",
         **{f"margin_{family}": math.nan for family in MARGIN_FAMILIES},
-        "iterations": 0, "solve_time_s": elapsed, "worker_pid": os.getpid(),
+        "iterations": iterations or 0, "solve_time_s": elapsed, "worker_pid": os.getpid(),
         "message": message}
     if solution is None:
         return row
@@ -142,7 +145,7 @@ def _row(task: VariantTask, target: float | None, setting: str, solution, messag
                cost=float(solution.report.cost), step_length=float(step.step_length),
                velocity=float(step.velocity), step_duration=float(step.duration),
                binding=";".join(binding), violated=";".join(violated),
-               iterations=int(solution.iterations))
+               iterations=int(solution.iterations if iterations is None else iterations))
     for family in MARGIN_FAMILIES:
         row[f"margin_{family}"] = float(solution.report.margins.get(family, math.nan))
     return row
@@ -158,6 +161,10 @@ def _outward(speeds: Sequence[float], pivot: float) -> list[list[float]]:
 def solve_variant(task: VariantTask) -> list[dict[str, Any]]:
     """Solve one variant: free optimum and every prescribed speed, per Ts setting (a worker).
 
+    Every solve ends on its iteration limit or on convergence, and every prescribed speed on
+    ``point_iteration_budget`` at the latest, so the rows depend on the task alone; only
+    ``max_solve_time``, a safety net, is wall-clock time (rows it ended: ``time_limit``).
+
     Returns:
         one row per (target velocity or free, Ts setting), free first.
     """
@@ -165,20 +172,29 @@ def solve_variant(task: VariantTask) -> list[dict[str, Any]]:
     from .model import build_robot_model
     from .options import gait_options_from_mapping
     from .planning import plan, PlanRequest
-    from .sweep import _solve_point, CONTINUATION_DEPTH
+    from .sweep import solve_point
 
     robot = build_robot_model(robot_config_from_mapping(task.robot))
-    options = gait_options_from_mapping(task.gait).with_solver(
+    base = gait_options_from_mapping(task.gait).with_solver(
         max_iterations=task.max_iterations, max_solve_time=task.max_solve_time)
-    if task.step_duration_bounds is not None:
-        options = options.with_overrides(**{STEP_DURATION_BOUNDS_FIELD:
-                                            task.step_duration_bounds})
     rows = []
     for setting, duration in _settings(task):
+        if duration is None:  # Ts a variable in the bounds, from the gait file's Ts
+            options = base.with_step_duration_bounds(task.step_duration_bounds)
+            request = PlanRequest()
+        else:
+            options = base.with_step_duration_bounds(None).with_overrides(
+                step_duration=duration)
+            request = PlanRequest(step_duration=duration)
         started = time.monotonic()
-        free = plan(robot, PlanRequest(step_duration=duration), options)
-        rows.append(_row(task, None, setting, free.solution, free.message,
-                         time.monotonic() - started))
+        free = plan(robot, request, options)
+        message = free.message
+        if free.success:  # plan's message quotes the solve time
+            message = "verified feasible: " + free.solution.solver_message
+        rows.append(_row(task, None, setting, free.solution, message,
+                         time.monotonic() - started,
+                         timed_out=free.solution is not None
+                         and free.solution.stopped_at_time_limit))
         anchor = None
         if free.success:
             anchor = (free.solution.half_step.velocity, free.solution.x)
@@ -187,14 +203,18 @@ def solve_variant(task: VariantTask) -> list[dict[str, Any]]:
             warm = anchor
             for velocity in chain:
                 started = time.monotonic()
-                solution, message = _solve_point(
-                    robot, options, velocity, duration, warm, CONTINUATION_DEPTH,
-                    deadline=started + task.point_time_budget)
-                if solution is not None:
-                    warm = (velocity, solution.x)
+                point = solve_point(robot, options, velocity, options.step_duration, warm,
+                                    iteration_budget=task.point_iteration_budget)
+                message = point.message
+                if point.solution is not None:
+                    warm = (velocity, point.solution.x)
                     message = "verified feasible: " + message
-                rows.append(_row(task, velocity, setting, solution, message,
-                                 time.monotonic() - started))
+                message += (f" ({point.iterations} iterations in {point.solves} "
+                            f"solve{'s' if point.solves != 1 else ''}; budget "
+                            f"{task.point_iteration_budget})")
+                rows.append(_row(task, velocity, setting, point.solution, message,
+                                 time.monotonic() - started, iterations=point.iterations,
+                                 timed_out=point.stopped_at_time_limit))
     return rows
 
 
@@ -256,7 +276,7 @@ def _failed_rows(study: Study, variant: Variant, error: BaseException) -> list[d
     for _, target, setting in sorted(expected_keys(study, variant)):
         row = _row(task, None if target == FREE else float(target), setting, None,
                    f"task failed: {type(error).__name__}: {error}", 0.0)
-        row.update(status="failed", worker_pid="")
+        row.update(status=STATUS_FAILED, worker_pid="")
         rows.append(row)
     return rows
 
@@ -317,7 +337,7 @@ def _prepare(study: Study, out: Path, resume: bool) -> list[dict[str, str]]:
                 raise ConfigError("--resume", str(out), "the folder holds another study "
                                   f"(fingerprint {previous.get('fingerprint')}, this one "
                                   f"{study.fingerprint})")
-        rows = [row for row in read_rows(results_path) if row["status"] == "ok"]
+        rows = [row for row in read_rows(results_path) if row["status"] != STATUS_FAILED]
         have = {_key(row) for row in rows}
         complete = {v.name for v in study.variants if expected_keys(study, v) <= have}
         kept = [row for row in rows if row["variant"] in complete]
@@ -411,7 +431,7 @@ def run_study(study: Study, out: Path, *, scheduler: str | None = None,
             writer.write(rows)
             if on_row_batch is not None:
                 on_row_batch(rows)
-            bar.step(rows[0]["status"] == "failed")
+            bar.step(rows[0]["status"] == STATUS_FAILED)
     finally:
         writer.close()
         if own:

@@ -29,7 +29,7 @@ from .config import load_robot_config, RobotConfig
 from .errors import GaitPlannerError
 from .model import build_robot_model
 from .options import GaitOptions
-from .solver import solve
+from .solver import GaitSolution, solve
 
 
 @dataclass(frozen=True)
@@ -71,40 +71,97 @@ POINT_TIME_BUDGET = 20.0
 POINT_MAX_ITERATIONS = 150
 
 
-def _solve_point(robot, options: GaitOptions, velocity: float, duration: float,
-                 warm: tuple[float, np.ndarray] | None, depth: int,
-                 deadline: float | None = None):
-    """Solve one velocity from a warm start, bisecting towards it when the jump fails."""
-    if deadline is None:
-        deadline = time.monotonic() + POINT_TIME_BUDGET
-    remaining = deadline - time.monotonic()
-    if remaining <= 0.05:
-        return None, f"point time budget of {POINT_TIME_BUDGET:g} s used up"
-    point_options = options.with_overrides(step_duration=duration, target_velocity=velocity)
-    point_options = point_options.with_solver(
-        max_solve_time=min(point_options.solver.max_solve_time, remaining),
-        max_iterations=(min(point_options.solver.max_iterations, POINT_MAX_ITERATIONS)
-                        if warm is not None else point_options.solver.max_iterations))
-    x0 = warm[1] if warm is not None else None
-    try:
-        solution = solve(robot, point_options, x0=x0, raise_on_failure=False)
-    except GaitPlannerError as error:
-        solution, message = None, str(error)
-    else:
-        message = solution.solver_message
-        if solution.success:
-            return solution, message
-        if solution.report.violations:
-            name, amount = solution.report.violations[0]
-            message += f"; verification: {name} violated by {amount:.3g}"
-    if depth <= 0 or warm is None:
-        return None, message
-    middle = 0.5 * (warm[0] + velocity)
-    bridge, _ = _solve_point(robot, options, middle, duration, warm, depth - 1, deadline)
-    if bridge is None:
-        return None, message
-    return _solve_point(robot, options, velocity, duration, (middle, bridge.x), depth - 1,
-                        deadline)
+@dataclass(frozen=True)
+class PointResult:
+    """Outcome of :func:`solve_point`.
+
+    Attributes:
+        solution: the verified feasible solution at the velocity, or None.
+        message: the message of the last solve at the velocity itself (why it failed).
+        iterations: SQP iterations of every solve of the point, continuation included.
+        solves: solves started (the direct one, then the continuation's).
+        stopped_at_time_limit: a wall-clock limit ended a solve or the point (``deadline``,
+            or a solve's ``max_solve_time``), so the outcome depends on the machine's load.
+    """
+
+    solution: GaitSolution | None
+    message: str
+    iterations: int
+    solves: int
+    stopped_at_time_limit: bool
+
+
+def solve_point(robot, options: GaitOptions, velocity: float, duration: float,
+                warm: tuple[float, np.ndarray] | None, depth: int = CONTINUATION_DEPTH, *,
+                iteration_budget: int | None = None,
+                deadline: float | None = None) -> PointResult:
+    """Solve one prescribed velocity from a warm start, bisecting towards it when it fails.
+
+    A solve warm-started from a neighbour stops after ``POINT_MAX_ITERATIONS`` iterations
+    (or ``options.solver.max_iterations`` when smaller); a failed jump is retried through
+    the middle velocity, ``depth`` times nested. ``iteration_budget`` bounds the SQP
+    iterations of the whole point: each solve gets at most what is left as its limit, and
+    none starts once it is used up, so the outcome depends on the problem alone. (A grid
+    refinement of a converged solve, rare, may take a solve past it.)
+
+    Args:
+        robot: the biped.
+        options: base options (Ts bounds, if any, make Ts a variable at every solve).
+        velocity: prescribed average velocity [m/s].
+        duration: Ts [s] (the initial Ts when the options carry Ts bounds).
+        warm: (velocity, variables) of a neighbouring solution, or None (cold start, no
+            continuation).
+        depth: nesting of the continuation's bisection.
+        iteration_budget: SQP iterations of the point, continuation included (None: no
+            bound beyond each solve's limit).
+        deadline: ``time.monotonic()`` by which the point ends (None: none), a wall-clock
+            budget; reaching it is reported in ``stopped_at_time_limit``.
+    """
+    tally = {"iterations": 0, "solves": 0, "timed_out": False}
+
+    def attempt(target: float, start: tuple[float, np.ndarray] | None, levels: int):
+        if iteration_budget is not None and tally["iterations"] >= iteration_budget:
+            return None, f"point iteration budget of {iteration_budget} used up"
+        limit = options.solver.max_iterations
+        if start is not None:
+            limit = min(limit, POINT_MAX_ITERATIONS)
+        if iteration_budget is not None:
+            limit = min(limit, iteration_budget - tally["iterations"])
+        solver = {"max_iterations": limit}
+        if deadline is not None:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.05:
+                tally["timed_out"] = True
+                return None, "point time budget used up"
+            solver["max_solve_time"] = min(options.solver.max_solve_time, remaining)
+        point_options = options.with_overrides(
+            step_duration=duration, target_velocity=target).with_solver(**solver)
+        tally["solves"] += 1
+        try:
+            solution = solve(robot, point_options, x0=None if start is None else start[1],
+                             raise_on_failure=False)
+        except GaitPlannerError as error:
+            solution, message = None, str(error)
+        else:
+            tally["iterations"] += solution.iterations
+            tally["timed_out"] = tally["timed_out"] or solution.stopped_at_time_limit
+            message = solution.solver_message
+            if solution.success:
+                return solution, message
+            if solution.report.violations:
+                name, amount = solution.report.violations[0]
+                message += f"; verification: {name} violated by {amount:.3g}"
+        if levels <= 0 or start is None:
+            return None, message
+        middle = 0.5 * (start[0] + target)
+        bridge, _ = attempt(middle, start, levels - 1)
+        if bridge is None:
+            return None, message
+        return attempt(target, (middle, bridge.x), levels - 1)
+
+    solution, message = attempt(velocity, warm, depth)
+    return PointResult(solution, message, tally["iterations"], tally["solves"],
+                       tally["timed_out"])
 
 
 def _solve_chain(config: RobotConfig, options: GaitOptions, velocities: list[float],
@@ -123,9 +180,10 @@ def _solve_chain(config: RobotConfig, options: GaitOptions, velocities: list[flo
         # past a failed point (further from the anchor) one direct attempt, no continuation
         depth = 0 if failed else CONTINUATION_DEPTH
         for duration in durations:
-            solution, message = _solve_point(robot, options, velocity, duration,
-                                             warm[duration], depth)
-            messages.append(f"Ts={duration:g}: {message}")
+            result = solve_point(robot, options, velocity, duration, warm[duration], depth,
+                                 deadline=time.monotonic() + POINT_TIME_BUDGET)
+            solution = result.solution
+            messages.append(f"Ts={duration:g}: {result.message}")
             if solution is not None:
                 warm[duration] = (velocity, solution.x)
                 if best is None or solution.report.cost < best.report.cost:

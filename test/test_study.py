@@ -9,10 +9,12 @@ import yaml
 from spejbl_gait_planner.cli import EXIT_BAD_INPUT, main
 from spejbl_gait_planner.config import load_yaml_file, robot_config_from_mapping
 from spejbl_gait_planner.errors import ConfigError
-from spejbl_gait_planner.options import GaitOptions
+from spejbl_gait_planner.model import build_robot_model
+from spejbl_gait_planner.options import load_gait_options
+from spejbl_gait_planner.planning import plan, PlanRequest
 from spejbl_gait_planner.resources import config_file
-from spejbl_gait_planner.study import (load_study, resolve_path, STEP_DURATION_BOUNDS_FIELD,
-                                       study_from_mapping)
+from spejbl_gait_planner.study import load_study, resolve_path, SolverBudget, study_from_mapping
+from spejbl_gait_planner.study_runner import make_task, solve_variant
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -130,7 +132,13 @@ def test_a_value_that_makes_an_invalid_file_is_refused_naming_the_path(parameter
     ({'speeds': [0.3, -1]}, 'speeds'),
     ({'step_durations': []}, 'step_durations'),
     ({'solver': {'max_iterations': 0}}, 'solver.max_iterations'),
+    ({'solver': {'point_iteration_budget': 0}}, 'solver.point_iteration_budget'),
+    ({'solver': {'point_iteration_budget': 2.5}}, 'solver.point_iteration_budget'),
+    ({'solver': {'max_solve_time': 0}}, 'solver.max_solve_time'),
     ({'solver': {'budget': 3}}, 'solver.budget'),
+    ({'step_durations': {'bounds': [0.8, 0.3]}}, 'step_durations.bounds'),
+    ({'step_durations': {'bounds': [0.3, 9.0]}}, 'step_durations.bounds'),
+    ({'step_durations': {'range': [0.3, 0.8]}}, 'step_durations.range'),
     ({'colour': 'red'}, 'colour'),
     ({'parameters': [{'robot': 'foot.length'}]}, 'parameters[0]'),
     ({'parameters': [{'robot': 'foot.length', 'gait': 'step_duration', 'values': [1]}]},
@@ -146,16 +154,65 @@ def test_malformed_studies_are_refused(change, key):
     assert error.value.key == key
 
 
-def test_step_duration_bounds_follow_the_planner():
-    data = {'parameters': [{'robot': 'foot.length', 'values': [0.178]}],
-            'step_durations': {'bounds': [0.4, 0.8]}}
-    if STEP_DURATION_BOUNDS_FIELD in GaitOptions.__dataclass_fields__:
-        assert study_from_mapping(data).step_duration_bounds == (0.4, 0.8)
-    else:
-        with pytest.raises(ConfigError, match='keeps Ts fixed'):
-            study_from_mapping(data)
-    assert study_from_mapping({**data, 'step_durations': [0.5, 0.58]}).step_durations == (
-        0.5, 0.58)
+def test_a_wall_clock_point_budget_is_refused_naming_what_replaces_it():
+    with pytest.raises(ConfigError) as error:
+        _study([{'robot': 'foot.length', 'values': [0.178]}],
+               solver={'max_iterations': 400, 'point_time_budget': 10.0})
+    assert error.value.key == 'solver.point_time_budget'
+    assert "replaced by 'point_iteration_budget'" in str(error.value)
+    budget = _study([{'robot': 'foot.length', 'values': [0.178]}],
+                    solver={'point_iteration_budget': 250}).budget
+    assert budget == SolverBudget(max_iterations=400, point_iteration_budget=250,
+                                  max_solve_time=600.0)
+
+
+def test_step_durations_are_fixed_values_or_bounds_and_default_to_the_gait_file(tmp_path):
+    data = {'parameters': [{'robot': 'foot.length', 'values': [0.178]}]}
+    study = study_from_mapping({**data, 'step_durations': {'bounds': [0.4, 0.8]}})
+    assert (study.step_durations, study.step_duration_bounds) == (None, (0.4, 0.8))
+    study = study_from_mapping({**data, 'step_durations': [0.5, 0.58]})
+    assert (study.step_durations, study.step_duration_bounds) == ((0.5, 0.58), None)
+    assert study_from_mapping(data).step_durations == (0.58,)
+    gait = yaml.safe_load(config_file('gait.yaml').read_text())
+    (tmp_path / 'gait_free.yaml').write_text(yaml.safe_dump({**gait,
+                                                             'step_duration': [0.3, 0.8]}))
+    study = study_from_mapping({**data, 'gait_file': 'gait_free.yaml'}, tmp_path)
+    assert (study.step_durations, study.step_duration_bounds) == (None, (0.3, 0.8))
+
+
+def test_a_study_with_ts_bounded_optimises_ts_in_every_row():
+    study = _study([{'robot': 'foot.length', 'values': [0.178]}], design='grid',
+                   step_durations={'bounds': [0.3, 0.8]})
+    rows = solve_variant(make_task(study, study.variants[0]))
+    assert [(r['target_velocity'], r['step_duration_setting']) for r in rows] == [
+        ('free', '[0.3, 0.8]'), ('0.3', '[0.3, 0.8]')]
+    for row in rows:
+        assert row['status'] == 'ok' and row['feasible'], row['message']
+        assert 0.3 <= row['step_duration'] <= 0.8
+        assert row['step_length'] == pytest.approx(row['velocity'] * row['step_duration'])
+    free, prescribed = rows
+    assert prescribed['velocity'] == pytest.approx(0.3, rel=1e-6)
+    assert free['step_duration'] != prescribed['step_duration']  # each row its own Ts
+    # the free row is the planner's own Ts-free optimum (here: not the initial 0.58 s)
+    robot = build_robot_model(robot_config_from_mapping(study.variants[0].robot))
+    options = load_gait_options().with_step_duration_bounds((0.3, 0.8))
+    reference = plan(robot, PlanRequest(), options).solution
+    assert free['cost'] == reference.report.cost
+    assert free['step_duration'] == reference.half_step.duration != 0.58
+
+
+def test_rows_ended_by_the_wall_clock_safety_net_say_so():
+    study = _study([{'robot': 'foot.length', 'values': [0.178]}], design='grid',
+                   solver={'max_solve_time': 1e-3})
+    rows = solve_variant(make_task(study, study.variants[0]))
+    assert [r['target_velocity'] for r in rows] == ['free', '0.3']
+    for row in rows:
+        assert row['status'] == 'time_limit' and not row['feasible']
+        assert 'stopped at the time limit of 0.001 s' in row['message']
+    # with the default safety net iterations, not time, end the solves of the same study
+    study = _study([{'robot': 'foot.length', 'values': [0.178]}], design='grid')
+    rows = solve_variant(make_task(study, study.variants[0]))
+    assert [(r['status'], r['feasible']) for r in rows] == [('ok', True), ('ok', True)]
 
 
 def test_paper_gap_study_covers_every_assumed_value():

@@ -27,8 +27,7 @@ pytestmark = pytest.mark.slow
 GRID = {'name': 'grid2x2', 'design': 'grid',
         'parameters': [{'robot': 'foot.length', 'values': [0.17, 0.178]},
                        {'robot': 'segments.pelvis.com[2]', 'values': [0.05, 0.07]}],
-        'speeds': [0.3], 'solver': {'max_iterations': 400, 'max_solve_time': 300,
-                                    'point_time_budget': 600}}
+        'speeds': [0.3], 'solver': {'max_iterations': 400, 'point_iteration_budget': 400}}
 
 
 def _same_rows(actual, expected):
@@ -148,8 +147,8 @@ def _kill_first_busy_worker(client, killed, stop):
 def test_a_study_whose_worker_is_killed_mid_task_completes(grid, tmp_path):
     # tasks long enough (a few seconds) to be caught running
     study = study_from_mapping({**GRID, 'name': 'killed',
-                                'solver': {'max_iterations': 50, 'max_solve_time': 120,
-                                           'point_time_budget': 300}})
+                                'solver': {'max_iterations': 50,
+                                           'point_iteration_budget': 300}})
     client = make_client(workers=2)
     killed, stop = [], threading.Event()
     killer = threading.Thread(target=_kill_first_busy_worker, args=(client, killed, stop))

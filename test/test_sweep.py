@@ -7,8 +7,12 @@ import pytest
 
 from spejbl_gait_planner.figures import plot_sweep
 from spejbl_gait_planner.options import load_gait_options
+from spejbl_gait_planner.config import load_robot_config
+from spejbl_gait_planner.model import build_robot_model
+from spejbl_gait_planner.solver import solve
 from spejbl_gait_planner.sweep import (
-    _chains, highest_feasible_velocity, run_sweep, SweepPoint, write_sweep_csv)
+    _chains, highest_feasible_velocity, POINT_MAX_ITERATIONS, run_sweep, solve_point,
+    SweepPoint, write_sweep_csv)
 
 
 def test_chains_start_near_the_pivot_and_cover_every_velocity():
@@ -65,3 +69,24 @@ def test_sweep_with_free_step_duration_optimises_ts_per_velocity():
         assert 0.3 <= point.step_duration <= 0.8
         assert point.velocity == pytest.approx(point.target_velocity, rel=1e-4)
     assert points[0].step_duration != points[1].step_duration  # each point has its own Ts
+
+
+def test_a_point_stops_on_its_iteration_budget_and_its_outcome_repeats():
+    robot = build_robot_model(load_robot_config())
+    options = load_gait_options()
+    free = solve(robot, options)
+    warm = (free.half_step.velocity, free.x)
+    # 0.5 m/s has no gait at Ts = 0.58 s: the warm-started solve gets 60 of the budget's
+    # iterations, fails, and the continuation finds the budget used up
+    point = solve_point(robot, options, 0.5, 0.58, warm, iteration_budget=60)
+    assert point.solution is None and not point.stopped_at_time_limit
+    assert (point.iterations, point.solves) == (60, 1)
+    assert point.message.startswith('Iteration limit reached (60 iterations)')
+    again = solve_point(robot, options, 0.5, 0.58, warm, iteration_budget=60)
+    assert (again.message, again.iterations) == (point.message, point.iterations)
+    # a reachable speed converges within the budget (one warm-started solve, its own cap)
+    near = solve_point(robot, options, 0.3, 0.58, warm, iteration_budget=400)
+    assert near.solution is not None and near.solution.success
+    assert near.solves == 1 and near.iterations == near.solution.iterations
+    assert near.iterations <= POINT_MAX_ITERATIONS
+    assert near.solution.half_step.velocity == pytest.approx(0.3, rel=1e-6)

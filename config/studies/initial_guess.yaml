@@ -8,7 +8,7 @@ design: grid
 step_durations: [0.58]
 solver:
   max_iterations: 400
-  max_solve_time: 120.0
+  max_solve_time: 600.0      # safety net only: iterations end every solve
 parameters:
   - gait: initial_guess.step_length      # nominal 0.16 m
     values: [0.16, 0.25, 0.30, 0.366]

@@ -10,10 +10,10 @@ robot_file: spejbl.yaml      # looked up beside this file, then in config/
 gait_file: gait.yaml
 speeds: [0.5, 0.63]
 step_durations: [0.58]
-solver:
-  max_iterations: 400
-  max_solve_time: 120.0      # one solve [s] (iterations, not time, should end it)
-  point_time_budget: 10.0    # one prescribed speed, continuation included [s]
+solver:                      # iteration budgets, so that the rows do not depend on the machine
+  max_iterations: 400        # SQP iterations of one solve (warm-started: 150 at most)
+  point_iteration_budget: 1000   # SQP iterations of one prescribed speed, continuation included
+  max_solve_time: 600.0      # one solve [s]: a safety net only (a row it ends: time_limit)
 
 parameters:
   # geometry and foot (the paper gives neither l1 nor where the ankle sits on the sole)

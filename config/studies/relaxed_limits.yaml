@@ -17,8 +17,8 @@ speeds: [0.5, 0.63]
 step_durations: [0.58]
 solver:
   max_iterations: 400
-  max_solve_time: 120.0
-  point_time_budget: 10.0
+  point_iteration_budget: 1000
+  max_solve_time: 600.0      # safety net only
 
 parameters:
   - robot: geometry.l1
