@@ -212,7 +212,7 @@ def solve_variant(task: VariantTask) -> list[dict[str, Any]]:
                 message += (f" ({point.iterations} iterations in {point.solves} "
                             f"solve{'s' if point.solves != 1 else ''}; budget "
                             f"{task.point_iteration_budget})")
-                rows.append(_row(task, velocity, setting, point.solution, message,
+                rows.append(_row(task, velocity, setting, point.last_attempt, message,
                                  time.monotonic() - started, iterations=point.iterations,
                                  timed_out=point.stopped_at_time_limit))
     return rows

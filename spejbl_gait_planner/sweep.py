@@ -77,7 +77,10 @@ class PointResult:
 
     Attributes:
         solution: the verified feasible solution at the velocity, or None.
-        message: the message of the last solve at the velocity itself (why it failed).
+        message: why the point ended: the message of the last solve at the velocity
+            itself, or that the iteration or time budget was used up.
+        last_attempt: the solution of that solve (``solution`` when feasible; an
+            unverified one, with its violations, when not; None when no solve returned).
         iterations: SQP iterations of every solve of the point, continuation included.
         solves: solves started (the direct one, then the continuation's).
         stopped_at_time_limit: a wall-clock limit ended a solve or the point (``deadline``,
@@ -86,6 +89,7 @@ class PointResult:
 
     solution: GaitSolution | None
     message: str
+    last_attempt: GaitSolution | None
     iterations: int
     solves: int
     stopped_at_time_limit: bool
@@ -117,7 +121,7 @@ def solve_point(robot, options: GaitOptions, velocity: float, duration: float,
         deadline: ``time.monotonic()`` by which the point ends (None: none), a wall-clock
             budget; reaching it is reported in ``stopped_at_time_limit``.
     """
-    tally = {"iterations": 0, "solves": 0, "timed_out": False}
+    tally = {"iterations": 0, "solves": 0, "timed_out": False, "last": None}
 
     def attempt(target: float, start: tuple[float, np.ndarray] | None, levels: int):
         if iteration_budget is not None and tally["iterations"] >= iteration_budget:
@@ -142,9 +146,13 @@ def solve_point(robot, options: GaitOptions, velocity: float, duration: float,
                              raise_on_failure=False)
         except GaitPlannerError as error:
             solution, message = None, str(error)
+            if target == velocity:
+                tally["last"] = None
         else:
             tally["iterations"] += solution.iterations
             tally["timed_out"] = tally["timed_out"] or solution.stopped_at_time_limit
+            if target == velocity:
+                tally["last"] = solution
             message = solution.solver_message
             if solution.success:
                 return solution, message
@@ -160,8 +168,8 @@ def solve_point(robot, options: GaitOptions, velocity: float, duration: float,
         return attempt(target, (middle, bridge.x), levels - 1)
 
     solution, message = attempt(velocity, warm, depth)
-    return PointResult(solution, message, tally["iterations"], tally["solves"],
-                       tally["timed_out"])
+    return PointResult(solution, message, tally["last"], tally["iterations"],
+                       tally["solves"], tally["timed_out"])
 
 
 def _solve_chain(config: RobotConfig, options: GaitOptions, velocities: list[float],

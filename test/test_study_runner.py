@@ -1,8 +1,8 @@
 """Studies on Dask: same rows as serial plans, a killed worker, resume, external scheduler.
 
-Every cluster is on 127.0.0.1 with two single-threaded worker processes. The studies are tiny,
-their plans converge (an unconverged SQP amplifies round-off) and their time limits are far
-away, so that their results do not depend on the machine's load.
+Every cluster is on 127.0.0.1 with two single-threaded worker processes. The studies are tiny
+and end on iteration budgets (their wall-clock safety net is far away), so that their results
+do not depend on the machine's load: two clusters give identical rows.
 """
 
 import os
@@ -28,6 +28,10 @@ GRID = {'name': 'grid2x2', 'design': 'grid',
         'parameters': [{'robot': 'foot.length', 'values': [0.17, 0.178]},
                        {'robot': 'segments.pelvis.com[2]', 'values': [0.05, 0.07]}],
         'speeds': [0.3], 'solver': {'max_iterations': 400, 'point_iteration_budget': 400}}
+#: GRID with a speed that has no gait at Ts = 0.58 s: its solves (the warm-started jump,
+#: then the continuation's) use up the point's budget of 200 iterations.
+GAP = {**GRID, 'name': 'gap2x2', 'speeds': [0.3, 0.5],
+       'solver': {'max_iterations': 400, 'point_iteration_budget': 200}}
 
 
 def _same_rows(actual, expected):
@@ -169,13 +173,20 @@ def test_a_study_whose_worker_is_killed_mid_task_completes(grid, tmp_path):
     assert str(killed[0]) not in {row['worker_pid'] for row in run.rows}
 
 
+def _exact(rows):
+    """Every row's columns but time and worker, sorted: rows compared bit for bit."""
+    return sorted(tuple((k, v) for k, v in row.items() if k not in TIMING_FIELDS)
+                  for row in rows)
+
+
 def _start(args, log):
     return subprocess.Popen([sys.executable, '-m', 'distributed.cli.' + args[0], *args[1:]],
                             stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
 
-def test_a_separate_scheduler_and_two_workers_give_identical_rows(grid, serial_rows,
+def test_a_separate_scheduler_and_two_workers_give_identical_rows(client, serial_rows,
                                                                   tmp_path):
+    gap = study_from_mapping(GAP)
     scheduler_file = tmp_path / 'scheduler.json'
     log = (tmp_path / 'dask.log').open('w')
     processes = [_start(['dask_scheduler', '--host', '127.0.0.1', '--port', '0',
@@ -195,7 +206,7 @@ def test_a_separate_scheduler_and_two_workers_give_identical_rows(grid, serial_r
         assert address.startswith('tcp://127.0.0.1:')
         with Client(address, timeout='60s') as probe:
             probe.wait_for_workers(2, timeout=60)
-        run = run_study(grid, tmp_path / 'out', scheduler=address, progress=None)
+        run = run_study(gap, tmp_path / 'out', scheduler=address, progress=None)
     finally:
         for process in reversed(processes):
             os.killpg(process.pid, signal.SIGTERM)
@@ -203,8 +214,19 @@ def test_a_separate_scheduler_and_two_workers_give_identical_rows(grid, serial_r
             process.wait(timeout=30)
         log.close()
     assert run.failed == 0
-    _same_rows(run.rows, serial_rows)
     assert len({r['worker_pid'] for r in run.rows}) == 2
+    # the LocalCluster, whose workers ran other studies before, gives the same rows, bit for
+    # bit in every column but time and worker, prescribed speeds included
+    local = run_study(gap, tmp_path / 'local', client=client, progress=None)
+    assert _exact(run.rows) == _exact(local.rows)
+    assert len(run.rows) == 4 * 3 and {r['status'] for r in run.rows} == {'ok'}
+    # the reachable speed converges; 0.5 m/s ends on the point's iteration budget (with the
+    # numbers and violations of its last attempt)
+    _same_rows([r for r in run.rows if r['target_velocity'] != '0.5'], serial_rows)
+    for row in (r for r in run.rows if r['target_velocity'] == '0.5'):
+        assert row['feasible'] == 'False' and row['iterations'] == '200', row['message']
+        assert '(200 iterations in ' in row['message'] and 'budget 200)' in row['message']
+        assert row['violated'] and float(row['cost']) > 0
 
 
 def test_rows_survive_a_round_trip_through_the_csv(grid, serial_rows, tmp_path):

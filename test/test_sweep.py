@@ -82,11 +82,14 @@ def test_a_point_stops_on_its_iteration_budget_and_its_outcome_repeats():
     assert point.solution is None and not point.stopped_at_time_limit
     assert (point.iterations, point.solves) == (60, 1)
     assert point.message.startswith('Iteration limit reached (60 iterations)')
+    assert point.last_attempt.iterations == 60 and not point.last_attempt.success
+    assert point.last_attempt.report.violations  # where the attempt ended, and why
     again = solve_point(robot, options, 0.5, 0.58, warm, iteration_budget=60)
     assert (again.message, again.iterations) == (point.message, point.iterations)
     # a reachable speed converges within the budget (one warm-started solve, its own cap)
     near = solve_point(robot, options, 0.3, 0.58, warm, iteration_budget=400)
     assert near.solution is not None and near.solution.success
+    assert near.last_attempt is near.solution
     assert near.solves == 1 and near.iterations == near.solution.iterations
     assert near.iterations <= POINT_MAX_ITERATIONS
     assert near.solution.half_step.velocity == pytest.approx(0.3, rel=1e-6)
