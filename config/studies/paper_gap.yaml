@@ -3,7 +3,7 @@
 # Run: make study (spejbl-gait study config/studies/paper_gap.yaml --out out/study).
 # Per variant: the free optimum at Ts = 0.58 s (the paper's headline: 0.366 m, 0.632 m/s),
 # then the prescribed speeds 0.5 m/s (our nominal finds no gait there) and 0.63 m/s (the
-# paper's optimum), warm-started from the free optimum. Sized for <= 25 min on two busy cores.
+# paper's optimum), warm-started from the free optimum. About 3-4 min on two cores (our SQP).
 name: paper_gap
 design: one_at_a_time
 robot_file: spejbl.yaml      # looked up beside this file, then in config/
