@@ -45,9 +45,11 @@ STUB_LAUNCHER = Path(__file__).resolve().with_name('stub_plan_node.py')
 BAG_NAME = re.compile(r'plan_\d{8}_\d{6}_\d{4,9}')
 #: Hidden partial directories of a bag being written.
 PARTIAL_NAME = re.compile(r'\.plan_\d{8}_\d{6}_\d{4,9}\.[0-9a-f]{8}\.partial')
-#: Domain ids of the hardening tests: below the fixed 57 of ``make test`` and the 60-98 of
-#: test_node.py, without 42 (scripts/venv-env.sh's default for interactive use).
-_DOMAINS = [d for d in range(2, 57) if d != 42]
+#: Domain ids of the hardening tests: 2-56 without 42 (scripts/venv-env.sh's default for
+#: interactive use), this run's ROS_DOMAIN_ID (``make test``: 57) and the three after it
+#: (test_node.py's).
+_RUN_DOMAIN = int(os.environ.get('ROS_DOMAIN_ID', '57') or 57)
+_DOMAINS = [d for d in range(2, 57) if d != 42 and not _RUN_DOMAIN <= d <= _RUN_DOMAIN + 3]
 _DOMAIN_LOCK = threading.Lock()
 _USED_DOMAINS: set[int] = set()
 #: Node processes started by this test process (killed at exit if still running).

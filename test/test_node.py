@@ -1,7 +1,9 @@
 """The gait_planner node, run in its own process, serves plans, latches them and records them.
 
 The node runs as ``python -m spejbl_gait_planner.ros.node`` in a child process with its own
-DDS domain id (random per test run, so parallel runs do not talk to each other); the clients
+DDS domain id (the run's ``ROS_DOMAIN_ID`` + 1, i.e. ``make test TEST_ROS_DOMAIN_ID=N`` uses
+N + 1 .. N + 3, so parallel runs given ids at least 4 apart do not talk to each other; the
+node uses the root namespace, so a shared domain would mix their topics); the clients
 and subscribers live in this process, in private rclpy contexts. A few tests construct the
 node in this process instead (on yet another domain), with an injected planner and recorder,
 to reach paths that need a fault or a given outcome.
@@ -59,9 +61,18 @@ SERVICE = '/gait_planner/plan_gait'
 PLAN_TIMEOUT = 300.0
 #: The shared node loops its playback; the test collects two repetitions of the walk.
 PLAYBACK_STEPS, PLAYBACK_RATE = 2, 50.0
-#: Three domain ids of this run: the shared node, the signal tests, the in-process node
-#: (61-65 are left to other checkouts on this machine).
-_BASE_DOMAIN = random.SystemRandom().randint(66, 96)
+#: Three domain ids of this run: the shared node, the signal tests, the in-process node.
+
+
+def _base_domain() -> int:
+    """Return ROS_DOMAIN_ID + 1 (make test sets it), or a random id in 66..96 without one."""
+    configured = os.environ.get('ROS_DOMAIN_ID', '')
+    if configured.isdigit() and int(configured) + 3 <= 101:
+        return int(configured) + 1
+    return random.SystemRandom().randint(66, 96)
+
+
+_BASE_DOMAIN = _base_domain()
 DOMAIN_NODE, DOMAIN_SIGNALS, DOMAIN_INPROCESS = _BASE_DOMAIN, _BASE_DOMAIN + 1, _BASE_DOMAIN + 2
 #: Polling interval of the waits for messages and output [s].
 POLL = 0.05
