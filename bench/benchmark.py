@@ -4,9 +4,11 @@ Run with ``make bench`` (or ``.venv/bin/python bench/benchmark.py``). Prints a t
 writes ``bench/results.json``. Figures:
 
 * ``rnea_floor_s``: N_grid x the time of one ``pin.rnea`` call on this model (the cost of
-  the Newton-Euler torques alone for one candidate).
+  the Newton-Euler torques alone for one candidate), measured in alternation with ``eval_s``
+  (``measure_eval_ratio``).
 * ``eval_s`` / ``eval_ratio``: cost and all constraint rows of one new candidate (half step:
-  IK, impact, splines; grid pass; families), and its ratio to the RNEA floor.
+  IK, impact, splines; grid pass; families), and its ratio to the RNEA floor; ``eval_*_s``:
+  its pieces, each timed alone (``measure_evaluation_parts``).
 * ``grad_exact_s`` / ``grad_fd_s`` / ``grad_speedup``: derivatives of cost, inequalities and
   equalities for one candidate whose values are already computed: the exact chain rule
   (``derivatives``) against the forward differences (43 more evaluations).
@@ -86,32 +88,80 @@ def candidates(robot: RobotModel, options: GaitOptions, count: int, seed: int = 
     return result
 
 
-def measure_rnea_floor(robot: RobotModel, problem: GaitProblem) -> dict[str, float]:
-    """Return the time of one ``pin.rnea`` call and the floor N_grid x that time."""
+def measure_eval_ratio(robot: RobotModel, problem: GaitProblem, rounds: int = 9
+                       ) -> dict[str, Any]:
+    """Return the RNEA floor, the evaluation of one new candidate and their ratio.
+
+    The floor is N_grid x one ``pin.rnea`` call; the evaluation is cost + all constraints of
+    a new candidate (a pool of 64 distinct ones). The two are measured in alternation,
+    ``rounds`` times (this machine's speed drifts over seconds), each round taking the best
+    of 3 batches of each; ``eval_ratio`` is the median of the rounds' ratios, ``eval_s`` and
+    ``rnea_call_s`` are the medians of their rounds.
+    """
     model, data = robot.model, robot.model.createData()
     ev = problem.evaluate(initial_parameters(robot, problem.options).to_vector())
     i = ev.times.size // 2
     configuration = robot.pin_configuration(ev.q[i])
     velocity = np.concatenate([np.zeros(6), ev.dq[i]])
     acceleration = np.concatenate([np.zeros(6), ev.ddq[i]])
-    one = best_time(lambda: pin.rnea(model, data, configuration, velocity, acceleration), 2000)
-    return {"rnea_call_s": one, "grid_samples": int(ev.times.size),
-            "rnea_floor_s": one * ev.times.size}
-
-
-def measure_evaluation(robot: RobotModel, problem: GaitProblem) -> dict[str, float]:
-    """Return the time of cost + all constraints for one new candidate."""
     pool = candidates(robot, problem.options, 64)
     state = {"k": 0}
 
-    def one() -> None:
+    def rnea() -> None:
+        pin.rnea(model, data, configuration, velocity, acceleration)
+
+    def evaluate() -> None:
         state["k"] += 1
         x = pool[state["k"] % len(pool)]
         problem.cost(x)
         problem.inequalities(x)
         problem.equalities(x)
 
-    return {"eval_s": best_time(one, 50), "rows": int(problem.inequalities(pool[0]).size)}
+    calls, evaluations = [], []
+    for _ in range(rounds):
+        calls.append(best_time(rnea, 1000, repeat=3))
+        evaluations.append(best_time(evaluate, 40, repeat=3))
+    count = int(ev.times.size)
+    ratios = [e / (c * count) for c, e in zip(calls, evaluations)]
+    call = statistics.median(calls)
+    return {"rnea_call_s": call, "grid_samples": count, "rnea_floor_s": call * count,
+            "eval_s": statistics.median(evaluations), "eval_ratio": statistics.median(ratios),
+            "eval_ratio_range": [min(ratios), max(ratios)],
+            "rows": int(problem.inequalities(pool[0]).size)}
+
+
+def measure_evaluation_parts(robot: RobotModel, problem: GaitProblem) -> dict[str, float]:
+    """Return the pieces of one candidate's evaluation, each timed alone in a hot loop [s].
+
+    ``eval_half_step_s`` (IK, impact, knots), ``eval_rnea_s`` (the grid's batched RNEA),
+    ``eval_placements_s`` (the joint-placement chain), ``eval_grid_s`` (the whole grid pass,
+    RNEA and placements included), ``eval_families_s`` (every family's rows) and
+    ``eval_cost_s``. Timed alone they stay in the cache, so their sum is below ``eval_s``.
+    """
+    x = candidates(robot, problem.options, 1, seed=8)[0]
+    step = problem.half_step(x)
+    evaluator = problem.evaluator
+    evaluation = evaluator.evaluate(step)
+    count = evaluation.times.size
+    configuration = np.tile(robot.pin_configuration(np.zeros(12)), (count, 1))
+    configuration[:, 7:] = evaluation.q
+    velocity = np.zeros((count, 18))
+    velocity[:, 6:] = evaluation.dq
+    acceleration = np.zeros((count, 18))
+    acceleration[:, 6:] = evaluation.ddq
+    out = np.empty((count, 18))
+    pool = pin.ModelPool(robot.model, 1)
+    context = problem.context
+    return {
+        "eval_half_step_s": best_time(lambda: problem.half_step(x), 200),
+        "eval_rnea_s": best_time(lambda: pin.rneaInParallel(
+            1, pool, configuration.T, velocity.T, acceleration.T, out.T), 200),
+        "eval_placements_s": best_time(
+            lambda: evaluator.kinematics.placements(evaluation.q), 200),
+        "eval_grid_s": best_time(lambda: evaluator.evaluate(step), 200),
+        "eval_families_s": best_time(
+            lambda: [family.values(evaluation, context) for family in problem.families], 200),
+        "eval_cost_s": best_time(lambda: problem.cost_term.value(evaluation), 500)}
 
 
 def measure_gradients(robot: RobotModel, problem: GaitProblem) -> dict[str, float]:
@@ -223,7 +273,16 @@ def table(results: dict[str, Any]) -> str:
         ("one pin.rnea call", f"{results['rnea_call_s'] * 1e6:.2f} us", ""),
         ("rnea_floor_s (N x rnea)", f"{results['rnea_floor_s'] * 1e3:.3f} ms", ""),
         ("eval_s (cost + all constraints)", f"{results['eval_s'] * 1e3:.3f} ms", ""),
-        ("eval_ratio", f"{results['eval_ratio']:.2f}", _target("eval_ratio", results)),
+        ("eval_ratio (median of paired rounds)",
+         f"{results['eval_ratio']:.2f} ({results['eval_ratio_range'][0]:.2f}-"
+         f"{results['eval_ratio_range'][1]:.2f})", _target("eval_ratio", results)),
+        ("  of which (alone): half step / grid pass",
+         f"{results['eval_half_step_s'] * 1e6:.0f} / {results['eval_grid_s'] * 1e6:.0f} us", ""),
+        ("  grid pass: batched RNEA / placements",
+         f"{results['eval_rnea_s'] * 1e6:.0f} / {results['eval_placements_s'] * 1e6:.0f} us",
+         ""),
+        ("  families / cost",
+         f"{results['eval_families_s'] * 1e6:.0f} / {results['eval_cost_s'] * 1e6:.1f} us", ""),
         ("grad_exact_s", f"{results['grad_exact_s'] * 1e3:.2f} ms", ""),
         ("grad_fd_s (43 forward differences)", f"{results['grad_fd_s'] * 1e3:.2f} ms", ""),
         ("grad_speedup", f"{results['grad_speedup']:.1f}", _target("grad_speedup", results)),
@@ -284,9 +343,8 @@ def main(argv: list[str] | None = None) -> int:
     options = load_gait_options()
     results["gradient"] = options.solver.gradient
     problem = build_problem(robot, options)
-    results.update(measure_rnea_floor(robot, problem))
-    results.update(measure_evaluation(robot, problem))
-    results["eval_ratio"] = results["eval_s"] / results["rnea_floor_s"]
+    results.update(measure_eval_ratio(robot, problem))
+    results.update(measure_evaluation_parts(robot, problem))
     results.update(measure_gradients(robot, problem))
     results.update(measure_plans(robot, options, args.repeats))
     if not args.no_sweep:
