@@ -1,8 +1,9 @@
 """Robot description: load and validate the YAML file that describes a SPEJBL-like biped.
 
 The file format is documented in ``config/spejbl.yaml``. Loading is strict: unknown keys,
-missing keys, wrong types, non-finite numbers, non-positive masses, inertias that are not
-positive definite (or violate the triangle inequality) and inverted limits all raise
+missing keys, wrong types, non-finite numbers, absurd magnitudes (:data:`LIMITS`, e.g. a
+10 km leg or a 1e300 kg torso), non-positive masses, inertias that are not positive definite
+(or violate the triangle inequality) and inverted limits all raise
 :class:`~spejbl_gait_planner.errors.ConfigError` naming the key and the value.
 """
 
@@ -119,7 +120,15 @@ def _check_keys(mapping: Mapping[str, Any], key: str, required: tuple[str, ...],
             raise ConfigError(f"{key}.{name}" if key else name, None, "missing key")
 
 
-def _number(value: Any, key: str, *, positive: bool = False, nonnegative: bool = False) -> float:
+#: Magnitudes beyond which a value is refused as absurd (finite, but no robot this planner is
+#: for has them): lengths [m], masses [kg], inertias and rotor inertias [kg m^2], torques
+#: [N m], joint speeds [rad/s], joint angles [rad], friction coefficient, gravity [m/s^2].
+LIMITS = {"length": 10.0, "mass": 1e4, "inertia": 1e4, "torque": 1e5, "speed": 1e4,
+          "angle": 2.0 * math.pi, "friction": 10.0, "gravity": 100.0}
+
+
+def _number(value: Any, key: str, *, positive: bool = False, nonnegative: bool = False,
+            kind: str | None = None) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(key, value, "must be a number")
     try:
@@ -132,24 +141,28 @@ def _number(value: Any, key: str, *, positive: bool = False, nonnegative: bool =
         raise ConfigError(key, value, "must be > 0")
     if nonnegative and number < 0.0:
         raise ConfigError(key, value, "must be >= 0")
+    if kind is not None and abs(number) > LIMITS[kind]:
+        raise ConfigError(key, value, f"is not a plausible {kind}: |value| must be <= "
+                                      f"{LIMITS[kind]:g}")
     return number
 
 
-def _vector(value: Any, key: str, size: int) -> np.ndarray:
+def _vector(value: Any, key: str, size: int, kind: str | None = None) -> np.ndarray:
     if not isinstance(value, (list, tuple)) or len(value) != size:
         raise ConfigError(key, value, f"must be a list of {size} numbers")
-    return np.array([_number(v, f"{key}[{i}]") for i, v in enumerate(value)])
+    return np.array([_number(v, f"{key}[{i}]", kind=kind) for i, v in enumerate(value)])
 
 
 def _inertia(value: Any, key: str) -> np.ndarray:
     """Accept principal moments [ixx, iyy, izz] or a full symmetric 3x3 matrix."""
     if isinstance(value, (list, tuple)) and len(value) == 3 and all(
             isinstance(row, (list, tuple)) for row in value):
-        matrix = np.array([_vector(row, f"{key}[{i}]", 3) for i, row in enumerate(value)])
+        matrix = np.array([_vector(row, f"{key}[{i}]", 3, "inertia")
+                           for i, row in enumerate(value)])
         if not np.allclose(matrix, matrix.T, rtol=0.0, atol=1e-12):
             raise ConfigError(key, value, "inertia matrix must be symmetric")
     else:
-        matrix = np.diag(_vector(value, key, 3))
+        matrix = np.diag(_vector(value, key, 3, "inertia"))
     eigenvalues = np.linalg.eigvalsh(matrix)
     if eigenvalues.min() <= 0.0:
         raise ConfigError(key, value, "inertia must be positive definite")
@@ -163,8 +176,8 @@ def _segment(value: Any, key: str) -> SegmentInertial:
     mapping = _require_mapping(value, key)
     _check_keys(mapping, key, ("mass", "com", "inertia"))
     return SegmentInertial(
-        mass=_number(mapping["mass"], f"{key}.mass", positive=True),
-        com=_vector(mapping["com"], f"{key}.com", 3),
+        mass=_number(mapping["mass"], f"{key}.mass", positive=True, kind="mass"),
+        com=_vector(mapping["com"], f"{key}.com", 3, "length"),
         inertia=_inertia(mapping["inertia"], f"{key}.inertia"))
 
 
@@ -172,16 +185,18 @@ def _joint(value: Any, key: str) -> JointLimits:
     mapping = _require_mapping(value, key)
     _check_keys(mapping, key, ("lower", "upper", "torque_limit", "velocity_limit"),
                 ("armature",))
-    lower = _number(mapping["lower"], f"{key}.lower")
-    upper = _number(mapping["upper"], f"{key}.upper")
+    lower = _number(mapping["lower"], f"{key}.lower", kind="angle")
+    upper = _number(mapping["upper"], f"{key}.upper", kind="angle")
     if not lower < upper:
         raise ConfigError(f"{key}.upper", upper, f"must be greater than lower = {lower}")
     return JointLimits(
         lower=lower, upper=upper,
-        torque_limit=_number(mapping["torque_limit"], f"{key}.torque_limit", positive=True),
+        torque_limit=_number(mapping["torque_limit"], f"{key}.torque_limit", positive=True,
+                             kind="torque"),
         velocity_limit=_number(mapping["velocity_limit"], f"{key}.velocity_limit",
-                               positive=True),
-        armature=_number(mapping.get("armature", 0.0), f"{key}.armature", nonnegative=True))
+                               positive=True, kind="speed"),
+        armature=_number(mapping.get("armature", 0.0), f"{key}.armature", nonnegative=True,
+                         kind="inertia"))
 
 
 def robot_config_from_mapping(data: Any) -> RobotConfig:
@@ -193,20 +208,21 @@ def robot_config_from_mapping(data: Any) -> RobotConfig:
         raise ConfigError("name", root["name"], "must be a non-empty string")
     geometry = _require_mapping(root["geometry"], "geometry")
     _check_keys(geometry, "geometry", GEOMETRY_KEYS)
-    lengths = {k: _number(geometry[k], f"geometry.{k}") for k in GEOMETRY_KEYS}
+    lengths = {k: _number(geometry[k], f"geometry.{k}", kind="length") for k in GEOMETRY_KEYS}
     for k in ("d1", "d3", "d4", "d7"):
         if lengths[k] <= 0.0:
             raise ConfigError(f"geometry.{k}", geometry[k], "must be > 0")
     foot = _require_mapping(root["foot"], "foot")
     _check_keys(foot, "foot", ("width", "length"))
-    foot_width = _number(foot["width"], "foot.width", positive=True)
-    foot_length = _number(foot["length"], "foot.length", positive=True)
+    foot_width = _number(foot["width"], "foot.width", positive=True, kind="length")
+    foot_length = _number(foot["length"], "foot.length", positive=True, kind="length")
     if not -foot_length < lengths["l1"] < 0.0:
         raise ConfigError("geometry.l1", geometry["l1"],
                           f"the ankle must lie over the sole: -foot.length = {-foot_length}"
                           " < l1 < 0")
-    friction = _number(root["friction_coefficient"], "friction_coefficient", positive=True)
-    gravity = _number(root.get("gravity", 9.81), "gravity", positive=True)
+    friction = _number(root["friction_coefficient"], "friction_coefficient", positive=True,
+                       kind="friction")
+    gravity = _number(root.get("gravity", 9.81), "gravity", positive=True, kind="gravity")
     segments_map = _require_mapping(root["segments"], "segments")
     _check_keys(segments_map, "segments", SEGMENT_NAMES)
     segments = {n: _segment(segments_map[n], f"segments.{n}") for n in SEGMENT_NAMES}

@@ -141,6 +141,11 @@ def _positive(value: Any, key: str) -> float:
     return float(value)
 
 
+def _at_most(value: float, key: str, limit: float, unit: str) -> None:
+    if value > limit:
+        raise ConfigError(key, value, f"must be <= {limit:g}{unit} (larger is not plausible)")
+
+
 def _nonnegative(value: Any, key: str) -> float:
     if not _is_finite_number(value) or value < 0:
         raise ConfigError(key, value, "must be a finite number >= 0")
@@ -149,6 +154,10 @@ def _nonnegative(value: Any, key: str) -> float:
 
 #: Largest step duration accepted [s].
 MAX_STEP_DURATION = 5.0
+#: Largest dense-verification rate [Hz] (100 kHz: 58 000 samples of a 0.58 s half step).
+MAX_VERIFICATION_RATE = 1e5
+#: Largest prescribed velocity [m/s], friction coefficient and solve time [s] accepted.
+MAX_TARGET_VELOCITY, MAX_FRICTION, MAX_SOLVE_TIME = 10.0, 10.0, 86400.0
 
 
 def _duration_bounds(value: Any, key: str) -> tuple[float, float]:
@@ -175,11 +184,14 @@ def validate_gait_options(options: GaitOptions) -> None:
             or not 6 <= options.grid_intervals <= 2000):
         raise ConfigError("grid_intervals", options.grid_intervals,
                           "must be an integer in [6, 2000]")
-    _positive(options.verification_rate, "verification_rate")
+    _at_most(_positive(options.verification_rate, "verification_rate"), "verification_rate",
+             MAX_VERIFICATION_RATE, " Hz")
     if options.target_velocity is not None:
-        _positive(options.target_velocity, "target_velocity")
+        _at_most(_positive(options.target_velocity, "target_velocity"), "target_velocity",
+                 MAX_TARGET_VELOCITY, " m/s")
     if options.friction_coefficient is not None:
-        _positive(options.friction_coefficient, "friction_coefficient")
+        _at_most(_positive(options.friction_coefficient, "friction_coefficient"),
+                 "friction_coefficient", MAX_FRICTION, "")
     for name in ConstraintOptions.__dataclass_fields__:
         value = getattr(options.constraints, name)
         if name not in HARDWARE_CONSTRAINT_OPTIONS:
@@ -198,9 +210,11 @@ def validate_gait_options(options: GaitOptions) -> None:
             or not 1 <= solver.max_iterations <= 100000):
         raise ConfigError("solver.max_iterations", solver.max_iterations,
                           "must be an integer in [1, 100000]")
-    _positive(solver.tolerance, "solver.tolerance")
-    _positive(solver.max_solve_time, "solver.max_solve_time")
-    _positive(solver.feasibility_tolerance, "solver.feasibility_tolerance")
+    _at_most(_positive(solver.tolerance, "solver.tolerance"), "solver.tolerance", 1.0, "")
+    _at_most(_positive(solver.max_solve_time, "solver.max_solve_time"), "solver.max_solve_time",
+             MAX_SOLVE_TIME, " s")
+    _at_most(_positive(solver.feasibility_tolerance, "solver.feasibility_tolerance"),
+             "solver.feasibility_tolerance", 1.0, "")
     if solver.hessian not in HESSIAN_STARTS:
         raise ConfigError("solver.hessian", solver.hessian, f"must be one of {HESSIAN_STARTS}")
     if solver.gradient not in GRADIENT_MODES:

@@ -204,6 +204,27 @@ def test_non_finite_number(mapping: dict[str, Any], path: str, value: float) -> 
     assert "finite" in error.reason
 
 
+@pytest.mark.parametrize("path, value", [
+    ("geometry.d3", 12.0), ("foot.width", 1e300), ("segments.pelvis.mass", 2e4),
+    ("segments.shin.com", [0.0, 0.0, -11.0]), ("segments.foot.inertia", [1e5, 1e5, 1e5]),
+    ("joints.knee.lower", -7.0), ("joints.hip_pitch.torque_limit", 1e6),
+    ("joints.knee.velocity_limit", 1e9), ("friction_coefficient", 50.0), ("gravity", 1e3)],
+    ids=lambda item: str(item)[:24])
+def test_absurd_magnitudes_are_refused_naming_the_key(mapping: dict[str, Any], path: str,
+                                                      value: Any) -> None:
+    error = _expect_error(lambda: robot_config_from_mapping(_set(mapping, path, value)), path,
+                          exact=not isinstance(value, list))  # a vector names its entry
+    assert "plausible" in error.reason
+
+
+def test_large_but_plausible_robots_load(mapping: dict[str, Any]) -> None:
+    """A human-sized variant (10x longer legs, 1000x heavier segments) is accepted."""
+    for key in ("d3", "d4"):
+        mapping = _set(mapping, f"geometry.{key}", 10 * mapping["geometry"][key])
+    mapping = _set(mapping, "segments.pelvis.mass", 1000 * mapping["segments"]["pelvis"]["mass"])
+    assert robot_config_from_mapping(mapping).d3 == pytest.approx(1.2)
+
+
 @pytest.mark.parametrize("value", [math.nan, math.inf, "x", None, True])
 def test_bad_vector_entry(mapping: dict[str, Any], value: Any) -> None:
     mapping["segments"]["thigh"]["com"][2] = value

@@ -214,3 +214,17 @@ def test_options_round_trip_through_their_mapping(bounds) -> None:
         assert back.step_duration_bounds == bounds
         back = replace(back, step_duration=options.step_duration)
     assert back == options
+
+
+@pytest.mark.parametrize('key, value', [
+    ('verification_rate', 1e300), ('verification_rate', 2e5), ('target_velocity', 50.0),
+    ('friction_coefficient', 20.0), ('solver.max_solve_time', 1e9),
+    ('solver.tolerance', 5.0), ('solver.feasibility_tolerance', 2.0)])
+def test_absurd_option_values_are_refused_naming_the_key(key: str, value: float) -> None:
+    """Finite but absurd values (1e300 Hz used to end in a NumPy allocation error)."""
+    data = gait_options_to_mapping(GaitOptions())
+    section, _, name = key.rpartition('.')
+    (data[section] if section else data)[name] = value
+    with pytest.raises(ConfigError) as caught:
+        gait_options_from_mapping(data)
+    assert caught.value.key == key and 'plausible' in caught.value.reason
