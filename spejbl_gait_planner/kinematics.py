@@ -87,6 +87,8 @@ def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray,
 
     Scalar arithmetic in ``math`` (a candidate of the optimiser solves both legs, so this is
     on the hot path); R_03 = R_z(q1) R_x(pi/2) R_z(q2 + q3) is written out by its columns.
+    The closed form is exact for a leg without lateral knee offset (l4 = 0); with l4 != 0 it
+    is the starting point of :func:`_refine_whole_body`.
 
     Args:
         pelvis_in_sole: pose of the pelvis frame in the right sole frame (4x4).
@@ -95,13 +97,9 @@ def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray,
             distance constraint keeps solutions reachable).
 
     Raises:
-        InverseKinematicsError: when the hip is out of the leg's reach, or the robot has a
-            lateral knee offset l4 != 0 (the closed-form solution assumes l4 = 0).
+        InverseKinematicsError: when the hip is out of the leg's reach.
     """
     config = robot.config
-    if config.l4 != 0.0:
-        raise InverseKinematicsError(
-            f"the analytic leg IK assumes l4 = 0, got geometry.l4 = {config.l4!r}")
     constants = _leg_constants(robot)
     # pose of link 6 in frame 0 (paper axes, same origin as r_sole)
     (r00, r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z), _ = (
@@ -203,6 +201,8 @@ def whole_body_configuration(robot: RobotModel, pelvis: np.ndarray, left_sole: n
     except InverseKinematicsError as error:
         raise InverseKinematicsError(f"left (swing) leg: {error}") from None
     q[6:] = (EXCHANGE_SIGNS[:6] * mirrored)[::-1]
+    if robot.config.l4 != 0.0:
+        q = _refine_whole_body(robot, q, pelvis, left_sole, clamp)
     q = (q + np.pi) % (2.0 * np.pi) - np.pi
     if check:
         placements = frame_placements(robot, q, ["pelvis", "l_sole"])
@@ -211,6 +211,47 @@ def whole_body_configuration(robot: RobotModel, pelvis: np.ndarray, left_sole: n
         if error > 1e-9:
             raise InverseKinematicsError(f"IK residual {error:.3e} m")
     return q
+
+
+#: Newton iterations of the IK refinement for a lateral knee offset, and its tolerance
+#: (largest entry of the pose errors, [m] and [rad]).
+REFINE_ITERATIONS, REFINE_TOLERANCE = 30, 1e-13
+
+
+def _refine_whole_body(robot: RobotModel, q: np.ndarray, pelvis: np.ndarray,
+                       left_sole: np.ndarray, clamp: bool) -> np.ndarray:
+    """Newton's method on both legs from the closed form (for l4 != 0).
+
+    The errors are the LOCAL 6-D logs of the pelvis and left-sole poses against their
+    targets; a step solves J dq = e with the two frames' LOCAL Jacobians (12 x 12), damped
+    so that a stretched leg (singular J) still moves towards its target.
+
+    Raises:
+        InverseKinematicsError: when it does not converge and ``clamp`` is False (with
+            ``clamp`` the last iterate is returned, as for an out-of-reach leg).
+    """
+    model, data = robot.model, robot.new_data()
+    targets = ((robot.frame_ids["pelvis"], pin.SE3(pelvis)),
+               (robot.frame_ids["l_sole"], pin.SE3(left_sole)))
+    error = np.empty(12)
+    jacobian = np.empty((12, 12))
+    worst = math.inf
+    for _ in range(REFINE_ITERATIONS):
+        pin.computeJointJacobians(model, data, robot.pin_configuration(q))
+        for row, (frame, target) in zip((0, 6), targets):
+            placement = pin.updateFramePlacement(model, data, frame)
+            error[row:row + 6] = pin.log6(placement.actInv(target)).vector
+            jacobian[row:row + 6] = pin.getFrameJacobian(model, data, frame, pin.LOCAL)[:, 6:]
+        worst = float(np.abs(error).max())
+        if worst <= REFINE_TOLERANCE:
+            return q
+        normal = jacobian @ jacobian.T + 1e-12 * np.eye(12)
+        q = q + jacobian.T @ np.linalg.solve(normal, error)
+    if clamp:
+        return q
+    raise InverseKinematicsError(
+        f"the IK refinement for the lateral knee offset l4 = {robot.config.l4!r} m did not "
+        f"converge in {REFINE_ITERATIONS} iterations (pose error {worst:.3e})")
 
 
 def double_support_configuration(robot: RobotModel, pose: DoubleSupportPose,

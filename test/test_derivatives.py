@@ -184,6 +184,21 @@ def test_ik_jacobian_is_the_implicit_function_derivative():
         assert _relative(exact, reference) <= 1e-8
 
 
+def test_ik_jacobian_holds_with_a_lateral_knee_offset():
+    """The implicit-function derivative needs no closed form: l4 != 0 (Newton IK) too."""
+    from dataclasses import replace
+
+    from spejbl_gait_planner.config import load_robot_config
+    from spejbl_gait_planner.model import build_robot_model
+
+    robot = build_robot_model(replace(load_robot_config(), l4=0.015))
+    for pose in random_double_support_poses(3, seed=22):
+        q = double_support_configuration(robot, pose)
+        exact = derivatives.ik_jacobian(robot, pose, q)
+        reference = derivatives._ik_jacobian_by_differences(robot, pose)
+        assert _relative(exact, reference) <= 1e-7
+
+
 def test_ik_jacobian_falls_back_to_differences_for_a_clamped_leg(monkeypatch):
     robot = spejbl()
     pose = DoubleSupportPose(swing_foot_x=-0.16, swing_foot_y=0.14, swing_foot_yaw=0.0,

@@ -94,13 +94,35 @@ def test_exchange_mirrors_arbitrary_configurations():
             assert np.allclose(mirrored[other][:3, 3], expected, atol=1e-12), name
 
 
-def test_ik_refuses_a_lateral_knee_offset():
+@pytest.mark.parametrize("l4", [0.01, -0.02])
+def test_ik_with_a_lateral_knee_offset_reaches_the_pose(l4):
+    """With l4 != 0 the closed form is refined by Newton's method to the exact pose."""
+    from dataclasses import replace
+
+    from spejbl_gait_planner.config import load_robot_config
+    from spejbl_gait_planner.model import build_robot_model
+
+    robot = build_robot_model(replace(load_robot_config(), l4=l4))
+    for pose in random_double_support_poses(5, seed=8):
+        q = double_support_configuration(robot, pose, check=False)
+        frames = frame_placements(robot, q, ["pelvis", "l_sole"])
+        assert np.abs(frames["pelvis"] - pose.pelvis_pose()).max() < 1e-12
+        assert np.abs(frames["l_sole"] - pose.swing_foot_pose()).max() < 1e-12
+        # the offset matters: the closed form alone misses the pose
+        plain = double_support_configuration(spejbl(), pose)
+        assert np.abs(plain - q).max() > 1e-3
+
+
+def test_ik_with_a_lateral_knee_offset_reports_an_unreachable_pose():
     from dataclasses import replace
 
     from spejbl_gait_planner.config import load_robot_config
     from spejbl_gait_planner.model import build_robot_model
 
     robot = build_robot_model(replace(load_robot_config(), l4=0.01))
-    pose = random_double_support_poses(1, seed=8)[0]
-    with pytest.raises(InverseKinematicsError, match="l4"):
+    pose = DoubleSupportPose(swing_foot_x=-0.16, swing_foot_y=0.14, swing_foot_yaw=0.0,
+                             pelvis_x=-0.17, pelvis_y=0.07, pelvis_z=0.30, pelvis_pitch=0.0)
+    with pytest.raises(InverseKinematicsError, match="reach|converge"):
         double_support_configuration(robot, pose)
+    q = double_support_configuration(robot, pose, check=False, clamp=True)
+    assert np.all(np.isfinite(q))

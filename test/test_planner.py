@@ -138,3 +138,21 @@ def test_request_step_duration_bounds_make_ts_a_variable():
                                         step_duration_max=0.8), "step_duration")):
         with pytest.raises(RequestError, match=field):
             resolve_options(request, defaults)
+
+
+def test_a_robot_with_a_lateral_knee_offset_plans_a_verified_gait():
+    """l4 != 0 (the IK refined by Newton's method) plans; the double support is exact."""
+    from dataclasses import replace
+
+    from spejbl_gait_planner.config import load_robot_config
+    from spejbl_gait_planner.kinematics import frame_placements
+    from spejbl_gait_planner.model import build_robot_model
+
+    robot = build_robot_model(replace(load_robot_config(), l4=0.01))
+    solution = solve(robot, load_gait_options(), raise_on_failure=False)
+    assert solution.success, solution.solver_message
+    assert not solution.report.violations
+    pose = solution.half_step.parameters.pose
+    frames = frame_placements(robot, solution.half_step.q_initial, ["pelvis", "l_sole"])
+    assert np.abs(frames["pelvis"] - pose.pelvis_pose()).max() < 1e-9
+    assert np.abs(frames["l_sole"] - pose.swing_foot_pose()).max() < 1e-9
