@@ -6,7 +6,8 @@ worker process, each point warm-starting from its neighbour's solution. A point 
 is approached again through intermediate velocities (continuation); past a failed point, the
 chain tries each further velocity once, directly (a chain walks away from the optimum, so
 points beyond a failure rarely succeed, and the continuation would spend its whole budget on
-each). With several step
+each). A point's budget is counted in SQP iterations (``POINT_ITERATION_BUDGET``), so a sweep
+gives the same points on a loaded machine as on an idle one. With several step
 durations given, every velocity is solved for each duration and the best verified point is
 kept (a scan over a set of Ts); with one duration, Ts is fixed. When the options carry Ts
 bounds (``GaitOptions.step_duration_bounds``), Ts is an optimisation variable: every velocity
@@ -63,8 +64,10 @@ class SweepPoint:
 
 #: Intermediate velocities tried (bisection depth) before a point is declared infeasible.
 CONTINUATION_DEPTH = 2
-#: Wall-clock budget of one sweep point, continuation included [s].
-POINT_TIME_BUDGET = 20.0
+#: SQP iterations of one sweep point, continuation included (as a study's
+#: ``point_iteration_budget``): an iteration budget, not a wall-clock one, so that a sweep's
+#: points do not depend on the machine's load.
+POINT_ITERATION_BUDGET = 1000
 #: Iteration limit of one warm-started solve of a sweep point: warm-started points converge
 #: in 15-45 SQP iterations (bench/results.json), so a solve that needs more than this is
 #: almost always at an infeasible velocity, and the continuation takes over sooner.
@@ -189,7 +192,7 @@ def _solve_chain(config: RobotConfig, options: GaitOptions, velocities: list[flo
         depth = 0 if failed else CONTINUATION_DEPTH
         for duration in durations:
             result = solve_point(robot, options, velocity, duration, warm[duration], depth,
-                                 deadline=time.monotonic() + POINT_TIME_BUDGET)
+                                 iteration_budget=POINT_ITERATION_BUDGET)
             solution = result.solution
             messages.append(f"Ts={duration:g}: {result.message}")
             if solution is not None:

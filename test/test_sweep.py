@@ -93,3 +93,24 @@ def test_a_point_stops_on_its_iteration_budget_and_its_outcome_repeats():
     assert near.solves == 1 and near.iterations == near.solution.iterations
     assert near.iterations <= POINT_MAX_ITERATIONS
     assert near.solution.half_step.velocity == pytest.approx(0.3, rel=1e-6)
+
+
+def test_sweep_points_do_not_depend_on_the_wall_clock(monkeypatch):
+    """A sweep point ends on its iteration budget: a clock racing 100 s per reading changes
+    nothing (a wall-clock point budget would cut every point short). Each solve keeps its
+    own safety net, ``max_solve_time``, here a day: a few hundred readings fit in it."""
+    import spejbl_gait_planner.sweep as sweep
+
+    options = load_gait_options().with_solver(max_solve_time=86400.0)
+    reference, _ = run_sweep(None, options, [0.3], workers=1)
+    clock = {'now': 0.0}
+
+    def racing() -> float:
+        clock['now'] += 100.0
+        return clock['now']
+
+    monkeypatch.setattr(sweep.time, 'monotonic', racing)
+    raced, _ = run_sweep(None, options, [0.3], workers=1)
+    assert clock['now'] > 0.0  # the sweep did read this clock
+    assert [p.feasible for p in raced] == [p.feasible for p in reference] == [True]
+    assert raced[0].cost == reference[0].cost and raced[0].iterations == reference[0].iterations
