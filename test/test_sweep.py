@@ -96,9 +96,12 @@ def test_a_point_stops_on_its_iteration_budget_and_its_outcome_repeats():
 
 
 def test_sweep_points_do_not_depend_on_the_wall_clock(monkeypatch):
-    """A sweep point ends on its iteration budget: a clock racing 100 s per reading changes
-    nothing (a wall-clock point budget would cut every point short). Each solve keeps its
-    own safety net, ``max_solve_time``, here a day: a few hundred readings fit in it."""
+    """A sweep point ends on its iteration budget, not on the wall clock.
+
+    A clock racing 100 s per reading changes nothing (a wall-clock point budget would cut
+    every point short). Each solve keeps its own safety net, ``max_solve_time``, here a day:
+    a few hundred readings fit in it.
+    """
     import spejbl_gait_planner.sweep as sweep
 
     options = load_gait_options().with_solver(max_solve_time=86400.0)
