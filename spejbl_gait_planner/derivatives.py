@@ -43,7 +43,8 @@ import pinocchio as pin
 from .evaluation import GridEvaluation, GridEvaluator, TRACKED_POINTS
 from .dynamics import impact, ImpactResult
 from .frames import R_REP_FROM_PAPER
-from .kinematics import _leg_constants, double_support_configuration, DoubleSupportPose
+from .kinematics import (_leg_constants, double_support_configuration, DoubleSupportPose,
+                         hip_ankle_vectors)
 from .model import RobotModel
 from .parameters import DURATION_INDEX, LAYOUT, PARAMETER_COUNT
 from .spline import duration_derivative, spline_basis
@@ -238,20 +239,12 @@ def hip_ankle_jacobian(robot: RobotModel, pose: DoubleSupportPose) -> np.ndarray
     the pelvis position moves the hips one to one, the pitch turns them about y, and the
     swing-foot position and yaw move the left ankle.
     """
-    (right_hip, left_hip), (right_ankle, left_ankle) = _leg_constants(robot).leg_points
+    (right_hip, left_hip), (_, left_ankle) = _leg_constants(robot).leg_points
     c, s = math.cos(pose.pelvis_pitch), math.sin(pose.pelvis_pitch)
     cz, sz = math.cos(pose.swing_foot_yaw), math.sin(pose.swing_foot_yaw)
-    jacobian = np.zeros((2, 7))
-    rows = jacobian.tolist()
-    for row, (hip, ankle) in enumerate(((right_hip, right_ankle), (left_hip, left_ankle))):
-        if row == 0:
-            ankle_world = ankle
-        else:
-            ankle_world = (pose.swing_foot_x + cz * ankle[0] - sz * ankle[1],
-                           pose.swing_foot_y + sz * ankle[0] + cz * ankle[1], ankle[2])
-        vector = (pose.pelvis_x + c * hip[0] + s * hip[2] - ankle_world[0],
-                  pose.pelvis_y + hip[1] - ankle_world[1],
-                  pose.pelvis_z - s * hip[0] + c * hip[2] - ankle_world[2])
+    rows = [[0.0] * 7 for _ in range(2)]
+    for row, (hip, vector) in enumerate(zip((right_hip, left_hip),
+                                            hip_ankle_vectors(robot, pose))):
         length = math.sqrt(vector[0] ** 2 + vector[1] ** 2 + vector[2] ** 2)
         ux, uy, uz = vector[0] / length, vector[1] / length, vector[2] / length
         values = rows[row]
@@ -261,8 +254,8 @@ def hip_ankle_jacobian(robot: RobotModel, pose: DoubleSupportPose) -> np.ndarray
         if row == 1:
             values[0:2] = -ux, -uy                                     # swing foot x, y
             # d ankle / d yaw = (-sz a0 - cz a1, cz a0 - sz a1, 0)
-            values[2] = -(ux * (-sz * ankle[0] - cz * ankle[1])
-                          + uy * (cz * ankle[0] - sz * ankle[1]))      # swing foot yaw
+            values[2] = -(ux * (-sz * left_ankle[0] - cz * left_ankle[1])
+                          + uy * (cz * left_ankle[0] - sz * left_ankle[1]))  # foot yaw
     return np.array(rows)
 
 

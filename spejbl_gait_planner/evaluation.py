@@ -231,7 +231,7 @@ class GridEvaluator:
                                         self.basis.acceleration])
 
     def evaluate(self, half_step: HalfStep) -> GridEvaluation:
-        """Sample the half step on the grid (one RNEA per sample, batched kinematics)."""
+        """Sample the half step on the grid (batched RNEA, batched kinematics)."""
         if half_step.duration != self.duration:
             self._set_duration(float(half_step.duration))
         count = self.times.size

@@ -141,8 +141,6 @@ class _LegConstants:
     link6_from_pelvis: np.ndarray
     paper_from_rep: np.ndarray
     ankle_values: tuple[float, float, float]
-    hips_in_pelvis: tuple[np.ndarray, np.ndarray]
-    ankles_in_sole: tuple[np.ndarray, np.ndarray]
     #: ((right hip, left hip) in the pelvis frame, (right, left) ankle in its sole frame) [m]
     leg_points: tuple[tuple[tuple[float, float, float], ...], ...]
 
@@ -164,7 +162,6 @@ def _leg_constants(robot: RobotModel) -> _LegConstants:
         link6_from_pelvis=invert(pelvis_in_link6),
         paper_from_rep=homogeneous(R_REP_FROM_PAPER.T, np.zeros(3)),
         ankle_values=(float(config.d1), 0.0, float(config.l1)),
-        hips_in_pelvis=hips_in_pelvis, ankles_in_sole=ankles_in_sole,
         leg_points=tuple(tuple(tuple(map(float, transform[:3, 3])) for transform in pair)
                          for pair in (hips_in_pelvis, ankles_in_sole)))
     _LEG_CONSTANTS[key] = (weakref.ref(robot, lambda _, key=key: _LEG_CONSTANTS.pop(key, None)),
@@ -268,28 +265,32 @@ def double_support_configuration(robot: RobotModel, pose: DoubleSupportPose,
         raise InverseKinematicsError(f"{error}; pose {pose}") from None
 
 
-def hip_ankle_distances(robot: RobotModel, pose: DoubleSupportPose) -> np.ndarray:
-    """Target distances [m] hip centre to ankle centre of the right and left leg (eq. 19).
+def hip_ankle_vectors(robot: RobotModel, pose: DoubleSupportPose
+                      ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """Hip centre minus ankle centre [m] (r_sole axes) of the right and the left leg.
 
     Computed from the pose itself (not from the IK), so it is defined and smooth even where
     the pose is out of reach: hip = p + R_y(pitch) h (pelvis frame), right ankle fixed in
     r_sole, left ankle = (x, y, 0) + R_z(yaw) a (left sole frame).
     """
-    constants = _leg_constants(robot)
-    (right_hip, left_hip), (right_ankle, left_ankle) = constants.leg_points
+    (right_hip, left_hip), (right_ankle, left_ankle) = _leg_constants(robot).leg_points
     c, s = math.cos(pose.pelvis_pitch), math.sin(pose.pelvis_pitch)
     cz, sz = math.cos(pose.swing_foot_yaw), math.sin(pose.swing_foot_yaw)
-
-    def hip(offset: tuple[float, float, float]) -> tuple[float, float, float]:
-        return (pose.pelvis_x + c * offset[0] + s * offset[2], pose.pelvis_y + offset[1],
-                pose.pelvis_z - s * offset[0] + c * offset[2])
-
-    r_hip, l_hip = hip(right_hip), hip(left_hip)
     l_ankle = (pose.swing_foot_x + cz * left_ankle[0] - sz * left_ankle[1],
                pose.swing_foot_y + sz * left_ankle[0] + cz * left_ankle[1], left_ankle[2])
-    return np.array([math.dist(r_hip, right_ankle), math.dist(l_hip, l_ankle)])
+
+    def vector(offset: tuple[float, float, float], ankle: tuple[float, float, float]
+               ) -> tuple[float, float, float]:
+        return (pose.pelvis_x + c * offset[0] + s * offset[2] - ankle[0],
+                pose.pelvis_y + offset[1] - ankle[1],
+                pose.pelvis_z - s * offset[0] + c * offset[2] - ankle[2])
+
+    return vector(right_hip, right_ankle), vector(left_hip, l_ankle)
 
 
-def step_transform(robot: RobotModel, q_final: np.ndarray) -> np.ndarray:
-    """Pose (4x4) of the new stance (left) sole in the old stance sole frame at q_final."""
-    return frame_placements(robot, q_final, ["l_sole"])["l_sole"]
+def hip_ankle_distances(robot: RobotModel, pose: DoubleSupportPose) -> np.ndarray:
+    """Target distances [m] hip centre to ankle centre of the right and left leg (eq. 19).
+
+    The lengths of :func:`hip_ankle_vectors`.
+    """
+    return np.array([math.hypot(*vector) for vector in hip_ankle_vectors(robot, pose)])
