@@ -9,7 +9,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 # Extra arguments for pytest, e.g. make test PYTEST_ARGS='-m "not slow" -x'.
 PYTEST_ARGS ?=
-# What pytest collects, e.g. make test TESTS=test/test_interfaces.py.
+# What pytest collects, e.g. make test TESTS=test/ros/test_interfaces.py.
 TESTS ?= test
 # DDS isolation for tests: a fixed domain id and discovery limited to this host.
 TEST_ROS_DOMAIN_ID ?= 57

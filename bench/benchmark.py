@@ -50,14 +50,14 @@ import numpy as np
 import pinocchio as pin
 import scipy
 
-from spejbl_gait_planner.config import load_robot_config
-from spejbl_gait_planner.guess import initial_parameters
-from spejbl_gait_planner.model import build_robot_model, RobotModel
+from spejbl_gait_planner.robot.config import load_robot_config
+from spejbl_gait_planner.gait.guess import initial_parameters
+from spejbl_gait_planner.robot.model import build_robot_model, RobotModel
 from spejbl_gait_planner.options import GaitOptions, load_gait_options
-from spejbl_gait_planner.parameters import LAYOUT
-from spejbl_gait_planner.problem import build_problem, GaitProblem
-from spejbl_gait_planner.solver import solve
-from spejbl_gait_planner.sweep import highest_feasible_velocity, run_sweep
+from spejbl_gait_planner.gait.parameters import LAYOUT
+from spejbl_gait_planner.nlp.problem import build_problem, GaitProblem
+from spejbl_gait_planner.solve.solver import solve
+from spejbl_gait_planner.studies.sweep import highest_feasible_velocity, run_sweep
 
 BENCH_DIR = Path(__file__).resolve().parent
 SWEEP_VELOCITIES = tuple(round(float(v), 10) for v in np.linspace(0.15, 0.6, 10))

@@ -174,7 +174,7 @@ else
     log "installing pinned requirements (requirements.lock, $(grep -c '^[^#].*==' requirements.lock) distributions, about a minute)"
     # _ROS_WHEELS_BOOTSTRAP_COMPLETE: avoid the re-exec of ros-wheels-bootstrapper as soon as it
     # is installed (pip's own process does not need the ROS libraries). The report records
-    # where each distribution came from (test/test_lock.py audits it).
+    # where each distribution came from (test/system/test_lock.py audits it).
     if ! "${pip_install[@]}" --no-build-isolation --only-binary=:all: --no-binary="$NO_BINARY" \
             --report "$VENV/pip-report.json" -r requirements.lock >>"$pip_log" 2>&1; then
         tail -n 40 "$pip_log" >&2

@@ -7,9 +7,9 @@ import math
 from pathlib import Path
 from typing import Any, Mapping
 
-from .config import load_yaml_file
-from .errors import ConfigError
-from .resources import config_file
+from spejbl_gait_planner.robot.config import load_yaml_file
+from spejbl_gait_planner.errors import ConfigError
+from spejbl_gait_planner.resources import config_file
 
 DEFAULT_GAIT_CONFIG_NAME = "gait.yaml"
 GRADIENT_MODES = ("exact", "finite-difference")

@@ -10,10 +10,10 @@ from dataclasses import dataclass
 import math
 from typing import Callable
 
-from .errors import GaitPlannerError, PlanningError, RequestError
-from .model import RobotModel
-from .options import GaitOptions
-from .solver import GaitSolution, Progress, solve
+from spejbl_gait_planner.errors import GaitPlannerError, PlanningError, RequestError
+from spejbl_gait_planner.robot.model import RobotModel
+from spejbl_gait_planner.options import GaitOptions
+from spejbl_gait_planner.solve.solver import GaitSolution, Progress, solve
 
 
 @dataclass(frozen=True)
@@ -129,7 +129,7 @@ def validate_in_simulation(solution: GaitSolution, half_steps: int = VALIDATION_
         half_steps: half steps to walk, >= 1.
         settings: ``simulation.SimulationSettings`` (default: its documented defaults).
     """
-    from .simulation import simulate_solution  # MuJoCo is loaded only when asked for
+    from spejbl_gait_planner.simulation.run import simulate_solution  # MuJoCo is loaded only when asked for
 
     result = simulate_solution(solution, half_steps, settings)
     metrics = result.metrics

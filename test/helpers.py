@@ -6,9 +6,9 @@ import functools
 
 import numpy as np
 
-from spejbl_gait_planner.config import load_robot_config
-from spejbl_gait_planner.kinematics import DoubleSupportPose
-from spejbl_gait_planner.model import build_robot_model, RobotModel
+from spejbl_gait_planner.robot.config import load_robot_config
+from spejbl_gait_planner.robot.kinematics import DoubleSupportPose
+from spejbl_gait_planner.robot.model import build_robot_model, RobotModel
 
 
 @functools.lru_cache(maxsize=1)

@@ -13,12 +13,12 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, get_types_from_msg, Stores
 from spejbl_gait_msgs.msg import GaitRequest
 from spejbl_gait_msgs.srv import PlanGait
-from spejbl_gait_planner.gait import build_half_step
-from spejbl_gait_planner.guess import initial_parameters
-from spejbl_gait_planner.model import RobotModel
+from spejbl_gait_planner.gait.half_step import build_half_step
+from spejbl_gait_planner.gait.guess import initial_parameters
+from spejbl_gait_planner.robot.model import RobotModel
 from spejbl_gait_planner.options import GaitOptions, load_gait_options
-from spejbl_gait_planner.solver import GaitSolution
-from spejbl_gait_planner.verification import verify
+from spejbl_gait_planner.solve.solver import GaitSolution
+from spejbl_gait_planner.solve.verification import verify
 
 REPO = Path(__file__).resolve().parent.parent
 MSG_DEFS = REPO / 'msg_defs'

@@ -16,7 +16,7 @@ from typing import Any
 
 from ros_helpers import guess_solution
 from spejbl_gait_planner.errors import GaitPlannerError
-from spejbl_gait_planner.model import RobotModel
+from spejbl_gait_planner.robot.model import RobotModel
 from spejbl_gait_planner.options import GaitOptions
 from spejbl_gait_planner.planning import PlanOutcome, PlanRequest, resolve_options
 from spejbl_gait_planner.ros.node import main

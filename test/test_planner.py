@@ -7,8 +7,8 @@ from scipy.integrate import simpson
 from spejbl_gait_planner.errors import PlanningError
 from spejbl_gait_planner.options import load_gait_options
 from spejbl_gait_planner.planning import plan, PlanRequest
-from spejbl_gait_planner.results import mean_normal_force, summary
-from spejbl_gait_planner.solver import solve
+from spejbl_gait_planner.walk.results import mean_normal_force, summary
+from spejbl_gait_planner.solve.solver import solve
 
 from helpers import spejbl
 
@@ -51,9 +51,9 @@ def test_vertical_momentum_is_conserved_over_a_cycle(default_solution):
 
 @pytest.mark.slow
 def test_optimum_improves_on_the_initial_guess(default_solution):
-    from spejbl_gait_planner.guess import initial_parameters
-    from spejbl_gait_planner.problem import build_problem
-    from spejbl_gait_planner.criterion import criterion
+    from spejbl_gait_planner.gait.guess import initial_parameters
+    from spejbl_gait_planner.nlp.problem import build_problem
+    from spejbl_gait_planner.nlp.costs.criterion import criterion
 
     robot = spejbl()
     problem = build_problem(robot, load_gait_options())
@@ -144,9 +144,9 @@ def test_a_robot_with_a_lateral_knee_offset_plans_a_verified_gait():
     """l4 != 0 (the IK refined by Newton's method) plans; the double support is exact."""
     from dataclasses import replace
 
-    from spejbl_gait_planner.config import load_robot_config
-    from spejbl_gait_planner.kinematics import frame_placements
-    from spejbl_gait_planner.model import build_robot_model
+    from spejbl_gait_planner.robot.config import load_robot_config
+    from spejbl_gait_planner.robot.kinematics import frame_placements
+    from spejbl_gait_planner.robot.model import build_robot_model
 
     robot = build_robot_model(replace(load_robot_config(), l4=0.01))
     solution = solve(robot, load_gait_options(), raise_on_failure=False)

@@ -1,9 +1,9 @@
 """ROS 2 messages of a planned gait, and the bag records of a plan.
 
 Everything here follows REP 103 (x forward, y left, z up), SI units and radians. Joint values
-are the paper's q1..q12 under the URDF joint names :data:`~spejbl_gait_planner.model.JOINT_NAMES`,
+are the paper's q1..q12 under the URDF joint names :data:`~spejbl_gait_planner.robot.model.JOINT_NAMES`,
 so messages carry q unchanged. The walks (several half steps chained by the leg exchange E)
-come from :mod:`spejbl_gait_planner.walk`; this module only converts them.
+come from :mod:`spejbl_gait_planner.walk.chain`; this module only converts them.
 
 :func:`plan_messages` builds the messages of one plan once; the node answers, publishes and
 records those very objects (:func:`bag_records`).
@@ -26,13 +26,13 @@ from spejbl_gait_msgs.msg import GaitMetrics, GaitRequest, GroundReaction, Groun
 from std_msgs.msg import Header, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ..dynamics import center_of_pressure
-from ..evaluation import GridEvaluation
-from ..model import JOINT_NAMES
-from ..planning import PlanOutcome, PlanRequest
-from ..results import summary
-from ..solver import GaitSolution
-from ..walk import Walk
+from spejbl_gait_planner.robot.dynamics import center_of_pressure
+from spejbl_gait_planner.nlp.evaluation import GridEvaluation
+from spejbl_gait_planner.robot.model import JOINT_NAMES
+from spejbl_gait_planner.planning import PlanOutcome, PlanRequest
+from spejbl_gait_planner.walk.results import summary
+from spejbl_gait_planner.solve.solver import GaitSolution
+from spejbl_gait_planner.walk.chain import Walk
 
 try:  # tf2_msgs is not available as a wheel; use it when a ROS installation provides it
     from tf2_msgs.msg import TFMessage
@@ -45,7 +45,7 @@ FLOAT_METRICS = (
     'max_abs_joint_velocity', 'min_torque_margin', 'min_velocity_margin',
     'min_joint_limit_margin', 'min_cop_margin', 'min_friction_margin',
     'min_impact_friction_margin', 'min_clearance', 'cyclic_residual', 'solve_time_s')
-"""The float fields of GaitMetrics filled from :func:`~spejbl_gait_planner.results.summary`."""
+"""The float fields of GaitMetrics filled from :func:`~spejbl_gait_planner.walk.results.summary`."""
 
 LATCHED = 'reliable_transient_local'
 """Bag QoS name of the latched topics (reliable, transient local, depth 1)."""
@@ -299,7 +299,7 @@ def gait_metrics(source: GaitSolution | PlanOutcome, stamp: int | Time,
                  frame_id: str = 'r_sole') -> GaitMetrics:
     """``spejbl_gait_msgs/GaitMetrics`` of a solution, or of an outcome.
 
-    Every field comes from :func:`spejbl_gait_planner.results.summary`. An outcome without a
+    Every field comes from :func:`spejbl_gait_planner.walk.results.summary`. An outcome without a
     solution (a rejected or cancelled request, or a solve that could not start) gives
     ``feasible`` false, NaN in every float field (except ``step_duration`` when the request
     resolved to options) and 0 iterations. ``simulated``, ``simulation_walked`` and

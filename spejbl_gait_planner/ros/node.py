@@ -54,21 +54,21 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from ..config import load_robot_config
-from ..errors import GaitPlannerError, RecordingError, RequestError
-from ..model import build_robot_model, RobotModel
-from ..options import GaitOptions, load_gait_options
-from ..planning import plan, PlanOutcome, PlanRequest, resolve_half_steps
-from ..solver import GaitSolution, Progress
-from ..urdf_export import robot_to_urdf
-from ..walk import walk_samples
-from .messages import (bag_records, gait_metrics, joint_state, LATCHED_QOS, pelvis_pose,
+from spejbl_gait_planner.robot.config import load_robot_config
+from spejbl_gait_planner.errors import GaitPlannerError, RecordingError, RequestError
+from spejbl_gait_planner.robot.model import build_robot_model, RobotModel
+from spejbl_gait_planner.options import GaitOptions, load_gait_options
+from spejbl_gait_planner.planning import plan, PlanOutcome, PlanRequest, resolve_half_steps
+from spejbl_gait_planner.solve.solver import GaitSolution, Progress
+from spejbl_gait_planner.robot.urdf_export import robot_to_urdf
+from spejbl_gait_planner.walk.chain import walk_samples
+from spejbl_gait_planner.ros.messages import (bag_records, gait_metrics, joint_state, LATCHED_QOS, pelvis_pose,
                        plan_messages, plan_request_from_message, PlanMessages, Record,
                        STREAM_QOS, TFMessage)
-from .parameters import (descriptor, parameter_specs, Settings, settings_from_values,
+from spejbl_gait_planner.ros.parameters import (descriptor, parameter_specs, Settings, settings_from_values,
                          validate_parameter)
-from .playback import WalkPlayer
-from .recording import (bag_path_in, plan_bag_name, remove_stale_partials,
+from spejbl_gait_planner.ros.playback import WalkPlayer
+from spejbl_gait_planner.ros.recording import (bag_path_in, plan_bag_name, remove_stale_partials,
                         resolve_bag_directory, tf_message, write_plan_bag)
 
 NODE_NAME = 'gait_planner'

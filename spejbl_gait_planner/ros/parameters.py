@@ -14,11 +14,11 @@ from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from ..errors import GaitPlannerError, RequestError
-from ..options import GaitOptions, GRADIENT_MODES
-from ..planning import check_field, PlanRequest, REQUEST_RANGES, resolve_options
-from ..walk import MAX_SAMPLE_RATE
-from .messages import MessageSettings
+from spejbl_gait_planner.errors import GaitPlannerError, RequestError
+from spejbl_gait_planner.options import GaitOptions, GRADIENT_MODES
+from spejbl_gait_planner.planning import check_field, PlanRequest, REQUEST_RANGES, resolve_options
+from spejbl_gait_planner.walk.chain import MAX_SAMPLE_RATE
+from spejbl_gait_planner.ros.messages import MessageSettings
 
 DEFAULT_BAG_DIRECTORY = '~/.ros/spejbl_gait_planner/bags'
 

@@ -2,14 +2,14 @@
 
 ROS-free: the node asks :meth:`WalkPlayer.due` at each timer tick and publishes the samples
 returned. A looping player continues the walk with the same chaining code
-(:func:`~spejbl_gait_planner.walk.walk_samples`, from the next half step and the next stance
+(:func:`~spejbl_gait_planner.walk.chain.walk_samples`, from the next half step and the next stance
 sole on), so the robot keeps walking forward instead of jumping back.
 """
 
 from __future__ import annotations
 
-from ..solver import GaitSolution
-from ..walk import Walk, walk_samples
+from spejbl_gait_planner.solve.solver import GaitSolution
+from spejbl_gait_planner.walk.chain import Walk, walk_samples
 
 _NS_PER_S = 1_000_000_000
 

@@ -17,7 +17,7 @@ the walk: ``/gait_planner/ground_reaction_samples`` at ``stamp + time_from_start
 
 A bag is written in a hidden sibling ``.<name>.<random>.partial`` and renamed to ``<name>``
 when complete; a failure removes the partial directory and raises ``RecordingError``. The
-node's bag names and partial-directory clean-up (``spejbl_gait_planner.bag_directory``)
+node's bag names and partial-directory clean-up (``spejbl_gait_planner.ros.bag_directory``)
 are re-exported here.
 Test hook: a positive number of seconds in ``SPEJBL_GAIT_TEST_RECORD_DELAY`` makes the writer
 sleep that long after each message (at most 60 s), so that tests can kill it mid-recording.
@@ -45,19 +45,19 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from std_msgs.msg import String
 
-from ..bag_directory import (BAG_NAME_RE, bag_path_in, MAX_BAG_SEQUENCE, PARTIAL_NAME_RE,
+from spejbl_gait_planner.ros.bag_directory import (BAG_NAME_RE, bag_path_in, MAX_BAG_SEQUENCE, PARTIAL_NAME_RE,
                              partial_path, plan_bag_name, remove_stale_partials,
                              resolve_bag_directory)
-from ..errors import RecordingError
-from ..model import RobotModel
-from ..planning import PlanOutcome, PlanRequest
-from ..walk import walk_samples
-from .messages import (bag_records, gait_request_message, LATCHED, MessageSettings,
+from spejbl_gait_planner.errors import RecordingError
+from spejbl_gait_planner.robot.model import RobotModel
+from spejbl_gait_planner.planning import PlanOutcome, PlanRequest
+from spejbl_gait_planner.walk.chain import walk_samples
+from spejbl_gait_planner.ros.messages import (bag_records, gait_request_message, LATCHED, MessageSettings,
                        plan_messages, Record, TOPIC_GROUND_REACTION,
                        TOPIC_GROUND_REACTION_SAMPLES, TOPIC_JOINT_STATES, TOPIC_METRICS,
                        TOPIC_REQUEST, TOPIC_ROBOT_DESCRIPTION, TOPIC_STATUS, TOPIC_TF,
                        TOPIC_TRAJECTORY, VOLATILE)
-from ..urdf_export import robot_to_urdf
+from spejbl_gait_planner.robot.urdf_export import robot_to_urdf
 
 _INFINITE = QosTime(9223372036, 854775807)  # rmw's RMW_DURATION_INFINITE as rosbag2 writes it
 #: Offered QoS recorded per topic: latched (TRANSIENT_LOCAL, depth 1) or reliable volatile.
@@ -287,7 +287,7 @@ def record_plan(bag_dir: Path, request: PlanRequest, outcome: PlanOutcome, robot
     """Write a request and its outcome to the bag ``bag_dir`` (see :func:`write_plan_bag`).
 
     The records are those of a node's plan bag (:func:`~.messages.bag_records`), built by
-    the same code from the same walk (:func:`~spejbl_gait_planner.walk.walk_samples`).
+    the same code from the same walk (:func:`~spejbl_gait_planner.walk.chain.walk_samples`).
 
     Args:
         bag_dir: the final bag directory, e.g. ``out/bag``; an older bag there is replaced.

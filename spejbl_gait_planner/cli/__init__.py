@@ -1,0 +1,1 @@
+"""The ``spejbl-gait`` command-line tool (plans without a ROS graph)."""

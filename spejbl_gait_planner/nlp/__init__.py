@@ -1,0 +1,1 @@
+"""The nonlinear program: grid evaluation, derivatives, the term contract, costs, constraints."""

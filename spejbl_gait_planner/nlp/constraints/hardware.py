@@ -1,0 +1,253 @@
+"""Inequality families that make a plan fit for hardware (beyond the paper's problem).
+
+The paper's impact model assumes that the whole swing sole touches down at once, and its
+problem does not bound the torso's attitude or the joint speeds right after the impact.
+These families add what a physical robot (or MuJoCo, :mod:`~spejbl_gait_planner.simulation.run`)
+needs, each enabled by its option in ``constraints`` of the gait file (None = off):
+
+* :class:`LandingAngularVelocity` (``max_landing_angular_velocity`` [rad/s]): each
+  component of the swing sole's angular velocity just before impact (at q_f, q_dot^-,
+  world axes) is bounded, so the sole lands flat instead of on an edge;
+* :class:`LandingVerticalSpeed` (``max_landing_speed`` [m/s]): each sole corner descends at
+  most this fast just before impact;
+* :class:`TorsoAttitude` (``max_torso_roll``, ``max_torso_pitch`` [rad]): the pelvis roll
+  and pitch (Z-Y-X angles of the pelvis frame in r_sole, whose z is vertical) on the grid;
+* :class:`PostImpactJointSpeed` (``max_post_impact_joint_speed`` [rad/s]): |q_dot^+| of every
+  joint (the joint-speed limit of the paper already applies to q_dot^+; this bounds it
+  separately, typically lower, because the impact reverses joints abruptly).
+
+Each family follows the contract of :mod:`~spejbl_gait_planner.nlp.constraints.paper`: scaled rows
+>= 0 when satisfied, a margin in physical units, and the exact Jacobian (rows, 43) from the
+candidate's :class:`~spejbl_gait_planner.nlp.derivatives.CandidateDerivatives`. Like the paper's
+torque and speed limits, every bound is multiplied by ``ctx.limit_scale`` (< 1 inside the
+optimiser, so that the dense verification with the configured bounds holds between the
+optimiser's samples). Families that need Pinocchio own their ``pin.Data``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from spejbl_gait_planner.nlp.evaluation import GridEvaluation
+from spejbl_gait_planner.robot.model import CORNER_NAMES, RobotModel
+from spejbl_gait_planner.options import ConstraintOptions
+from spejbl_gait_planner.nlp.terms import (InequalityFamily as ConstraintFamily, MarginFamily, output_array,
+                    variable_count)
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from spejbl_gait_planner.nlp.derivatives import CandidateDerivatives
+
+_WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: Row scale of the attitude rows [rad] (0.1 rad ~ 6 degrees per unit).
+ATTITUDE_SCALE = 0.1
+
+
+class _LandingFamily(MarginFamily):
+    """Shared state of the landing families: velocities of the swing sole at (q_f, dq^-)."""
+
+    def __init__(self) -> None:
+        self._data: pin.Data | None = None
+        self._model: pin.Model | None = None
+
+    def _data_for(self, robot: RobotModel) -> pin.Data:
+        if self._model is not robot.model:
+            self._model, self._data = robot.model, robot.new_data()
+        return self._data
+
+    def _frames(self, robot: RobotModel) -> list[int]:
+        raise NotImplementedError
+
+    def _state(self, ev: GridEvaluation, robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+        step = ev.half_step
+        return (robot.pin_configuration(step.q_final),
+                np.concatenate([np.zeros(6), step.dq_before_impact]))
+
+    def _velocities(self, ev: GridEvaluation, robot: RobotModel) -> np.ndarray:
+        """Return the spatial velocities (F, 6) of the frames, linear then angular."""
+        model, data = robot.model, self._data_for(robot)
+        pin.forwardKinematics(model, data, *self._state(ev, robot))
+        pin.updateFramePlacements(model, data)
+        return np.array([pin.getFrameVelocity(model, data, frame, _WORLD).vector
+                         for frame in self._frames(robot)])
+
+    def _velocity_jacobians(self, ev: GridEvaluation, robot: RobotModel,
+                            d: CandidateDerivatives) -> np.ndarray:
+        """Return d(velocity)/dx (F, 6, variables) of the frames' spatial velocities (world axes).
+
+        From the LOCAL derivatives: v_world = R v_local, so d v_world / dq_k =
+        R d v_local / dq_k + w_k x v_world with w_k the angular Jacobian column (world axes).
+        (Pinocchio's LOCAL_WORLD_ALIGNED velocity derivatives leave out that last term.)
+        """
+        model, data = robot.model, self._data_for(robot)
+        configuration, velocity = self._state(ev, robot)
+        pin.computeForwardKinematicsDerivatives(model, data, configuration, velocity,
+                                                np.zeros(model.nv))
+        pin.computeJointJacobians(model, data, configuration)
+        pin.updateFramePlacements(model, data)
+        result = np.empty((len(self._frames(robot)), 6, variable_count(d)))
+        for row, frame in enumerate(self._frames(robot)):
+            d_q, d_v = pin.getFrameVelocityDerivatives(model, data, frame, pin.LOCAL)
+            rotation = data.oMf[frame].rotation
+            local = pin.getFrameVelocity(model, data, frame, pin.LOCAL)
+            angular_jacobian = pin.getFrameJacobian(model, data, frame, _WORLD)[3:, 6:]
+            d_world_q = np.empty((6, 12))
+            for part, vector in ((slice(0, 3), local.linear), (slice(3, 6), local.angular)):
+                world = rotation @ vector
+                d_world_q[part] = (rotation @ d_q[part, 6:]
+                                   + np.cross(angular_jacobian.T, world).T)
+            d_world_v = np.vstack([rotation @ d_v[:3, 6:], rotation @ d_v[3:, 6:]])
+            # joint columns only: the stance foot stays fixed; q_f = K[3], dq^- = K[5]
+            result[row] = d_world_q @ d.knots[3] + d_world_v @ d.knots[5]
+        return result
+
+
+class LandingAngularVelocity(_LandingFamily):
+    """|omega_i| <= max_landing_angular_velocity for the swing sole just before impact."""
+
+    name, unit = "landing_angular_velocity", "rad/s"
+
+    def _frames(self, robot):
+        return [robot.frame_ids["l_sole"]]
+
+    def _margins(self, ev, ctx):
+        limit = self.scale(ctx)
+        omega = self._velocities(ev, ctx.robot)[0, 3:]
+        return np.concatenate([limit - omega, limit + omega])
+
+    def scale(self, ctx):
+        return ctx.options.max_landing_angular_velocity * ctx.limit_scale
+
+    def jacobian(self, ev, ctx, d, out=None):
+        out = output_array(out, 6, variable_count(d))
+        d_omega = self._velocity_jacobians(ev, ctx.robot, d)[0, 3:]
+        np.multiply(d_omega, -1.0 / self.scale(ctx), out=out[:3])
+        np.negative(out[:3], out=out[3:])
+        return out
+
+
+class LandingVerticalSpeed(_LandingFamily):
+    """Each swing-sole corner descends at most max_landing_speed just before impact."""
+
+    name, unit = "landing_vertical_speed", "m/s"
+
+    def _frames(self, robot):
+        return [robot.frame_ids[f"l_sole_{corner}"] for corner in CORNER_NAMES]
+
+    def _margins(self, ev, ctx):
+        vertical = self._velocities(ev, ctx.robot)[:, 2]
+        return self.scale(ctx) + vertical
+
+    def scale(self, ctx):
+        return ctx.options.max_landing_speed * ctx.limit_scale
+
+    def jacobian(self, ev, ctx, d, out=None):
+        out = output_array(out, len(CORNER_NAMES), variable_count(d))
+        np.multiply(self._velocity_jacobians(ev, ctx.robot, d)[:, 2], 1.0 / self.scale(ctx),
+                    out=out)
+        return out
+
+
+def _pelvis_frame(robot: RobotModel) -> tuple[int, np.ndarray]:
+    """Index k (0..11) of the joint frame carrying the pelvis and the pelvis rotation in it."""
+    model = robot.model
+    frame = model.frames[robot.frame_ids["pelvis"]]
+    return model.joints[frame.parentJoint].idx_v - 6, frame.placement.rotation.copy()
+
+
+class TorsoAttitude(ConstraintFamily):
+    """|roll| <= max_torso_roll and |pitch| <= max_torso_pitch of the pelvis on the grid.
+
+    Angles: R = Rz(yaw) Ry(pitch) Rx(roll) is the pelvis rotation in r_sole (z vertical, the
+    stance sole is flat), so roll = atan2(R21, R22), pitch = atan2(-R20, hypot(R21, R22)).
+    Rows: (limit - angle) and (limit + angle) per sample, roll then pitch, / ATTITUDE_SCALE.
+    """
+
+    name, unit = "torso_attitude", "rad"
+
+    @staticmethod
+    def _rotations(ev: GridEvaluation, robot: RobotModel) -> np.ndarray:
+        joint, local = _pelvis_frame(robot)
+        return ev.joint_placements[:, joint, :, :3] @ local
+
+    @staticmethod
+    def _angles(rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a, b, c = rotations[:, 2, 1], rotations[:, 2, 2], rotations[:, 2, 0]
+        return np.arctan2(a, b), np.arctan2(-c, np.hypot(a, b))
+
+    def _margins(self, ev, ctx):
+        roll, pitch = self._angles(self._rotations(ev, ctx.robot))
+        roll_limit = ctx.options.max_torso_roll * ctx.limit_scale
+        pitch_limit = ctx.options.max_torso_pitch * ctx.limit_scale
+        return np.concatenate([roll_limit - roll, roll_limit + roll,
+                               pitch_limit - pitch, pitch_limit + pitch])
+
+    def values(self, ev, ctx):
+        return self._margins(ev, ctx) / ATTITUDE_SCALE
+
+    def margin(self, ev, ctx):
+        return float(self._margins(ev, ctx).min())
+
+    def jacobian(self, ev, ctx, d, out=None):
+        count = ev.times.size
+        out = output_array(out, 4 * count, variable_count(d))
+        rotations = self._rotations(ev, ctx.robot)
+        joint, _ = _pelvis_frame(ctx.robot)
+        axes = ev.joint_placements[:, :joint + 1, :, 2]           # (N, K, 3) world z_k
+        # d R[2, j] / dq_k = (z_k x R[:, j])_z = z_kx R[1, j] - z_ky R[0, j]
+        d_row = (axes[:, :, 0, None] * rotations[:, None, 1, :]
+                 - axes[:, :, 1, None] * rotations[:, None, 0, :])  # (N, K, 3)
+        d_row = np.einsum("nkj,nkx->njx", d_row, d.q[:, :joint + 1])  # (N, 3, 43)
+        a, b, c = rotations[:, 2, 1], rotations[:, 2, 2], rotations[:, 2, 0]
+        da, db, dc = d_row[:, 1], d_row[:, 2], d_row[:, 0]
+        hyp = np.hypot(a, b)
+        d_roll = (b[:, None] * da - a[:, None] * db) / (hyp ** 2)[:, None]
+        d_hyp = (a[:, None] * da + b[:, None] * db) / hyp[:, None]
+        d_pitch = (-hyp[:, None] * dc + c[:, None] * d_hyp) / (c ** 2 + hyp ** 2)[:, None]
+        blocks = out.reshape(4, count, out.shape[1])
+        np.multiply(d_roll, -1.0 / ATTITUDE_SCALE, out=blocks[0])
+        np.negative(blocks[0], out=blocks[1])
+        np.multiply(d_pitch, -1.0 / ATTITUDE_SCALE, out=blocks[2])
+        np.negative(blocks[2], out=blocks[3])
+        return out
+
+
+class PostImpactJointSpeed(MarginFamily):
+    """|q_dot^+_i| <= max_post_impact_joint_speed right after the impact."""
+
+    name, unit = "post_impact_joint_speed", "rad/s"
+
+    def _margins(self, ev, ctx):
+        limit = self.scale(ctx)
+        after = ev.half_step.impact.dq_after
+        return np.concatenate([limit - after, limit + after])
+
+    def scale(self, ctx):
+        return ctx.options.max_post_impact_joint_speed * ctx.limit_scale
+
+    def jacobian(self, ev, ctx, d, out=None):
+        out = output_array(out, 24, variable_count(d))
+        np.multiply(d.dq_after, -1.0 / self.scale(ctx), out=out[:12])
+        np.negative(out[:12], out=out[12:])
+        return out
+
+
+#: Option that enables each family (a family is on when its options are not None).
+_FAMILY_OPTIONS: tuple[tuple[type[ConstraintFamily], tuple[str, ...]], ...] = (
+    (LandingAngularVelocity, ("max_landing_angular_velocity",)),
+    (LandingVerticalSpeed, ("max_landing_speed",)),
+    (TorsoAttitude, ("max_torso_roll", "max_torso_pitch")),
+    (PostImpactJointSpeed, ("max_post_impact_joint_speed",)),
+)
+
+
+def hardware_families(options: ConstraintOptions) -> list[ConstraintFamily]:
+    """Return new instances of the hardware families enabled in ``options``, in order."""
+    return [family() for family, names in _FAMILY_OPTIONS
+            if all(getattr(options, name) is not None for name in names)]
+
+
+__all__ = ["LandingAngularVelocity", "LandingVerticalSpeed",
+           "PostImpactJointSpeed", "TorsoAttitude", "hardware_families"]

@@ -1,0 +1,1 @@
+"""Costs of the gait problem (the paper's criterion, eq. 27)."""

@@ -1,0 +1,461 @@
+"""The nonlinear program (28): minimise J_Gamma(p) subject to g_i(p) >= 0, h_j(p) = 0.
+
+``build_problem`` composes an inspectable :class:`GaitProblem` from terms (module ``terms``):
+the cost (:class:`~spejbl_gait_planner.nlp.costs.criterion.TorqueCriterion`, its scale fixed at the
+initial guess), the inequality families (``constraints.default_families`` plus any extra
+families the caller passes) and the equality families (the prescribed velocity). The problem
+caches everything computed for the last parameter vector, so the cost, the constraints and
+their Jacobians for one candidate share a single pass over the grid; the exact derivatives
+(``options.solver.gradient == "exact"``, module ``derivatives``) add one derivative pass that
+reuses that evaluation, and Jacobian rows can be asked for a subset of rows only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Iterable, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from spejbl_gait_planner.nlp.constraints.paper import constraint_terms
+from spejbl_gait_planner.nlp.costs.criterion import TorqueCriterion
+from spejbl_gait_planner.nlp.derivatives import CandidateDerivatives, DerivativeEvaluator
+from spejbl_gait_planner.nlp.evaluation import GridEvaluation, GridEvaluator, uniform_grid
+from spejbl_gait_planner.gait.half_step import build_half_step, HalfStep
+from spejbl_gait_planner.robot.model import RobotModel
+from spejbl_gait_planner.options import ConstraintOptions, GaitOptions
+from spejbl_gait_planner.gait.parameters import DURATION_INDEX, GaitParameters, LAYOUT, PARAMETER_COUNT, POSE_NAMES
+from spejbl_gait_planner.nlp.terms import ConstraintContext, Cost, EqualityFamily, InequalityFamily, RowFamily
+#: Tightening applied inside the optimiser so that the dense verification holds between
+#: samples of the coarser optimisation grid.
+LIMIT_SAFETY = 0.99
+#: Extra samples inside the first and last grid interval (lift-off and touch-down).
+END_REFINEMENT = 3
+
+
+def tightened(options: ConstraintOptions) -> ConstraintOptions:
+    """Constraint options made slightly stricter for the optimiser's grid."""
+    return replace(
+        options, cop_margin=options.cop_margin + 0.001,
+        clearance_height=options.clearance_height * 1.1 + 0.0005,
+        double_support_foot_gap=options.double_support_foot_gap + 0.0005,
+        swing_foot_gap=options.swing_foot_gap + 0.001, leg_gap=options.leg_gap + 0.001,
+        max_hip_ankle_distance=options.max_hip_ankle_distance - 0.0005,
+        min_normal_force=options.min_normal_force + 0.2)
+
+
+@dataclass
+class _Candidate:
+    """What has been computed for one parameter vector (the problem keeps the last one)."""
+
+    x: np.ndarray
+    key: bytes  # x.tobytes(): the cache test (same bits, same candidate)
+    evaluation: GridEvaluation
+    cost: float
+    inequalities: np.ndarray
+    equalities: np.ndarray
+    derivatives: CandidateDerivatives | None = None
+    jacobians: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+
+Term = Cost | InequalityFamily | EqualityFamily
+
+
+class GaitProblem:
+    """Cost, constraints, bounds and Jacobians of the gait optimisation, built from terms.
+
+    Args:
+        robot: the biped.
+        options: the gait options (grid, margins, gradient mode).
+        terms: exactly one :class:`Cost`, then inequality and equality families (their
+            order is the row order).
+        evaluator: the value pass on the optimiser's grid (default: built from options).
+
+    Attributes:
+        robot, options: inputs.
+        cost_term: the cost; the optimiser sees cost_term.value / cost_term.scale.
+        families: the inequality families (values >= 0 when feasible).
+        equality_families: the equality families (values = 0 when feasible).
+        friction: mu used by the friction cones.
+        times: the optimiser's time grid [s] (of the last evaluated Ts).
+        context: the (tightened) context the families are evaluated with.
+        lower, upper: bounds of the variables (the 43 parameters, then Ts when it is free).
+        variable_count: 43, or 44 when Ts is free (index ``parameters.DURATION_INDEX``).
+        evaluator: the value pass on ``times`` (one per candidate, cached for the last x).
+        evaluations: number of grid evaluations so far.
+        derivative_evaluations: number of exact derivative passes so far.
+    """
+
+    def __init__(self, robot: RobotModel, options: GaitOptions, terms: Sequence[Term],
+                 evaluator: GridEvaluator | None = None) -> None:
+        costs = [term for term in terms if isinstance(term, Cost)]
+        if len(costs) != 1:
+            raise ValueError(f"a gait problem needs exactly one Cost term, got {len(costs)}")
+        unknown = [term for term in terms if not isinstance(term, (Cost, RowFamily))]
+        if unknown:
+            raise TypeError(f"not a problem term: {unknown!r}")
+        self.robot = robot
+        self.options = options
+        self.cost_term: Cost = costs[0]
+        self.families: list[InequalityFamily] = [
+            term for term in terms if isinstance(term, InequalityFamily)]
+        self.equality_families: list[EqualityFamily] = [
+            term for term in terms if isinstance(term, EqualityFamily)]
+        self.friction = problem_friction(robot, options)
+        if evaluator is None:
+            evaluator = GridEvaluator(robot, options.step_duration, optimiser_grid(options))
+        self.evaluator = evaluator
+        self._half_step_data = robot.new_data()
+        self.context = optimiser_context(robot, options)
+        self.lower, self.upper = variable_bounds(robot, options)
+        self.variable_count = self.lower.size
+        self.evaluations = 0
+        self.derivative_evaluations = 0
+        self._derivatives: DerivativeEvaluator | None = None
+        self._last: _Candidate | None = None
+        self._sizes: list[int] | None = None
+
+    @property
+    def times(self) -> np.ndarray:
+        """Return the optimiser's time grid [s] (it stretches with Ts when Ts is free)."""
+        return self.evaluator.times
+
+    # -- values -----------------------------------------------------------------------
+    @property
+    def cost_scale(self) -> float:
+        """J at the initial guess (fixed when the problem is built)."""
+        return self.cost_term.scale
+
+    def _candidate(self, x: np.ndarray) -> _Candidate:
+        x = np.asarray(x, dtype=float)
+        key = x.tobytes()
+        last = self._last
+        if last is not None and last.key == key and last.x.shape == x.shape:
+            return last
+        half_step = self.half_step(x)
+        evaluation = self.evaluator.evaluate(half_step)
+        self.evaluations += 1
+        blocks = [family.values(evaluation, self.context) for family in self.families]
+        if self._sizes is None:
+            self._sizes = [block.size for block in blocks]
+        equalities = [family.values(evaluation, self.context)
+                      for family in self.equality_families]
+        self._last = _Candidate(
+            x=x.copy(), key=key, evaluation=evaluation,
+            cost=self.cost_term.value(evaluation) / self.cost_term.scale,
+            inequalities=np.concatenate(blocks) if blocks else np.zeros(0),
+            equalities=np.concatenate(equalities) if equalities else np.zeros(0))
+        return self._last
+
+    def half_step(self, x: np.ndarray) -> HalfStep:
+        """Build the half step of the variables x (43, or 44 with Ts last when Ts is free)."""
+        return half_step_of(self.robot, self.options, x, self._half_step_data)
+
+    def evaluate(self, x: np.ndarray) -> GridEvaluation:
+        """Evaluate parameter vector x on the grid (cached for the last x)."""
+        return self._candidate(x).evaluation
+
+    def cost(self, x: np.ndarray) -> float:
+        """Scaled criterion J(x) / cost_scale."""
+        return self._candidate(x).cost
+
+    def inequalities(self, x: np.ndarray) -> np.ndarray:
+        """All inequality rows (>= 0 when feasible)."""
+        return self._candidate(x).inequalities
+
+    def equalities(self, x: np.ndarray) -> np.ndarray:
+        """All equality rows (0 when feasible)."""
+        return self._candidate(x).equalities
+
+    @property
+    def has_equalities(self) -> bool:
+        """Tell whether the problem has equality rows (e.g. a prescribed velocity)."""
+        return bool(self.equality_families)
+
+    def max_violation(self, x: np.ndarray) -> float:
+        """Largest scaled violation over every inequality and equality row (0 if none)."""
+        candidate = self._candidate(x)
+        worst = max(0.0, -float(candidate.inequalities.min())) \
+            if candidate.inequalities.size else 0.0
+        if candidate.equalities.size:
+            worst = max(worst, float(np.abs(candidate.equalities).max()))
+        return worst
+
+    # -- derivatives ------------------------------------------------------------------
+    @property
+    def derivative_evaluator(self) -> DerivativeEvaluator:
+        """Return the derivative pass on this problem's grid (created on first use)."""
+        if self._derivatives is None:
+            self._derivatives = DerivativeEvaluator(self.robot, self.evaluator,
+                                                    self.options.free_step_duration)
+        return self._derivatives
+
+    @property
+    def exact(self) -> bool:
+        """Tell whether derivatives come from the chain rule (else forward differences)."""
+        return self.options.solver.gradient == "exact"
+
+    def derivatives(self, x: np.ndarray) -> CandidateDerivatives:
+        """Return the exact derivatives of the candidate's samples (cached for the last x)."""
+        candidate = self._candidate(x)
+        if candidate.derivatives is None:
+            candidate.derivatives = self.derivative_evaluator.evaluate(candidate.evaluation)
+            self.derivative_evaluations += 1
+        return candidate.derivatives
+
+    def gradient(self, x: np.ndarray) -> np.ndarray:
+        """Gradient (n,) of the scaled cost."""
+        if not self.exact:
+            return self.jacobians(x)[0]
+        candidate = self._candidate(x)
+        return self.cost_term.gradient(candidate.evaluation, self.derivatives(x)) \
+            / self.cost_term.scale
+
+    def gauss_newton(self, x: np.ndarray) -> np.ndarray | None:
+        """Gauss-Newton Hessian (n, n) of the scaled cost, or None (not exact / undefined)."""
+        if not self.exact:
+            return None
+        hessian = self.cost_term.gauss_newton(self._candidate(x).evaluation,
+                                              self.derivatives(x))
+        return None if hessian is None else hessian / self.cost_term.scale
+
+    def inequality_jacobian(self, x: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """Jacobian of the inequality rows (m, n), or only of ``rows`` (sorted indices).
+
+        With exact derivatives only the asked rows are computed (each family's
+        ``jacobian_rows``); with forward differences the whole Jacobian is selected from.
+        """
+        if rows is None or not self.exact:
+            full = self.jacobians(x)[1]
+            return full if rows is None else full[rows]
+        candidate = self._candidate(x)
+        d = self.derivatives(x)
+        rows = np.asarray(rows, dtype=int)
+        result = np.empty((rows.size, self.variable_count))
+        for family, part in zip(self.families, self.family_slices().values()):
+            lo, hi = np.searchsorted(rows, [part.start, part.stop])
+            if hi > lo:
+                local = rows[lo:hi] - part.start
+                if local.size == part.stop - part.start:
+                    family.jacobian(candidate.evaluation, self.context, d, out=result[lo:hi])
+                else:
+                    result[lo:hi] = family.jacobian_rows(candidate.evaluation, self.context,
+                                                         d, local)
+        return result
+
+    def equality_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """Jacobian (m_eq, n) of the equality rows (alone, with exact derivatives)."""
+        candidate = self._candidate(x)
+        if candidate.jacobians is not None or not self.exact:
+            return self.jacobians(x)[2]
+        return self._equality_jacobian(candidate, self.derivatives(x))
+
+    def _equality_jacobian(self, candidate: _Candidate, d: CandidateDerivatives
+                           ) -> np.ndarray:
+        jac_eq = np.empty((candidate.equalities.size, self.variable_count))
+        start = 0
+        for family, size in zip(self.equality_families, self._equality_sizes(candidate)):
+            family.jacobian(candidate.evaluation, self.context, d,
+                            out=jac_eq[start:start + size])
+            start += size
+        return jac_eq
+
+    def jacobians(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Gradient of the cost (n,), Jacobians of all inequalities (m, n) and equalities.
+
+        Uses the mode set in ``options.solver.gradient``; both share one cache per x.
+        """
+        candidate = self._candidate(x)
+        if candidate.jacobians is None:
+            if self.exact:
+                candidate.jacobians = self._exact_jacobians(candidate)
+            else:
+                candidate.jacobians = self.finite_difference_jacobians(candidate.x)
+        return candidate.jacobians
+
+    def _exact_jacobians(self, candidate: _Candidate
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One derivative pass; every family writes its rows into the stacked Jacobians."""
+        d = self.derivatives(candidate.x)
+        ev = candidate.evaluation
+        gradient = self.cost_term.gradient(ev, d) / self.cost_term.scale
+        jac_ineq = np.empty((candidate.inequalities.size, self.variable_count))
+        for family, part in zip(self.families, self.family_slices().values()):
+            family.jacobian(ev, self.context, d, out=jac_ineq[part])
+        return gradient, jac_ineq, self._equality_jacobian(candidate, d)
+
+    def _equality_sizes(self, candidate: _Candidate) -> list[int]:
+        return [family.values(candidate.evaluation, self.context).size
+                for family in self.equality_families]
+
+    def finite_difference_jacobians(self, x: np.ndarray, step: float = 1e-7
+                                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Forward-difference derivatives of cost, inequalities and equalities."""
+        x = np.asarray(x, dtype=float)
+        base = self._candidate(x)
+        count = self.variable_count
+        gradient = np.empty(count)
+        jac_ineq = np.empty((base.inequalities.size, count))
+        jac_eq = np.empty((base.equalities.size, count))
+        for i in range(count):
+            h = step * max(1.0, abs(x[i]))
+            shifted = x.copy()
+            shifted[i] += h
+            moved = self._candidate(shifted)
+            gradient[i] = (moved.cost - base.cost) / h
+            jac_ineq[:, i] = (moved.inequalities - base.inequalities) / h
+            jac_eq[:, i] = (moved.equalities - base.equalities) / h
+        self._last = base
+        return gradient, jac_ineq, jac_eq
+
+    # -- reporting --------------------------------------------------------------------
+    def family_slices(self) -> dict[str, slice]:
+        """Row range of each family in the inequality vector."""
+        if self._sizes is None:
+            raise RuntimeError("evaluate the problem once before asking for row slices")
+        slices, start = {}, 0
+        for family, size in zip(self.families, self._sizes):
+            slices[family.name] = slice(start, start + size)
+            start += size
+        return slices
+
+    def violations(self, x: np.ndarray, tolerance: float = 0.0) -> list[tuple[str, float]]:
+        """(family, largest scaled violation) for every violated family, worst first."""
+        candidate = self._candidate(x)
+        values = candidate.inequalities
+        found = []
+        for name, part in self.family_slices().items():
+            worst = -float(values[part].min()) if values[part].size else 0.0
+            if worst > tolerance:
+                found.append((name, worst))
+        start = 0
+        for family, size in zip(self.equality_families, self._equality_sizes(candidate)):
+            part = candidate.equalities[start:start + size]
+            start += size
+            residual = float(np.abs(part).max()) if part.size else 0.0
+            if residual > tolerance:
+                found.append((family.name, residual))
+        return sorted(found, key=lambda item: -item[1])
+
+
+def problem_friction(robot: RobotModel, options: GaitOptions) -> float:
+    """Return mu: the options' override, else the robot's."""
+    return (options.friction_coefficient if options.friction_coefficient is not None
+            else robot.config.friction_coefficient)
+
+
+def optimiser_context(robot: RobotModel, options: GaitOptions) -> ConstraintContext:
+    """Return the constraint context the optimiser holds its families to.
+
+    Its margins are ``tightened(options.constraints)``, its torque and speed limits scaled
+    by ``LIMIT_SAFETY``, mu from :func:`problem_friction`; the dense verification uses the
+    configured values instead.
+    """
+    return ConstraintContext(robot, tightened(options.constraints),
+                             problem_friction(robot, options), limit_scale=LIMIT_SAFETY)
+
+
+def optimiser_grid(options: GaitOptions) -> np.ndarray:
+    """Return the optimiser's time grid [s] (uniform, refined near both ends)."""
+    return uniform_grid(options.step_duration, options.grid_intervals, END_REFINEMENT)
+
+
+def parameter_bounds(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    """Box bounds (43,) of the parameters: joint limits, velocity limits, pose ranges."""
+    lower = np.empty(PARAMETER_COUNT)
+    upper = np.empty(PARAMETER_COUNT)
+    limits = robot.limits
+    for block in ("q_int1", "q_int2"):
+        lower[LAYOUT[block]], upper[LAYOUT[block]] = limits.lower, limits.upper
+    lower[LAYOUT["dq_minus"]], upper[LAYOUT["dq_minus"]] = -limits.velocity, limits.velocity
+    config = robot.config
+    leg = config.d1 + config.d3 + config.d4
+    pose_bounds = {
+        "swing_foot_x": (-2.0 * leg, -0.01),
+        "swing_foot_y": (0.5 * config.foot_width, 3 * config.d7),
+        "swing_foot_yaw": (-0.6, 0.6), "pelvis_x": (-2.0 * leg, leg),
+        "pelvis_y": (-config.d7, 2.0 * config.d7), "pelvis_z": (0.3 * leg, leg),
+        "pelvis_pitch": (-0.6, 0.6)}
+    pose_slice = LAYOUT["pose"]
+    for offset, name in enumerate(POSE_NAMES):
+        lower[pose_slice.start + offset], upper[pose_slice.start + offset] = pose_bounds[name]
+    return lower, upper
+
+
+def variable_bounds(robot: RobotModel, options: GaitOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the optimisation variables: the 43 parameters, then Ts when it is free."""
+    lower, upper = parameter_bounds(robot)
+    if options.step_duration_bounds is None:
+        return lower, upper
+    low, high = options.step_duration_bounds
+    return np.append(lower, low), np.append(upper, high)
+
+
+def half_step_of(robot: RobotModel, options: GaitOptions, x: np.ndarray,
+                 data: pin.Data | None = None) -> HalfStep:
+    """Build the half step of the variables x (43, or 44 with Ts at DURATION_INDEX).
+
+    Args:
+        robot: the biped.
+        options: the gait options (whether Ts is a variable, else its value).
+        x: the variables.
+        data: Pinocchio scratch data owned by the caller (a new one when None).
+    """
+    x = np.asarray(x, dtype=float)
+    duration = float(x[DURATION_INDEX]) if options.free_step_duration else options.step_duration
+    return build_half_step(robot, GaitParameters.from_vector(x[:PARAMETER_COUNT]), duration,
+                           data)
+
+
+def initial_variables(robot: RobotModel, options: GaitOptions,
+                      x0: np.ndarray | None = None) -> np.ndarray:
+    """Return the starting variables: x0 (43 or 44 values) or the initial walk, with Ts.
+
+    A 43-vector gets options.step_duration appended when Ts is free; a 44-vector loses its
+    Ts when Ts is fixed; a 44-vector keeps its Ts when Ts is free. The result is clipped to
+    the bounds.
+    """
+    from spejbl_gait_planner.gait.guess import initial_parameters
+
+    if x0 is None:
+        x0 = initial_parameters(robot, options).to_vector()
+    x0 = np.asarray(x0, dtype=float)
+    if x0.shape not in ((PARAMETER_COUNT,), (PARAMETER_COUNT + 1,)):
+        raise ValueError(f"expected {PARAMETER_COUNT} or {PARAMETER_COUNT + 1} variables, "
+                         f"got {x0.shape=}")
+    if not options.free_step_duration:
+        x0 = x0[:PARAMETER_COUNT]
+    elif x0.size == PARAMETER_COUNT:
+        x0 = np.append(x0, options.step_duration)
+    lower, upper = variable_bounds(robot, options)
+    return np.clip(x0, lower, upper)
+
+
+def build_problem(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
+                  extra_families: Iterable[InequalityFamily] = ()) -> GaitProblem:
+    """Compose the optimisation problem for a robot and options.
+
+    The cost scale is J at ``x0`` (default: the deterministic initial walk), fixed here, so
+    the optimiser sees an O(1) cost.
+
+    Args:
+        robot: the biped.
+        options: the gait options.
+        x0: the initial parameters the cost is scaled at (clipped to the bounds).
+        extra_families: inequality families added to the defaults, e.g. hardware limits
+            (``InequalityFamily`` / ``ConstraintFamily`` subclasses with ``values(ev, ctx)``,
+            ``margin(ev, ctx)`` and ``jacobian(ev, ctx, d, out=None)``); the dense
+            verification checks them too.
+
+    Raises:
+        GaitPlannerError: when the half step of x0 cannot be built (e.g. out of reach).
+    """
+    x0 = initial_variables(robot, options, x0)
+    evaluator = GridEvaluator(robot, options.step_duration, optimiser_grid(options))
+    first = TorqueCriterion().value(evaluator.evaluate(half_step_of(robot, options, x0)))
+    scale = first if np.isfinite(first) and first > 1e-9 else 1.0
+    terms = [TorqueCriterion(scale), *constraint_terms(options, extra_families)]
+    problem = GaitProblem(robot, options, terms, evaluator)
+    problem.evaluate(x0)
+    return problem

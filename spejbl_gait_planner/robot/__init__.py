@@ -1,0 +1,1 @@
+"""The robot: description files, MDH geometry, Pinocchio model, kinematics, dynamics, URDF."""

@@ -1,0 +1,258 @@
+"""Robot description: load and validate the YAML file that describes a SPEJBL-like biped.
+
+The file format is documented in ``config/spejbl.yaml``. Loading is strict: unknown keys,
+missing keys, wrong types, non-finite numbers, absurd magnitudes (:data:`LIMITS`, e.g. a
+10 km leg or a 1e300 kg torso), non-positive masses, inertias that are not positive definite
+(or violate the triangle inequality) and inverted limits all raise
+:class:`~spejbl_gait_planner.errors.ConfigError` naming the key and the value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+from spejbl_gait_planner.errors import ConfigError
+from spejbl_gait_planner.resources import config_file
+
+#: Leg segments from the foot up (right leg); the left leg uses the same names, mirrored.
+SEGMENT_NAMES: tuple[str, ...] = (
+    "foot", "ankle", "shin", "thigh", "hip_pitch_roll", "hip_roll_yaw", "pelvis")
+#: Joint kinds of one leg from the foot up (paper q1..q6 for the right leg).
+JOINT_KINDS: tuple[str, ...] = (
+    "ankle_roll", "ankle_pitch", "knee", "hip_pitch", "hip_roll", "hip_yaw")
+GEOMETRY_KEYS: tuple[str, ...] = ("d1", "d3", "d4", "d7", "l1", "l4")
+
+DEFAULT_ROBOT_CONFIG_NAME = "spejbl.yaml"
+
+
+@dataclass(frozen=True)
+class SegmentInertial:
+    """Mass properties of one segment (REP 103 axes at the zero pose, right leg).
+
+    Attributes:
+        mass: [kg].
+        com: centre of mass relative to the segment origin [m], shape (3,).
+        inertia: rotational inertia about the centre of mass [kg m^2], shape (3, 3).
+    """
+
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Limits of one joint of the right leg in the paper's sign convention.
+
+    Attributes:
+        lower, upper: position limits [rad].
+        torque_limit: largest admissible |torque| [N m].
+        velocity_limit: largest admissible |velocity| [rad/s].
+        armature: reflected rotor inertia of the joint's motor [kg m^2] (optional, 0 by
+            default), added to the joint's diagonal of the mass matrix.
+    """
+
+    lower: float
+    upper: float
+    torque_limit: float
+    velocity_limit: float
+    armature: float = 0.0
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Validated description of the biped (all SI units).
+
+    Attributes:
+        name: robot name.
+        d1, d3, d4, d7, l1, l4: Table 1 lengths [m] (Khalil-Kleinfinger MDH).
+        foot_width: lp, sole width [m].
+        foot_length: Lp, sole length [m].
+        friction_coefficient: mu [1].
+        gravity: magnitude of gravity [m/s^2].
+        segments: mass properties by segment name (``SEGMENT_NAMES``).
+        joints: limits by joint kind (``JOINT_KINDS``), right leg.
+    """
+
+    name: str
+    d1: float
+    d3: float
+    d4: float
+    d7: float
+    l1: float
+    l4: float
+    foot_width: float
+    foot_length: float
+    friction_coefficient: float
+    gravity: float
+    segments: Mapping[str, SegmentInertial]
+    joints: Mapping[str, JointLimits]
+
+    @property
+    def total_mass(self) -> float:
+        """Mass of the whole robot [kg] (pelvis once, every leg segment twice)."""
+        return sum(s.mass * (1 if n == "pelvis" else 2) for n, s in self.segments.items())
+
+
+def _require_mapping(value: Any, key: str) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ConfigError(key, value, "must be a mapping")
+    return value
+
+
+def _check_keys(mapping: Mapping[str, Any], key: str, required: tuple[str, ...],
+                optional: tuple[str, ...] = ()) -> None:
+    for name in mapping:
+        if not isinstance(name, str):
+            raise ConfigError(f"{key}.{name}" if key else str(name), name,
+                              "keys must be strings")
+        if name not in required and name not in optional:
+            raise ConfigError(f"{key}.{name}" if key else name, mapping[name],
+                              f"unknown key; expected one of {sorted(required + optional)}")
+    for name in required:
+        if name not in mapping:
+            raise ConfigError(f"{key}.{name}" if key else name, None, "missing key")
+
+
+#: Magnitudes beyond which a value is refused as absurd (finite, but no robot this planner is
+#: for has them): lengths [m], masses [kg], inertias and rotor inertias [kg m^2], torques
+#: [N m], joint speeds [rad/s], joint angles [rad], friction coefficient, gravity [m/s^2].
+LIMITS = {"length": 10.0, "mass": 1e4, "inertia": 1e4, "torque": 1e5, "speed": 1e4,
+          "angle": 2.0 * math.pi, "friction": 10.0, "gravity": 100.0}
+
+
+def _number(value: Any, key: str, *, positive: bool = False, nonnegative: bool = False,
+            kind: str | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(key, value, "must be a number")
+    try:
+        number = float(value)
+    except OverflowError:
+        raise ConfigError(key, value, "too large for a float") from None
+    if not math.isfinite(number):
+        raise ConfigError(key, value, "must be finite")
+    if positive and number <= 0.0:
+        raise ConfigError(key, value, "must be > 0")
+    if nonnegative and number < 0.0:
+        raise ConfigError(key, value, "must be >= 0")
+    if kind is not None and abs(number) > LIMITS[kind]:
+        raise ConfigError(key, value, f"is not a plausible {kind}: |value| must be <= "
+                                      f"{LIMITS[kind]:g}")
+    return number
+
+
+def _vector(value: Any, key: str, size: int, kind: str | None = None) -> np.ndarray:
+    if not isinstance(value, (list, tuple)) or len(value) != size:
+        raise ConfigError(key, value, f"must be a list of {size} numbers")
+    return np.array([_number(v, f"{key}[{i}]", kind=kind) for i, v in enumerate(value)])
+
+
+def _inertia(value: Any, key: str) -> np.ndarray:
+    """Accept principal moments [ixx, iyy, izz] or a full symmetric 3x3 matrix."""
+    if isinstance(value, (list, tuple)) and len(value) == 3 and all(
+            isinstance(row, (list, tuple)) for row in value):
+        matrix = np.array([_vector(row, f"{key}[{i}]", 3, "inertia")
+                           for i, row in enumerate(value)])
+        if not np.allclose(matrix, matrix.T, rtol=0.0, atol=1e-12):
+            raise ConfigError(key, value, "inertia matrix must be symmetric")
+    else:
+        matrix = np.diag(_vector(value, key, 3, "inertia"))
+    eigenvalues = np.linalg.eigvalsh(matrix)
+    if eigenvalues.min() <= 0.0:
+        raise ConfigError(key, value, "inertia must be positive definite")
+    a, b, c = eigenvalues
+    if c > a + b + 1e-12:
+        raise ConfigError(key, value, "principal moments violate the triangle inequality")
+    return matrix
+
+
+def _segment(value: Any, key: str) -> SegmentInertial:
+    mapping = _require_mapping(value, key)
+    _check_keys(mapping, key, ("mass", "com", "inertia"))
+    return SegmentInertial(
+        mass=_number(mapping["mass"], f"{key}.mass", positive=True, kind="mass"),
+        com=_vector(mapping["com"], f"{key}.com", 3, "length"),
+        inertia=_inertia(mapping["inertia"], f"{key}.inertia"))
+
+
+def _joint(value: Any, key: str) -> JointLimits:
+    mapping = _require_mapping(value, key)
+    _check_keys(mapping, key, ("lower", "upper", "torque_limit", "velocity_limit"),
+                ("armature",))
+    lower = _number(mapping["lower"], f"{key}.lower", kind="angle")
+    upper = _number(mapping["upper"], f"{key}.upper", kind="angle")
+    if not lower < upper:
+        raise ConfigError(f"{key}.upper", upper, f"must be greater than lower = {lower}")
+    return JointLimits(
+        lower=lower, upper=upper,
+        torque_limit=_number(mapping["torque_limit"], f"{key}.torque_limit", positive=True,
+                             kind="torque"),
+        velocity_limit=_number(mapping["velocity_limit"], f"{key}.velocity_limit",
+                               positive=True, kind="speed"),
+        armature=_number(mapping.get("armature", 0.0), f"{key}.armature", nonnegative=True,
+                         kind="inertia"))
+
+
+def robot_config_from_mapping(data: Any) -> RobotConfig:
+    """Validate a parsed YAML mapping and build a :class:`RobotConfig`."""
+    root = _require_mapping(data, "<root>")
+    _check_keys(root, "", ("name", "geometry", "foot", "friction_coefficient", "segments",
+                           "joints"), ("gravity",))
+    if not isinstance(root["name"], str) or not root["name"]:
+        raise ConfigError("name", root["name"], "must be a non-empty string")
+    geometry = _require_mapping(root["geometry"], "geometry")
+    _check_keys(geometry, "geometry", GEOMETRY_KEYS)
+    lengths = {k: _number(geometry[k], f"geometry.{k}", kind="length") for k in GEOMETRY_KEYS}
+    for k in ("d1", "d3", "d4", "d7"):
+        if lengths[k] <= 0.0:
+            raise ConfigError(f"geometry.{k}", geometry[k], "must be > 0")
+    foot = _require_mapping(root["foot"], "foot")
+    _check_keys(foot, "foot", ("width", "length"))
+    foot_width = _number(foot["width"], "foot.width", positive=True, kind="length")
+    foot_length = _number(foot["length"], "foot.length", positive=True, kind="length")
+    if not -foot_length < lengths["l1"] < 0.0:
+        raise ConfigError("geometry.l1", geometry["l1"],
+                          f"the ankle must lie over the sole: -foot.length = {-foot_length}"
+                          " < l1 < 0")
+    friction = _number(root["friction_coefficient"], "friction_coefficient", positive=True,
+                       kind="friction")
+    gravity = _number(root.get("gravity", 9.81), "gravity", positive=True, kind="gravity")
+    segments_map = _require_mapping(root["segments"], "segments")
+    _check_keys(segments_map, "segments", SEGMENT_NAMES)
+    segments = {n: _segment(segments_map[n], f"segments.{n}") for n in SEGMENT_NAMES}
+    joints_map = _require_mapping(root["joints"], "joints")
+    _check_keys(joints_map, "joints", JOINT_KINDS)
+    joints = {n: _joint(joints_map[n], f"joints.{n}") for n in JOINT_KINDS}
+    for kind in ("ankle_roll", "hip_roll", "hip_yaw"):
+        limits = joints[kind]
+        if not limits.lower < 0.0 < limits.upper:
+            raise ConfigError(f"joints.{kind}", {"lower": limits.lower, "upper": limits.upper},
+                              "roll and yaw ranges must contain 0 (the mirrored gait needs it)")
+    return RobotConfig(name=root["name"], **lengths, foot_width=foot_width,
+                       foot_length=foot_length, friction_coefficient=friction, gravity=gravity,
+                       segments=segments, joints=joints)
+
+
+def load_yaml_file(path: str | Path) -> Any:
+    """Read a YAML file safely; unreadable or unparsable files raise ConfigError."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError, ValueError) as error:
+        raise ConfigError("<file>", str(path), f"cannot be read: {error}") from error
+    try:
+        return yaml.safe_load(text)
+    except (yaml.YAMLError, ValueError, RecursionError) as error:
+        raise ConfigError("<file>", str(path), f"is not valid YAML: {error}") from error
+
+
+def load_robot_config(path: str | Path | None = None) -> RobotConfig:
+    """Load and validate a robot description (default: the packaged SPEJBL file)."""
+    return robot_config_from_mapping(
+        load_yaml_file(path if path is not None else config_file(DEFAULT_ROBOT_CONFIG_NAME)))

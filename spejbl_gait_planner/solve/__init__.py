@@ -1,0 +1,1 @@
+"""Solving: the SQP, the solver front end, dense re-verification."""

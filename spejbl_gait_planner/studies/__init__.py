@@ -1,0 +1,1 @@
+"""Speed sweeps and design studies (on Dask)."""

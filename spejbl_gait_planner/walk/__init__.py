@@ -1,0 +1,1 @@
+"""Walks: chaining half steps, results export, figures."""

@@ -1,0 +1,266 @@
+"""Studies on Dask: same rows as serial plans, a killed worker, resume, external scheduler.
+
+Every cluster is on 127.0.0.1 with two single-threaded worker processes. The studies are tiny
+and end on iteration budgets (their wall-clock safety net is far away), so that their results
+do not depend on the machine's load: two clusters give identical rows.
+"""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from spejbl_gait_planner.errors import ConfigError
+from spejbl_gait_planner.studies.study import study_from_mapping
+from spejbl_gait_planner.studies.runner import (expected_keys, make_client, read_rows,
+                                              RESULT_FIELDS, RESULTS_NAME, run_serially,
+                                              run_study, TIMING_FIELDS)
+
+#: Every test here starts or uses a Dask cluster and solves converged plans (a few seconds each).
+pytestmark = pytest.mark.slow
+
+GRID = {'name': 'grid2x2', 'design': 'grid',
+        'parameters': [{'robot': 'foot.length', 'values': [0.17, 0.178]},
+                       {'robot': 'segments.pelvis.com[2]', 'values': [0.05, 0.07]}],
+        'speeds': [0.3], 'solver': {'max_iterations': 400, 'point_iteration_budget': 400}}
+#: GRID with a speed that has no gait at Ts = 0.58 s: its solves (the warm-started jump,
+#: then the continuation's) use up the point's budget of 200 iterations.
+GAP = {**GRID, 'name': 'gap2x2', 'speeds': [0.3, 0.5],
+       'solver': {'max_iterations': 400, 'point_iteration_budget': 200}}
+
+
+def _same_rows(actual, expected):
+    """Assert equal keys, verdicts and binding sets, and numbers equal to the solver's tolerance.
+
+    SLSQP stops when J changes by less than its tolerance (1e-8 of the scaled J), so the last
+    bits of round-off, which differ with a process's history, can change the SQP's path (its
+    iteration count) and move J by ~1e-8 and the margins along flat directions by ~1e-5 of
+    their value. Timing columns, iteration counts and messages (which quote the solve time)
+    are not compared.
+    """
+    def key(row):
+        return (row['variant'], row['target_velocity'], row['step_duration_setting'])
+    actual, expected = sorted(actual, key=key), sorted(expected, key=key)
+    assert [key(r) for r in actual] == [key(r) for r in expected]
+    for got, want in zip(actual, expected):
+        for name in RESULT_FIELDS:
+            if name in TIMING_FIELDS or name in ('message', 'iterations'):
+                continue
+            a, b = str(got[name]), str(want[name])
+            if name in ('cost', 'step_length', 'velocity', 'step_duration') \
+                    or name.startswith('margin_'):
+                tolerance = 1e-6 if not name.startswith('margin_') else 1e-3
+                assert float(a) == pytest.approx(float(b), rel=tolerance, abs=1e-9,
+                                                 nan_ok=True), (key(got), name)
+            else:
+                assert a == b, (key(got), name)
+
+
+@pytest.fixture(scope='module')
+def client():
+    client = make_client(workers=2)
+    yield client
+    cluster = client.cluster
+    client.close()
+    cluster.close()
+
+
+@pytest.fixture(scope='module')
+def grid():
+    return study_from_mapping(GRID)
+
+
+@pytest.fixture(scope='module')
+def serial_rows(grid):
+    return run_serially(grid)
+
+
+def test_cluster_gives_the_same_rows_as_serial_plans(client, grid, serial_rows, tmp_path):
+    run = run_study(grid, tmp_path, client=client, progress=None)
+    assert (run.solved, run.failed, run.skipped) == (4, 0, 0)
+    assert len(run.rows) == 4 * 2
+    assert {(r['variant'], r['target_velocity'], r['step_duration_setting'])
+            for r in run.rows} == set().union(*(expected_keys(grid, v) for v in grid.variants))
+    _same_rows(run.rows, serial_rows)
+    # the work was spread over both worker processes
+    assert len({r['worker_pid'] for r in run.rows}) == 2
+    assert all(r['worker_pid'] != str(os.getpid()) for r in run.rows)
+    # converged, verified gaits with J > 0, which the parameters change
+    assert all(r['feasible'] == 'True' and float(r['cost']) > 0 for r in run.rows)
+    assert len({r['cost'] for r in run.rows}) == 8
+
+
+def test_resume_skips_finished_variants(client, grid, serial_rows, tmp_path):
+    run_study(grid, tmp_path, client=client, progress=None)
+    results = tmp_path / RESULTS_NAME
+    lines = results.read_text().splitlines(keepends=True)
+    first = read_rows(results)[0]['variant']
+    keep = [line for line in lines[1:] if line.startswith(f'"{first}",')]
+    assert len(keep) == 2
+    # a run killed while appending: one finished variant and half a row of the next
+    results.write_text(lines[0] + ''.join(keep) + lines[-1][:40])
+    ran = []
+    run = run_study(grid, tmp_path, client=client, resume=True, progress=None,
+                    on_row_batch=lambda rows: ran.append(rows[0]['variant']))
+    assert run.skipped == 1 and run.solved == 3
+    assert first not in ran and len(ran) == 3
+    _same_rows(run.rows, serial_rows)
+    assert results.read_text().startswith(lines[0] + ''.join(keep))
+    # all done: a second resume submits nothing and needs no cluster at all
+    again = run_study(grid, tmp_path, scheduler='tcp://127.0.0.1:1', resume=True,
+                      progress=None)
+    assert (again.skipped, again.solved) == (4, 0)
+    _same_rows(again.rows, serial_rows)
+
+
+def test_existing_results_are_not_overwritten_and_resume_checks_the_study(
+        client, grid, tmp_path):
+    (tmp_path / RESULTS_NAME).write_text('keep me\n')
+    with pytest.raises(ConfigError, match='--resume'):
+        run_study(grid, tmp_path, client=client, progress=None)
+    assert (tmp_path / RESULTS_NAME).read_text() == 'keep me\n'
+    (tmp_path / RESULTS_NAME).unlink()
+    small = study_from_mapping({**GRID, 'speeds': []})
+    run_study(small, tmp_path, client=client, progress=None)
+    with pytest.raises(ConfigError, match='another study'):
+        run_study(grid, tmp_path, client=client, resume=True, progress=None)
+
+
+def _kill_first_busy_worker(client, killed, stop):
+    """Kill (SIGKILL) the process of the first worker seen running a task for >= 0.5 s."""
+    pids = client.run(os.getpid)
+    busy_since = {}
+    while not stop.is_set():
+        for address, keys in client.processing().items():
+            if keys:
+                started = busy_since.setdefault(address, time.monotonic())
+                if time.monotonic() - started >= 0.5 and address in pids:
+                    os.kill(pids[address], signal.SIGKILL)
+                    killed.append(pids[address])
+                    return
+            else:
+                busy_since.pop(address, None)
+        time.sleep(0.1)
+
+
+def test_a_study_whose_worker_is_killed_mid_task_completes(grid, tmp_path):
+    # tasks long enough (a few seconds) to be caught running
+    study = study_from_mapping({**GRID, 'name': 'killed',
+                                'solver': {'max_iterations': 50,
+                                           'point_iteration_budget': 300}})
+    client = make_client(workers=2)
+    killed, stop = [], threading.Event()
+    killer = threading.Thread(target=_kill_first_busy_worker, args=(client, killed, stop))
+    try:
+        killer.start()
+        run = run_study(study, tmp_path, client=client, progress=None)
+    finally:
+        stop.set()
+        killer.join()
+        cluster = client.cluster
+        client.close()
+        cluster.close()
+    assert len(killed) == 1
+    assert run.failed == 0 and run.solved == 4
+    assert all(row['status'] == 'ok' for row in run.rows)
+    assert {(r['variant'], r['target_velocity']) for r in run.rows} == {
+        (v.name, t) for v in study.variants for t in ('free', '0.3')}
+    assert str(killed[0]) not in {row['worker_pid'] for row in run.rows}
+
+
+def _exact(rows):
+    """Every row's columns but time and worker, sorted: rows compared bit for bit."""
+    return sorted(tuple((k, v) for k, v in row.items() if k not in TIMING_FIELDS)
+                  for row in rows)
+
+
+def _start(args, log):
+    return subprocess.Popen([sys.executable, '-m', 'distributed.cli.' + args[0], *args[1:]],
+                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def test_a_separate_scheduler_and_two_workers_give_identical_rows(client, serial_rows,
+                                                                  tmp_path):
+    gap = study_from_mapping(GAP)
+    scheduler_file = tmp_path / 'scheduler.json'
+    log = (tmp_path / 'dask.log').open('w')
+    processes = [_start(['dask_scheduler', '--host', '127.0.0.1', '--port', '0',
+                         '--no-dashboard', '--scheduler-file', str(scheduler_file)], log)]
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        for _ in range(2):
+            processes.append(_start(['dask_worker', '--scheduler-file', str(scheduler_file),
+                                     '--host', '127.0.0.1', '--nthreads', '1',
+                                     '--no-dashboard'], log))
+        import json
+
+        from distributed import Client
+        address = json.loads(scheduler_file.read_text())['address']
+        assert address.startswith('tcp://127.0.0.1:')
+        with Client(address, timeout='60s') as probe:
+            probe.wait_for_workers(2, timeout=60)
+        run = run_study(gap, tmp_path / 'out', scheduler=address, progress=None)
+    finally:
+        for process in reversed(processes):
+            os.killpg(process.pid, signal.SIGTERM)
+        for process in processes:
+            process.wait(timeout=30)
+        log.close()
+    assert run.failed == 0
+    assert len({r['worker_pid'] for r in run.rows}) == 2
+    # the LocalCluster, whose workers ran other studies before, gives the same rows, bit for
+    # bit in every column but time and worker, prescribed speeds included
+    local = run_study(gap, tmp_path / 'local', client=client, progress=None)
+    assert _exact(run.rows) == _exact(local.rows)
+    assert len(run.rows) == 4 * 3 and {r['status'] for r in run.rows} == {'ok'}
+    # the reachable speed converges; 0.5 m/s ends on the point's iteration budget (with the
+    # numbers and violations of its last attempt)
+    _same_rows([r for r in run.rows if r['target_velocity'] != '0.5'], serial_rows)
+    for row in (r for r in run.rows if r['target_velocity'] == '0.5'):
+        assert row['feasible'] == 'False' and row['iterations'] == '200', row['message']
+        assert '(200 iterations in ' in row['message'] and 'budget 200)' in row['message']
+        assert row['violated'] and float(row['cost']) > 0
+
+
+def test_rows_survive_a_round_trip_through_the_csv(grid, serial_rows, tmp_path):
+    path = Path(tmp_path) / RESULTS_NAME
+    from spejbl_gait_planner.studies.runner import ResultsWriter
+
+    writer = ResultsWriter(path, [])
+    writer.write(serial_rows)
+    writer.close()
+    assert read_rows(path) == serial_rows  # exact: repr of every float
+
+
+def test_cli_runs_a_study_on_a_given_scheduler(client, serial_rows, tmp_path, capsys):
+    import yaml
+
+    from spejbl_gait_planner.cli.main import EXIT_OK, main
+
+    study_file = tmp_path / 'grid.yaml'
+    study_file.write_text(yaml.safe_dump(GRID))
+    out = tmp_path / 'out'
+    assert main(['study', str(study_file), '--out', str(out), '--scheduler',
+                 client.scheduler.address]) == EXIT_OK
+    captured = capsys.readouterr()
+    assert '4/4 variants' in captured.err and '4 variants solved' in captured.err
+    _same_rows(read_rows(out / RESULTS_NAME), serial_rows)
+    assert (out / 'figures' / 'j_of_v.png').stat().st_size > 1000
+    assert main(['study', str(study_file), '--out', str(out), '--scheduler',
+                 client.scheduler.address, '--resume']) == EXIT_OK
+    assert '0 variants solved, 4 already done' in capsys.readouterr().err
+
+
+def test_an_unreachable_scheduler_is_refused_and_nothing_is_written(
+        grid, tmp_path, monkeypatch):
+    monkeypatch.setattr('spejbl_gait_planner.studies.runner.CONNECT_TIMEOUT', '2s')
+    with pytest.raises(ConfigError, match='cannot start or reach'):
+        run_study(grid, tmp_path, scheduler='tcp://127.0.0.1:1', progress=None)
+    assert not (tmp_path / RESULTS_NAME).exists()
