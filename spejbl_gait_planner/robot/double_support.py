@@ -1,0 +1,355 @@
+"""Closed-chain double-support dynamics: joint torques and both feet's contact wrenches.
+
+Model: the single-support model rooted at the right sole (free flyer at the world origin,
+``r_sole`` frame, REP 103 axes, gravity -z) with the left sole fixed on the ground too. A
+sample is (q, q_dot, q_ddot) of the 12 joints with both soles flat and fixed; the base (the
+right foot) does not move. Newton-Euler (Pinocchio RNEA with the base at rest) gives the
+generalised forces b (18,), which the two contact wrenches and the joint torques balance::
+
+    b = J_r^T w_r + J_l^T w_l + [0_6; tau]
+
+with J_r, J_l the LOCAL Jacobians of ``r_sole`` and ``l_sole``. A wrench w = (f, m) is the
+force [N] and moment [N m] of the ground on the foot at the origin of its sole frame (toe tip,
+middle of the width, on the sole plane) in the sole's axes. The first six rows give w_r from
+w_l; the last twelve give tau from w_l: six unknowns are left, the load split.
+
+Load split (the stated per-sample rule): minimise sum_i (tau_i / tau_max_i)^2 subject to each
+foot's contact wrench cone, a QP in w_l (6 variables) solved by DAQP:
+
+- the wrench is the sum of four corner forces of the sole shrunk by ``cop_margin`` on each
+  side, each inside the friction pyramid |f_x|, |f_y| <= (mu / sqrt 2) f_z inscribed in the
+  Coulomb cone (so every corner force obeys the exact cone); in closed form (Caron, Pham and
+  Nakamura, RSS 2015, rectangular support areas) this is 16 linear rows per foot: friction
+  (4), CoP inside the shrunk sole (4) and yaw-moment friction (8);
+- unilateral: f_z >= ``min_normal_force`` (0 by default, so a foot can unload to zero at
+  lift-off); optionally f_z <= a per-sample limit (a ramp to 0 unloads a foot continuously).
+
+A tiny multiple of the identity (``REGULARISATION`` of the Hessian's trace) keeps the QP
+strictly convex near a stretched leg. Fallback when the QP is infeasible: the split that
+minimises the largest scaled violation (an elastic QP), flagged infeasible with the sample,
+the tightest constraint and its amount; ``strict=True`` raises :class:`DoubleSupportError`
+instead. Every row is scaled so that its f_z coefficient is -1: its slack is the normal
+force [N] the foot could lose before the row is violated; margins divide it by the weight
+(0.1 = 10 % of the robot's weight).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Any
+
+import daqp
+import numpy as np
+import pinocchio as pin
+
+from spejbl_gait_planner.errors import GaitPlannerError
+from spejbl_gait_planner.robot.dynamics import center_of_pressure
+from spejbl_gait_planner.robot.kinematics import whole_body_configuration
+from spejbl_gait_planner.robot.model import RobotModel
+
+#: Name of the phase in messages.
+PHASE = "double support"
+FEET = ("right", "left")
+#: Largest accepted sole motion of a sample: velocity [m/s, rad/s] and acceleration.
+CLOSURE_TOLERANCE = 1e-6
+#: Largest accepted height [m] and tilt [rad] of the left sole.
+FLAT_TOLERANCE = 1e-6
+#: Identity added to the QP's Hessian, relative to its trace.
+REGULARISATION = 1e-10
+#: Weight of the elastic variable (largest scaled violation) against the torque cost.
+ELASTIC_WEIGHT = 1e6
+_INFINITY = 1e30
+_DAQP_OPTIMAL = (1, 2)
+
+
+class DoubleSupportError(GaitPlannerError):
+    """A double-support sample has no admissible load split.
+
+    Attributes:
+        sample: index of the sample; time: its time [s] (or None).
+        constraint: the most violated row (e.g. ``left yaw friction``).
+        amount: its violation, as a fraction of the robot's weight.
+    """
+
+    def __init__(self, sample: int, time: float | None, constraint: str,
+                 amount: float) -> None:
+        self.sample, self.time, self.constraint, self.amount = sample, time, constraint, amount
+        at = f" (t = {time:.6g} s)" if time is not None else ""
+        super().__init__(f"{PHASE}: sample {sample}{at}: no load split satisfies the contact "
+                         f"constraints; {constraint} violated by {amount:.3g} x weight")
+
+
+@dataclass(frozen=True)
+class ContactRule:
+    """Contact constraints of each foot (module docstring).
+
+    Attributes:
+        friction: Coulomb coefficient mu [1].
+        cop_margin: the corner forces act on the sole shrunk by this on each side [m].
+        min_normal_force: lower bound of each foot's normal force [N].
+    """
+
+    friction: float
+    cop_margin: float = 0.0
+    min_normal_force: float = 0.0
+
+
+def wrench_cone_rows(length: float, width: float, rule: ContactRule
+                     ) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Linear rows G w <= h of one foot's contact wrench cone, w at the sole-frame origin.
+
+    Args:
+        length, width: sole size [m] (the sole spans x in [-length, 0], |y| <= width / 2).
+        rule: friction and margins.
+
+    Returns:
+        G (17, 6), h (17,) [N] and the row names; each row is scaled so that its f_z
+        coefficient is -1 (the slack h - G w is a force).
+    """
+    half_x, half_y = 0.5 * length - rule.cop_margin, 0.5 * width - rule.cop_margin
+    if half_x <= 0.0 or half_y <= 0.0:
+        raise ValueError(f"cop_margin {rule.cop_margin!r} m leaves no sole of {length=}, "
+                         f"{width=}")
+    mu = rule.friction / math.sqrt(2.0)
+    rows, names = [], []
+
+    def add(name: str, fx: float, fy: float, fz: float, tx: float, ty: float,
+            tz: float) -> None:
+        rows.append(np.array([fx, fy, fz, tx, ty, tz]) / -fz)
+        names.append(name)
+
+    for sign in (1.0, -1.0):
+        add("friction", sign, 0.0, -mu, 0.0, 0.0, 0.0)
+        add("friction", 0.0, sign, -mu, 0.0, 0.0, 0.0)
+        add("CoP", 0.0, 0.0, -half_y, sign, 0.0, 0.0)
+        add("CoP", 0.0, 0.0, -half_x, 0.0, sign, 0.0)
+    for s1 in (1.0, -1.0):
+        for s2 in (1.0, -1.0):
+            spin = -mu * (half_x + half_y)
+            add("yaw friction", s1 * half_y, s2 * half_x, spin, -s1 * mu, -s2 * mu, -1.0)
+            add("yaw friction", s1 * half_y, s2 * half_x, spin, s1 * mu, s2 * mu, 1.0)
+    add("unilateral", 0.0, 0.0, -1.0, 0.0, 0.0, 0.0)
+    centre_rows = np.array(rows)
+    # wrench at the sole centre (-length / 2, 0, 0) from the one at the origin
+    to_centre = np.eye(6)
+    to_centre[4, 2] = -0.5 * length  # m_y - (length / 2) f_z
+    to_centre[5, 1] = 0.5 * length   # m_z + (length / 2) f_y
+    bounds = np.zeros(len(rows))
+    bounds[-1] = -rule.min_normal_force
+    return centre_rows @ to_centre, bounds, names
+
+
+@dataclass(frozen=True)
+class DoubleSupportDynamics:
+    """Torques and contact wrenches of double-support samples.
+
+    Attributes:
+        torque: (N, 12) joint torques [N m].
+        right_wrench, left_wrench: (N, 6) ground on each foot at its sole origin, in its sole
+            axes: force [N] then moment [N m].
+        feasible: (N,) the split satisfies every contact row.
+        margin: (N,) smallest scaled slack of the contact rows (fraction of the weight;
+            negative when infeasible).
+        limiting: (N,) name of the row with that slack (``<foot> <constraint>``).
+    """
+
+    torque: np.ndarray
+    right_wrench: np.ndarray
+    left_wrench: np.ndarray
+    feasible: np.ndarray
+    margin: np.ndarray
+    limiting: tuple[str, ...]
+
+    @property
+    def normal_forces(self) -> np.ndarray:
+        """Return the (N, 2) normal forces [N] of the right and the left foot."""
+        return np.column_stack([self.right_wrench[:, 2], self.left_wrench[:, 2]])
+
+    def center_of_pressure(self, foot: str) -> np.ndarray:
+        """Return the (N, 2) CoP [m] of ``foot`` ('right' or 'left') in its sole frame."""
+        wrench = {"right": self.right_wrench, "left": self.left_wrench}[foot]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return center_of_pressure(wrench[:, :3], wrench[:, 3:])
+
+
+def _as_samples(name: str, values: Any) -> np.ndarray:
+    array = np.array(values, dtype=float)
+    array = array[None] if array.ndim == 1 else array
+    if array.ndim != 2 or array.shape[1] != 12 or not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite (N, 12) joint values, got {array.shape=}")
+    return array
+
+
+def double_support_dynamics(robot: RobotModel, q: np.ndarray, dq: np.ndarray,
+                            ddq: np.ndarray, rule: ContactRule,
+                            times: np.ndarray | None = None,
+                            normal_force_limits: np.ndarray | None = None,
+                            strict: bool = False,
+                            data: pin.Data | None = None) -> DoubleSupportDynamics:
+    """Newton-Euler torques and the minimum-torque load split of each sample.
+
+    Args:
+        robot: the biped.
+        q, dq, ddq: (N, 12) (or (12,)) joint positions [rad], velocities [rad/s] and
+            accelerations [rad/s^2] with both soles flat and fixed.
+        rule: the contact constraints.
+        times: (N,) sample times [s], for messages only.
+        normal_force_limits: (N, 2) upper bounds [N] of the right and left normal force
+            (inf: none), e.g. a ramp to 0 at a foot's lift-off.
+        strict: raise on the first infeasible sample instead of using the fallback.
+        data: Pinocchio scratch data owned by the caller.
+
+    Raises:
+        ValueError: bad shapes, or a sample whose left sole is not flat on the ground or
+            moves (names the sample and the residual).
+        DoubleSupportError: with ``strict``, a sample without an admissible split.
+    """
+    q, dq, ddq = (_as_samples(n, v) for n, v in (("q", q), ("dq", dq), ("ddq", ddq)))
+    count = q.shape[0]
+    if dq.shape[0] != count or ddq.shape[0] != count:
+        raise ValueError(f"q, dq, ddq must have as many samples: {q.shape=}, {dq.shape=}, "
+                         f"{ddq.shape=}")
+    limits = np.full((count, 2), np.inf) if normal_force_limits is None else np.array(
+        normal_force_limits, dtype=float).reshape(count, 2)
+    model, data = robot.model, data if data is not None else robot.new_data()
+    frames = robot.frame_ids["r_sole"], robot.frame_ids["l_sole"]
+    rows, bounds, names = wrench_cone_rows(robot.config.foot_length, robot.config.foot_width,
+                                           rule)
+    limit_row = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    weights = 1.0 / robot.limits.torque ** 2
+    weight = robot.weight
+    out = {key: np.empty((count, size)) for key, size in
+           (("torque", 12), ("right", 6), ("left", 6))}
+    feasible, margin, limiting = np.empty(count, bool), np.empty(count), []
+    for i in range(count):
+        configuration = robot.pin_configuration(q[i])
+        velocity = np.concatenate([np.zeros(6), dq[i]])
+        acceleration = np.concatenate([np.zeros(6), ddq[i]])
+        _check_closure(robot, data, configuration, velocity, acceleration, frames[1], i)
+        pin.computeJointJacobians(model, data, configuration)
+        right_j, left_j = (pin.getFrameJacobian(model, data, f, pin.LOCAL) for f in frames)
+        generalized = pin.rnea(model, data, configuration, velocity, acceleration)
+        # w_r = c + D w_l (base rows), tau = b_j - A w_l (joint rows)
+        base_inverse_t = np.linalg.inv(right_j[:, :6].T)
+        c, d = base_inverse_t @ generalized[:6], -base_inverse_t @ left_j[:, :6].T
+        a, b_j = left_j[:, 6:].T, generalized[6:]
+        hessian = a.T @ (weights[:, None] * a)
+        hessian += REGULARISATION * np.trace(hessian) * np.eye(6)
+        gradient = -a.T @ (weights * b_j)
+        matrix = np.vstack([rows @ d, rows, limit_row @ d, limit_row])
+        upper = np.concatenate([bounds - rows @ c, bounds, [limits[i, 0] - limit_row @ c],
+                                [limits[i, 1]]]) / weight
+        matrix = matrix / weight
+        finite = np.isfinite(upper)
+        matrix, upper = matrix[finite], upper[finite]
+        row_names = ([f"right {n}" for n in names] + [f"left {n}" for n in names]
+                     + ["right normal force limit", "left normal force limit"])
+        row_names = [n for n, keep in zip(row_names, finite) if keep]
+        left, flag = _solve_split(hessian, gradient, matrix, upper)
+        slack = upper - matrix @ left
+        worst = int(np.argmin(slack))
+        feasible[i] = flag in _DAQP_OPTIMAL and slack[worst] >= -1e-9
+        margin[i], name = float(slack[worst]), row_names[worst]
+        limiting.append(name)
+        if strict and not feasible[i]:
+            raise DoubleSupportError(i, None if times is None else float(times[i]), name,
+                                     -margin[i])
+        out["left"][i] = left
+        out["right"][i] = c + d @ left
+        out["torque"][i] = b_j - a @ left
+    return DoubleSupportDynamics(torque=out["torque"], right_wrench=out["right"],
+                                 left_wrench=out["left"], feasible=feasible, margin=margin,
+                                 limiting=tuple(limiting))
+
+
+def _solve_split(hessian: np.ndarray, gradient: np.ndarray, matrix: np.ndarray,
+                 upper: np.ndarray) -> tuple[np.ndarray, int]:
+    """Solve the split QP; when infeasible, the elastic QP (module docstring)."""
+    lower = np.full(upper.size, -_INFINITY)
+    sense = np.zeros(upper.size, dtype=np.int32)
+    x, _, flag, _ = daqp.solve(hessian, gradient, matrix, upper, lower, sense,
+                               primal_tol=1e-12)
+    if flag in _DAQP_OPTIMAL:
+        return np.asarray(x), int(flag)
+    scale = max(1.0, float(np.abs(np.diag(hessian)).max()))
+    full = np.zeros((7, 7))
+    full[:6, :6] = hessian
+    full[6, 6] = 1e-9 * scale
+    elastic = np.vstack([np.hstack([matrix, -np.ones((upper.size, 1))]),
+                         np.eye(1, 7, 6) * -1.0])
+    bounds = np.concatenate([upper, [0.0]])
+    x, _, _, _ = daqp.solve(full, np.concatenate([gradient, [ELASTIC_WEIGHT * scale]]),
+                            elastic, bounds, np.full(bounds.size, -_INFINITY),
+                            np.zeros(bounds.size, dtype=np.int32), primal_tol=1e-12)
+    return np.asarray(x)[:6], -1
+
+
+def _check_closure(robot: RobotModel, data: pin.Data, configuration: np.ndarray,
+                   velocity: np.ndarray, acceleration: np.ndarray, frame: int,
+                   sample: int) -> None:
+    """Raise ValueError unless the left sole lies flat on z = 0 and does not move."""
+    pin.forwardKinematics(robot.model, data, configuration, velocity, acceleration)
+    placement = pin.updateFramePlacement(robot.model, data, frame)
+    height, tilt = abs(placement.translation[2]), math.acos(min(1.0, placement.rotation[2, 2]))
+    if height > FLAT_TOLERANCE or tilt > FLAT_TOLERANCE:
+        raise ValueError(f"{PHASE}: sample {sample}: the left sole is not flat on the ground "
+                         f"(height {height:.3e} m, tilt {tilt:.3e} rad)")
+    for name, motion in (("velocity", pin.getFrameVelocity), ("acceleration",
+                                                              pin.getFrameAcceleration)):
+        residual = float(np.abs(motion(robot.model, data, frame, pin.LOCAL).vector).max())
+        if residual > CLOSURE_TOLERANCE:
+            raise ValueError(f"{PHASE}: sample {sample}: the left sole {name} is "
+                             f"{residual:.3e} (SI), not 0: the chain is not closed")
+
+
+def closure_jacobian(robot: RobotModel, q: np.ndarray, data: pin.Data | None = None
+                     ) -> np.ndarray:
+    """LOCAL Jacobian (12, 12) of the pelvis (rows 0-5) and left-sole (rows 6-11) twists.
+
+    Rows: linear [m/s] then angular [rad/s] velocity of each frame in its own axes, per
+    unit joint velocity, with the right sole fixed.
+    """
+    data = data if data is not None else robot.new_data()
+    model = robot.model
+    pin.computeJointJacobians(model, data, robot.pin_configuration(q))
+    pin.updateFramePlacements(model, data)
+    return np.vstack([pin.getFrameJacobian(model, data, robot.frame_ids[name], pin.LOCAL)[:, 6:]
+                      for name in ("pelvis", "l_sole")])
+
+
+def closed_chain_state(robot: RobotModel, pelvis: np.ndarray, left_sole: np.ndarray,
+                       pelvis_twist: np.ndarray, pelvis_acceleration: np.ndarray,
+                       data: pin.Data | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Joint state (q, q_dot, q_ddot) (12,) each of a pelvis motion with both soles fixed.
+
+    Args:
+        robot: the biped.
+        pelvis: 4x4 pose of the pelvis frame in r_sole.
+        left_sole: 4x4 pose of the (fixed) left sole in r_sole.
+        pelvis_twist: (6,) LOCAL twist of the pelvis: R^T p_dot [m/s] then the angular
+            velocity in pelvis axes [rad/s].
+        pelvis_acceleration: (6,) time derivative of ``pelvis_twist`` (Pinocchio's LOCAL
+            spatial acceleration).
+
+    Raises:
+        InverseKinematicsError: when a leg cannot reach.
+    """
+    data = data if data is not None else robot.new_data()
+    q = whole_body_configuration(robot, pelvis, left_sole)
+    jacobian = closure_jacobian(robot, q, data)
+    dq = np.linalg.solve(jacobian, np.concatenate([pelvis_twist, np.zeros(6)]))
+    configuration = robot.pin_configuration(q)
+    pin.forwardKinematics(robot.model, data, configuration, np.concatenate([np.zeros(6), dq]),
+                          np.zeros(18))
+    drift = np.concatenate([pin.getFrameAcceleration(robot.model, data, robot.frame_ids[name],
+                                                     pin.LOCAL).vector
+                            for name in ("pelvis", "l_sole")])
+    target = np.concatenate([pelvis_acceleration, np.zeros(6)])
+    return q, dq, np.linalg.solve(jacobian, target - drift)
+
+
+__all__ = ["CLOSURE_TOLERANCE", "ContactRule", "DoubleSupportDynamics", "DoubleSupportError",
+           "FEET", "PHASE", "closed_chain_state", "closure_jacobian", "double_support_dynamics",
+           "wrench_cone_rows"]
