@@ -83,7 +83,7 @@ class WalkTable:
 
     @property
     def impacts(self) -> np.ndarray:
-        """Indices i of the pre-impact rows (row i + 1 is the post-impact row)."""
+        """Return the indices i of the pre-impact rows (row i + 1 is the post-impact row)."""
         return np.flatnonzero(np.diff(self.t) == 0.0)
 
     def pelvis_poses(self) -> np.ndarray:
@@ -230,7 +230,7 @@ def read_walk_csv(path: str | os.PathLike[str]) -> WalkTable:
 
 
 def pose_quaternion(rotation: np.ndarray) -> np.ndarray:
-    """Unit quaternion (x, y, z, w) with w >= 0 of a rotation matrix."""
+    """Return the unit quaternion (x, y, z, w), w >= 0, of a rotation matrix."""
     coefficients = np.array(pin.Quaternion(np.asarray(rotation, dtype=float)).coeffs())
     coefficients /= np.linalg.norm(coefficients)
     return -coefficients if coefficients[3] < 0.0 else coefficients
