@@ -44,9 +44,10 @@ import numpy as np
 import pinocchio as pin
 
 from spejbl_gait_planner.errors import GaitPlannerError
+from spejbl_gait_planner.options import ConstraintOptions
 from spejbl_gait_planner.robot.dynamics import center_of_pressure
 from spejbl_gait_planner.robot.kinematics import whole_body_configuration
-from spejbl_gait_planner.robot.model import RobotModel
+from spejbl_gait_planner.robot.model import JOINT_NAMES, RobotModel
 
 #: Name of the phase in messages.
 PHASE = "double support"
@@ -68,16 +69,18 @@ class DoubleSupportError(GaitPlannerError):
 
     Attributes:
         sample: index of the sample; time: its time [s] (or None).
-        constraint: the most violated row (e.g. ``left yaw friction``).
-        amount: its violation, as a fraction of the robot's weight.
+        constraint: the most violated row (e.g. ``left yaw friction``, ``r_knee torque``).
+        amount: its violation, a fraction of the weight (contact rows) or of the joint's
+            torque limit (torque rows).
     """
 
     def __init__(self, sample: int, time: float | None, constraint: str,
                  amount: float) -> None:
         self.sample, self.time, self.constraint, self.amount = sample, time, constraint, amount
         at = f" (t = {time:.6g} s)" if time is not None else ""
-        super().__init__(f"{PHASE}: sample {sample}{at}: no load split satisfies the contact "
-                         f"constraints; {constraint} violated by {amount:.3g} x weight")
+        unit = "of the torque limit" if constraint.endswith("torque") else "of the weight"
+        super().__init__(f"{PHASE}: sample {sample}{at}: no load split satisfies the "
+                         f"constraints; {constraint} violated by {amount:.3g} {unit}")
 
 
 @dataclass(frozen=True)
@@ -88,11 +91,35 @@ class ContactRule:
         friction: Coulomb coefficient mu [1].
         cop_margin: the corner forces act on the sole shrunk by this on each side [m].
         min_normal_force: lower bound of each foot's normal force [N].
+        limit_torques: the split must also keep |tau_i| <= tau_max_i (rows ``<joint>
+            torque``, scaled by the limit).
     """
 
     friction: float
     cop_margin: float = 0.0
     min_normal_force: float = 0.0
+    limit_torques: bool = True
+
+    def __post_init__(self) -> None:
+        """Check the numbers (ValueError naming the field)."""
+        for name in ("friction", "cop_margin", "min_normal_force"):
+            value = getattr(self, name)
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            positive = name != "friction" or (number and value > 0.0)
+            if not (number and math.isfinite(value) and value >= 0.0 and positive):
+                raise ValueError(f"contact rule {name} must be a finite number "
+                                 f"{'> 0' if name == 'friction' else '>= 0'}, got {value!r}")
+
+
+def contact_rule(robot: RobotModel, constraints: ConstraintOptions,
+                 friction: float | None = None) -> ContactRule:
+    """Build the rule of a gait file: its CoP margin, the robot's mu (or ``friction``).
+
+    The normal force may go to 0 (a foot unloads before lift-off), unlike the stance foot's
+    ``min_normal_force`` in single support.
+    """
+    mu = robot.config.friction_coefficient if friction is None else friction
+    return ContactRule(friction=float(mu), cop_margin=constraints.cop_margin)
 
 
 def wrench_cone_rows(length: float, width: float, rule: ContactRule
@@ -148,18 +175,37 @@ class DoubleSupportDynamics:
         torque: (N, 12) joint torques [N m].
         right_wrench, left_wrench: (N, 6) ground on each foot at its sole origin, in its sole
             axes: force [N] then moment [N m].
-        feasible: (N,) the split satisfies every contact row.
-        margin: (N,) smallest scaled slack of the contact rows (fraction of the weight;
-            negative when infeasible).
-        limiting: (N,) name of the row with that slack (``<foot> <constraint>``).
+        feasible: (N,) the split satisfies every row.
+        slack: (N, R) scaled slack of every row (fraction of the weight for contact rows,
+            of the joint's torque limit for torque rows; inf for an absent bound; < 0:
+            violated).
+        row_names: (R,) ``<foot> <constraint>`` or ``<joint> torque``.
     """
 
     torque: np.ndarray
     right_wrench: np.ndarray
     left_wrench: np.ndarray
     feasible: np.ndarray
-    margin: np.ndarray
-    limiting: tuple[str, ...]
+    slack: np.ndarray
+    row_names: tuple[str, ...]
+
+    @property
+    def margin(self) -> np.ndarray:
+        """Return the (N,) smallest slack of each sample."""
+        return self.slack.min(axis=1)
+
+    @property
+    def limiting(self) -> tuple[str, ...]:
+        """Return the (N,) name of the row with the smallest slack of each sample."""
+        return tuple(self.row_names[i] for i in np.argmin(self.slack, axis=1))
+
+    def margins(self) -> dict[str, float]:
+        """Return the smallest slack over the samples per family (``right CoP``, ``torque``)."""
+        families: dict[str, float] = {}
+        for name, column in zip(self.row_names, self.slack.T):
+            family = "torque" if name.endswith(" torque") else name
+            families[family] = min(families.get(family, math.inf), float(column.min()))
+        return families
 
     @property
     def normal_forces(self) -> np.ndarray:
@@ -179,6 +225,15 @@ def _as_samples(name: str, values: Any) -> np.ndarray:
     if array.ndim != 2 or array.shape[1] != 12 or not np.all(np.isfinite(array)):
         raise ValueError(f"{name} must be finite (N, 12) joint values, got {array.shape=}")
     return array
+
+
+def row_names(rule: ContactRule) -> tuple[str, ...]:
+    """Names of the rows of :attr:`DoubleSupportDynamics.slack` for ``rule``."""
+    _, _, names = wrench_cone_rows(1.0, 1.0, ContactRule(friction=1.0))
+    torques = [f"{joint} torque" for joint in JOINT_NAMES for _ in (1, -1)]
+    return tuple([f"{foot} {name}" for foot in FEET for name in names]
+                 + [f"{foot} normal force limit" for foot in FEET]
+                 + (torques if rule.limit_torques else []))
 
 
 def double_support_dynamics(robot: RobotModel, q: np.ndarray, dq: np.ndarray,
@@ -211,17 +266,24 @@ def double_support_dynamics(robot: RobotModel, q: np.ndarray, dq: np.ndarray,
         raise ValueError(f"q, dq, ddq must have as many samples: {q.shape=}, {dq.shape=}, "
                          f"{ddq.shape=}")
     limits = np.full((count, 2), np.inf) if normal_force_limits is None else np.array(
-        normal_force_limits, dtype=float).reshape(count, 2)
+        normal_force_limits, dtype=float)
+    if limits.shape != (count, 2) or np.isnan(limits).any():
+        raise ValueError(f"normal_force_limits must be ({count}, 2) numbers [N], got "
+                         f"{limits.shape=}")
+    if times is not None and np.shape(times) != (count,):
+        raise ValueError(f"times must be ({count},) [s], got {np.shape(times)}")
     model, data = robot.model, data if data is not None else robot.new_data()
     frames = robot.frame_ids["r_sole"], robot.frame_ids["l_sole"]
-    rows, bounds, names = wrench_cone_rows(robot.config.foot_length, robot.config.foot_width,
-                                           rule)
+    rows, bounds, _ = wrench_cone_rows(robot.config.foot_length, robot.config.foot_width,
+                                       rule)
+    names = row_names(rule)
     limit_row = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
-    weights = 1.0 / robot.limits.torque ** 2
+    torque_limit = robot.limits.torque
+    weights = 1.0 / torque_limit ** 2
     weight = robot.weight
     out = {key: np.empty((count, size)) for key, size in
            (("torque", 12), ("right", 6), ("left", 6))}
-    feasible, margin, limiting = np.empty(count, bool), np.empty(count), []
+    feasible, slack = np.empty(count, bool), np.empty((count, len(names)))
     for i in range(count):
         configuration = robot.pin_configuration(q[i])
         velocity = np.concatenate([np.zeros(6), dq[i]])
@@ -237,35 +299,37 @@ def double_support_dynamics(robot: RobotModel, q: np.ndarray, dq: np.ndarray,
         hessian = a.T @ (weights[:, None] * a)
         hessian += REGULARISATION * np.trace(hessian) * np.eye(6)
         gradient = -a.T @ (weights * b_j)
-        matrix = np.vstack([rows @ d, rows, limit_row @ d, limit_row])
-        upper = np.concatenate([bounds - rows @ c, bounds, [limits[i, 0] - limit_row @ c],
-                                [limits[i, 1]]]) / weight
-        matrix = matrix / weight
-        finite = np.isfinite(upper)
-        matrix, upper = matrix[finite], upper[finite]
-        row_names = ([f"right {n}" for n in names] + [f"left {n}" for n in names]
-                     + ["right normal force limit", "left normal force limit"])
-        row_names = [n for n, keep in zip(row_names, finite) if keep]
+        blocks = [rows @ d / weight, rows / weight, limit_row @ d / weight,
+                  limit_row / weight]
+        upper = [(bounds - rows @ c) / weight, bounds / weight,
+                 [(limits[i, 0] - limit_row @ c) / weight], [limits[i, 1] / weight]]
+        if rule.limit_torques:  # -tau_max <= b_j - a x <= tau_max, per unit of the limit
+            signs = np.repeat([[1.0, -1.0]], 12, axis=0).ravel()
+            joint_rows = np.repeat(a / torque_limit[:, None], 2, axis=0)
+            blocks.append(-signs[:, None] * joint_rows)
+            upper.append(1.0 - signs * np.repeat(b_j / torque_limit, 2))
+        matrix = np.vstack([np.atleast_2d(block) for block in blocks])
+        upper = np.concatenate(upper)
         left, flag = _solve_split(hessian, gradient, matrix, upper)
-        slack = upper - matrix @ left
-        worst = int(np.argmin(slack))
-        feasible[i] = flag in _DAQP_OPTIMAL and slack[worst] >= -1e-9
-        margin[i], name = float(slack[worst]), row_names[worst]
-        limiting.append(name)
+        slack[i] = upper - matrix @ left  # inf where a bound is absent
+        worst = int(np.argmin(slack[i]))
+        feasible[i] = flag in _DAQP_OPTIMAL and slack[i, worst] >= -1e-9
         if strict and not feasible[i]:
-            raise DoubleSupportError(i, None if times is None else float(times[i]), name,
-                                     -margin[i])
+            raise DoubleSupportError(i, None if times is None else float(times[i]),
+                                     names[worst], -float(slack[i, worst]))
         out["left"][i] = left
         out["right"][i] = c + d @ left
         out["torque"][i] = b_j - a @ left
     return DoubleSupportDynamics(torque=out["torque"], right_wrench=out["right"],
-                                 left_wrench=out["left"], feasible=feasible, margin=margin,
-                                 limiting=tuple(limiting))
+                                 left_wrench=out["left"], feasible=feasible, slack=slack,
+                                 row_names=names)
 
 
 def _solve_split(hessian: np.ndarray, gradient: np.ndarray, matrix: np.ndarray,
                  upper: np.ndarray) -> tuple[np.ndarray, int]:
     """Solve the split QP; when infeasible, the elastic QP (module docstring)."""
+    finite = np.isfinite(upper)
+    matrix, upper = matrix[finite], upper[finite]
     lower = np.full(upper.size, -_INFINITY)
     sense = np.zeros(upper.size, dtype=np.int32)
     x, _, flag, _ = daqp.solve(hessian, gradient, matrix, upper, lower, sense,
@@ -351,5 +415,5 @@ def closed_chain_state(robot: RobotModel, pelvis: np.ndarray, left_sole: np.ndar
 
 
 __all__ = ["CLOSURE_TOLERANCE", "ContactRule", "DoubleSupportDynamics", "DoubleSupportError",
-           "FEET", "PHASE", "closed_chain_state", "closure_jacobian", "double_support_dynamics",
-           "wrench_cone_rows"]
+           "FEET", "PHASE", "closed_chain_state", "closure_jacobian", "contact_rule",
+           "double_support_dynamics", "row_names", "wrench_cone_rows"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -9,11 +10,14 @@ import pinocchio as pin
 import pytest
 from helpers import spejbl
 from scipy.optimize import linprog, minimize
+from spejbl_gait_planner.options import load_gait_options
 from spejbl_gait_planner.robot.double_support import (closed_chain_state, closure_jacobian,
-                                                      ContactRule, double_support_dynamics,
+                                                      contact_rule, ContactRule,
+                                                      double_support_dynamics,
                                                       DoubleSupportError, wrench_cone_rows)
 from spejbl_gait_planner.robot.dynamics import inverse_dynamics
 from spejbl_gait_planner.robot.frames import homogeneous, rot_x, rot_y, rot_z
+from spejbl_gait_planner.robot.model import build_robot_model, JOINT_NAMES
 from spejbl_gait_planner.robot.standing import standing_pose
 
 RULE = ContactRule(friction=0.7, cop_margin=0.005)
@@ -199,8 +203,11 @@ def test_the_split_is_the_minimum_torque_norm_one() -> None:
         def cost(left):
             return float(weights @ unpack(left)[1] ** 2)
 
+        limit = robot.limits.torque
         constraints = [{'type': 'ineq', 'fun': lambda w: bounds - rows @ unpack(w)[0]},
-                       {'type': 'ineq', 'fun': lambda w: bounds - rows @ w}]
+                       {'type': 'ineq', 'fun': lambda w: bounds - rows @ w},
+                       {'type': 'ineq', 'fun': lambda w: limit - unpack(w)[1]},
+                       {'type': 'ineq', 'fun': lambda w: limit + unpack(w)[1]}]
         best = minimize(cost, result.left_wrench[i] + 0.5, constraints=constraints,
                         method='SLSQP', options={'ftol': 1e-14, 'maxiter': 500})
         assert cost(result.left_wrench[i]) <= best.fun * (1 + 1e-6) + 1e-12
@@ -302,3 +309,51 @@ def test_a_sample_whose_left_sole_moves_or_floats_is_rejected() -> None:
         double_support_dynamics(robot, lifted, np.zeros(12), np.zeros(12), RULE)
     with pytest.raises(ValueError, match='q must be finite'):
         double_support_dynamics(robot, np.full(12, np.nan), moving, moving, RULE)
+
+
+def test_margins_per_family_are_the_physical_slacks() -> None:
+    robot = spejbl()
+    q, dq, ddq = random_samples(6, seed=23)
+    result = double_support_dynamics(robot, q, dq, ddq, RULE)
+    margins = result.margins()
+    assert margins['torque'] == pytest.approx(
+        1.0 - float(np.max(np.abs(result.torque) / robot.limits.torque)), abs=1e-12)
+    for k, foot in enumerate(('right', 'left')):
+        assert margins[f'{foot} unilateral'] == pytest.approx(
+            result.normal_forces[:, k].min() / robot.weight, abs=1e-12)
+        cop = result.center_of_pressure(foot)
+        inside_x = np.minimum(-cop[:, 0], cop[:, 0] + robot.config.foot_length)
+        inside_y = 0.5 * robot.config.foot_width - np.abs(cop[:, 1])
+        cop_slack = (np.minimum(inside_x, inside_y) - RULE.cop_margin) * result.normal_forces[
+            :, k]  # [N m]: the CoP rows are moments divided by the shrunk half size
+        assert margins[f'{foot} CoP'] > 0.0 and np.all(cop_slack > 0.0)
+    assert margins['right normal force limit'] == np.inf
+    assert min(margins.values()) == pytest.approx(result.margin.min(), abs=1e-15)
+
+
+def test_weak_actuators_make_standing_infeasible_naming_the_joint() -> None:
+    config = spejbl().config
+    weak = dataclasses.replace(config, joints={
+        kind: dataclasses.replace(limits, torque_limit=0.05)
+        for kind, limits in config.joints.items()})
+    robot = build_robot_model(weak)
+    pose = standing()
+    zero = np.zeros(12)
+    names = '|'.join(JOINT_NAMES)
+    with pytest.raises(DoubleSupportError, match=f'sample 0: .* ({names}) torque violated by '
+                       '.* of the torque limit'):
+        double_support_dynamics(robot, pose.q, zero, zero, RULE, strict=True)
+    relaxed = double_support_dynamics(robot, pose.q, zero, zero,
+                                      dataclasses.replace(RULE, limit_torques=False))
+    assert relaxed.feasible.all()  # the contact rows alone hold
+
+
+def test_contact_rules_are_validated_and_come_from_the_gait_file() -> None:
+    options = load_gait_options()
+    rule = contact_rule(spejbl(), options.constraints)
+    assert rule.friction == spejbl().config.friction_coefficient
+    assert rule.cop_margin == options.constraints.cop_margin and rule.min_normal_force == 0.0
+    for field, value in (('friction', 0.0), ('friction', float('nan')), ('cop_margin', -1e-3),
+                         ('min_normal_force', float('inf')), ('friction', True)):
+        with pytest.raises(ValueError, match=f'contact rule {field}'):
+            ContactRule(**{'friction': 0.7, field: value})

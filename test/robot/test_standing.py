@@ -6,9 +6,11 @@ import functools
 import itertools
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from helpers import spejbl
 from spejbl_gait_planner.options import load_gait_options
+from spejbl_gait_planner.robot.double_support import contact_rule, double_support_dynamics
 from spejbl_gait_planner.resources import config_file
 from spejbl_gait_planner.robot.frames import invert, mirror_transform
 from spejbl_gait_planner.robot.kinematics import frame_placements
@@ -55,7 +57,6 @@ def test_both_soles_are_flat_on_the_ground_side_by_side(standing) -> None:
 def _independent_com(q: np.ndarray) -> np.ndarray:
     """Mass-weighted mean of the bodies' CoMs placed by forward kinematics."""
     robot = spejbl()
-    import pinocchio as pin
     data = robot.new_data()
     pin.forwardKinematics(robot.model, data, robot.pin_configuration(q))
     total, moment = 0.0, np.zeros(3)
@@ -133,3 +134,15 @@ def test_impossible_standing_requests_name_the_constraint() -> None:
     wide_feet = options.constraints.__class__(double_support_foot_gap=0.1)
     with pytest.raises(StandingPoseError, match='foot gap'):
         standing_pose_for_gait(robot, solution.half_step.parameters.pose, wide_feet)
+
+
+def test_the_robot_can_hold_the_standing_pose(standing) -> None:
+    """Statically: both feet's wrenches admissible, torques within the limits, weight held."""
+    solution, pose = standing
+    robot = spejbl()
+    options = solution.options
+    zero = np.zeros(12)
+    held = double_support_dynamics(robot, pose.q, zero, zero,
+                                   contact_rule(robot, options.constraints), strict=True)
+    assert held.feasible[0] and held.margins()['torque'] > 0.5
+    assert held.normal_forces.sum() == pytest.approx(robot.weight, rel=1e-12)
