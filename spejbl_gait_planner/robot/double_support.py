@@ -19,18 +19,21 @@ foot's contact wrench cone, a QP in w_l (6 variables) solved by DAQP:
 - the wrench is the sum of four corner forces of the sole shrunk by ``cop_margin`` on each
   side, each inside the friction pyramid |f_x|, |f_y| <= (mu / sqrt 2) f_z inscribed in the
   Coulomb cone (so every corner force obeys the exact cone); in closed form (Caron, Pham and
-  Nakamura, RSS 2015, rectangular support areas) this is 16 linear rows per foot: friction
-  (4), CoP inside the shrunk sole (4) and yaw-moment friction (8);
+  Nakamura, ICRA 2015, rectangular support areas) this is 16 linear rows per foot:
+  friction (4), CoP inside the shrunk sole (4) and yaw-moment friction (8);
 - unilateral: f_z >= ``min_normal_force`` (0 by default, so a foot can unload to zero at
-  lift-off); optionally f_z <= a per-sample limit (a ramp to 0 unloads a foot continuously).
+  lift-off); optionally f_z <= a per-sample limit (a ramp to 0 unloads a foot continuously);
+- with ``limit_torques`` (default) |tau_i| <= tau_max_i as well.
 
-A tiny multiple of the identity (``REGULARISATION`` of the Hessian's trace) keeps the QP
-strictly convex near a stretched leg. Fallback when the QP is infeasible: the split that
-minimises the largest scaled violation (an elastic QP), flagged infeasible with the sample,
-the tightest constraint and its amount; ``strict=True`` raises :class:`DoubleSupportError`
-instead. Every row is scaled so that its f_z coefficient is -1: its slack is the normal
-force [N] the foot could lose before the row is violated; margins divide it by the weight
-(0.1 = 10 % of the robot's weight).
+A tiny penalty on both wrenches' squared norms (``REGULARISATION`` of the Hessian's trace)
+keeps the QP strictly convex near a stretched leg without favouring either foot. Fallback
+when the QP is infeasible: the split that minimises the largest scaled violation (an elastic
+QP), flagged infeasible, with the tightest row and its amount in ``slack``; ``strict=True``
+raises :class:`DoubleSupportError` naming the sample, its time and the row instead. Every
+contact row is scaled so that its f_z coefficient is -1 for the wrench reduced at the sole
+centre: its slack is the normal force [N] the foot could lose (at an unchanged force and
+moment about the centre otherwise) before the row is violated; margins divide it by the weight (0.1 = 10 %
+of the robot's weight); torque rows are divided by the joint's limit.
 """
 
 from __future__ import annotations
@@ -132,7 +135,8 @@ def wrench_cone_rows(length: float, width: float, rule: ContactRule
 
     Returns:
         G (17, 6), h (17,) [N] and the row names; each row is scaled so that its f_z
-        coefficient is -1 (the slack h - G w is a force).
+        coefficient is -1 for the wrench reduced at the sole centre (the slack h - G w is a
+        force).
     """
     half_x, half_y = 0.5 * length - rule.cop_margin, 0.5 * width - rule.cop_margin
     if half_x <= 0.0 or half_y <= 0.0:
@@ -297,8 +301,11 @@ def double_support_dynamics(robot: RobotModel, q: np.ndarray, dq: np.ndarray,
         c, d = base_inverse_t @ generalized[:6], -base_inverse_t @ left_j[:, :6].T
         a, b_j = left_j[:, 6:].T, generalized[6:]
         hessian = a.T @ (weights[:, None] * a)
-        hessian += REGULARISATION * np.trace(hessian) * np.eye(6)
         gradient = -a.T @ (weights * b_j)
+        # + eps (|w_l|^2 + |w_r|^2): strictly convex, and symmetric in the two feet
+        epsilon = REGULARISATION * np.trace(hessian)
+        hessian += epsilon * (np.eye(6) + d.T @ d)
+        gradient += epsilon * (d.T @ c)
         blocks = [rows @ d / weight, rows / weight, limit_row @ d / weight,
                   limit_row / weight]
         upper = [(bounds - rows @ c) / weight, bounds / weight,

@@ -123,8 +123,8 @@ def test_standing_still_the_feet_carry_the_weight_under_the_com() -> None:
     np.testing.assert_allclose(cop, pose.com[:2], atol=1e-12)
     # the pose is its own mirror image: so is the split (E maps the torques to themselves)
     np.testing.assert_allclose(result.normal_forces[0, 0], result.normal_forces[0, 1],
-                               rtol=1e-6)
-    np.testing.assert_allclose(robot.exchange @ result.torque[0], result.torque[0], atol=1e-6)
+                               rtol=1e-9)
+    np.testing.assert_allclose(robot.exchange @ result.torque[0], result.torque[0], atol=1e-9)
 
 
 def test_closure_jacobian_matches_finite_differences() -> None:
@@ -357,3 +357,33 @@ def test_contact_rules_are_validated_and_come_from_the_gait_file() -> None:
                          ('min_normal_force', float('inf')), ('friction', True)):
         with pytest.raises(ValueError, match=f'contact rule {field}'):
             ContactRule(**{'friction': 0.7, field: value})
+
+
+def test_a_weight_shift_unloads_the_left_foot_continuously_to_zero() -> None:
+    """Pelvis from the standing pose over the right sole (quintic), left load ramped to 0."""
+    robot, pose = spejbl(), standing()
+    start = pose.pose.pelvis_pose()
+    shift = np.array([0.0, -start[1, 3], 0.0])  # over the right sole's centre line
+    duration, times = 0.6, np.linspace(0.0, 0.6, 121)
+    s = times / duration
+    progress = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
+    rate = (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / duration
+    rate_dot = (60 * s - 180 * s ** 2 + 120 * s ** 3) / duration ** 2
+    rotation = start[:3, :3]
+    states = [closed_chain_state(
+        robot, homogeneous(rotation, start[:3, 3] + p * shift), pose.left_sole,
+        np.concatenate([rotation.T @ (v * shift), np.zeros(3)]),
+        np.concatenate([rotation.T @ (a * shift), np.zeros(3)]))
+        for p, v, a in zip(progress, rate, rate_dot)]
+    q, dq, ddq = (np.array(values) for values in zip(*states))
+    limits = np.column_stack([np.full(times.size, np.inf), robot.weight * (1.0 - progress)])
+    result = double_support_dynamics(robot, q, dq, ddq, RULE, times=times,
+                                     normal_force_limits=limits, strict=True)
+    left = result.normal_forces[:, 1]
+    assert result.feasible.all()
+    assert left[0] == pytest.approx(0.5 * robot.weight, rel=1e-3)  # mirror-symmetric start
+    assert abs(left[-1]) < 1e-9 and np.all(left >= -1e-9)
+    assert np.abs(np.diff(left)).max() < 0.02 * robot.weight  # no jump (0.6 s, 120 steps)
+    np.testing.assert_allclose(result.left_wrench[-1], 0.0, atol=1e-9)
+    np.testing.assert_allclose(result.normal_forces.sum(axis=1)[[0, -1]], robot.weight,
+                               rtol=1e-9)  # at rest at both ends
