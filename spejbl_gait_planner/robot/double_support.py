@@ -32,8 +32,8 @@ QP), flagged infeasible, with the tightest row and its amount in ``slack``; ``st
 raises :class:`DoubleSupportError` naming the sample, its time and the row instead. Every
 contact row is scaled so that its f_z coefficient is -1 for the wrench reduced at the sole
 centre: its slack is the normal force [N] the foot could lose (at an unchanged force and
-moment about the centre otherwise) before the row is violated; margins divide it by the weight (0.1 = 10 %
-of the robot's weight); torque rows are divided by the joint's limit.
+moment about the centre otherwise) before the row is violated; margins divide it by the
+weight (0.1 = 10 % of the robot's weight); torque rows are divided by the joint's limit.
 """
 
 from __future__ import annotations
