@@ -154,8 +154,9 @@ def standing_pose(robot: RobotModel, lateral_offset: float, pelvis_height: float
 
     # secant iterations on the pelvis x (the CoM moves with the pelvis at a slope < 1)
     x0 = float(robot.zero_pose_world["r_ankle"][0, 3])
-    x1 = x0 - com_error(x0)
-    e0, e1 = com_error(x0), com_error(x1)
+    e0 = com_error(x0)
+    x1 = x0 - e0
+    e1 = com_error(x1)
     for _ in range(COM_ITERATIONS):
         if abs(e1) <= COM_TOLERANCE or e1 == e0:
             break
