@@ -10,13 +10,16 @@ import pinocchio as pin
 import pytest
 from helpers import spejbl
 from spejbl_gait_planner.options import load_gait_options
+from spejbl_gait_planner.robot.double_support import contact_rule, double_support_dynamics
 from spejbl_gait_planner.robot.dynamics import inverse_dynamics_batch
+from spejbl_gait_planner.robot.kinematics import frame_placements
 from spejbl_gait_planner.robot.model import JOINT_NAMES
+from spejbl_gait_planner.robot.standing import standing_pose_for_gait
 from spejbl_gait_planner.robot.urdf_export import robot_to_urdf
 from spejbl_gait_planner.solve.solver import solve
-from spejbl_gait_planner.walk.walk_csv import (cyclic_walk_table, read_walk_csv,
-                                               walk_columns, WalkFileError, write_cyclic_walk,
-                                               write_walk_csv)
+from spejbl_gait_planner.walk.walk_csv import (cyclic_walk_table, pose_quaternion,
+                                               read_walk_csv, walk_columns, WalkFileError,
+                                               WalkTable, write_cyclic_walk, write_walk_csv)
 
 HALF_STEPS = 4
 
@@ -160,3 +163,25 @@ def test_bad_tables_and_files_are_rejected_naming_row_and_column(tmp_path, table
     broken.write_text('\n'.join(lines[:3] + [','.join(fields[:-1])]) + '\n')
     with pytest.raises(WalkFileError, match='has 45 fields, expected 46'):
         read_walk_csv(broken)
+
+
+def test_a_standing_phase_with_both_feet_round_trips(tmp_path) -> None:
+    """Rows with stance 'both' (double support) at rest, torques of the load split."""
+    robot, step = spejbl(), solution().half_step
+    pose = standing_pose_for_gait(robot, step.parameters.pose)
+    zero = np.zeros(12)
+    held = double_support_dynamics(robot, pose.q, zero, zero,
+                                   contact_rule(robot, solution().options.constraints))
+    pelvis = frame_placements(robot, pose.q, ['pelvis'])['pelvis']
+    count = 5
+    table = WalkTable(
+        t=np.arange(count) * 1e-3, phase=('standing',) * count, stance=('both',) * count,
+        pelvis_position=np.tile(pelvis[:3, 3], (count, 1)),
+        pelvis_orientation=np.tile(pose_quaternion(pelvis[:3, :3]), (count, 1)),
+        q=np.tile(pose.q, (count, 1)), dq=np.zeros((count, 12)),
+        tau=np.tile(held.torque[0], (count, 1)))
+    path = write_walk_csv(table, tmp_path / 'walk.csv')
+    read = read_walk_csv(path)
+    assert read.stance == ('both',) * count and read.impacts.size == 0
+    np.testing.assert_array_equal(read.tau, table.tau)
+    np.testing.assert_allclose(read.pelvis_poses()[0], pelvis, atol=1e-15)
