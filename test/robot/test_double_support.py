@@ -208,9 +208,22 @@ def test_the_split_is_the_minimum_torque_norm_one() -> None:
                        {'type': 'ineq', 'fun': lambda w: bounds - rows @ w},
                        {'type': 'ineq', 'fun': lambda w: limit - unpack(w)[1]},
                        {'type': 'ineq', 'fun': lambda w: limit + unpack(w)[1]}]
+
+        def admissible(w):
+            return min(float(np.min(c['fun'](w))) for c in constraints) >= -1e-9
+
+        ours = cost(result.left_wrench[i])
+        assert admissible(result.left_wrench[i])
         best = minimize(cost, result.left_wrench[i] + 0.5, constraints=constraints,
                         method='SLSQP', options={'ftol': 1e-14, 'maxiter': 500})
-        assert cost(result.left_wrench[i]) <= best.fun * (1 + 1e-6) + 1e-12
+        if admissible(best.x):  # a point SLSQP may end on, whatever its stopping reason
+            assert ours <= best.fun * (1 + 1e-6) + 1e-12
+        # convex problem: no admissible point nearby is better
+        rng = np.random.default_rng(i)
+        for _ in range(200):
+            nearby = result.left_wrench[i] + rng.normal(scale=1e-3, size=6)
+            if admissible(nearby):
+                assert cost(nearby) >= ours * (1 - 1e-9) - 1e-12
         np.testing.assert_allclose(result.torque[i], unpack(result.left_wrench[i])[1],
                                    atol=1e-12)
 
