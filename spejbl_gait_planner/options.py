@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, replace
-import math
 from pathlib import Path
 from typing import Any, Mapping
 
 from spejbl_gait_planner.robot.config import load_yaml_file
 from spejbl_gait_planner.errors import ConfigError
+from spejbl_gait_planner.ranges import check_number, RANGES
 from spejbl_gait_planner.resources import config_file
 
 DEFAULT_GAIT_CONFIG_NAME = "gait.yaml"
@@ -121,83 +121,36 @@ class GaitOptions:
         return updated
 
 
-def _is_finite_number(value: Any) -> bool:
-    """Whether ``value`` is an int or float (not a bool) that is finite as a float.
-
-    An int too large for a float (YAML reads ``1`` followed by 400 zeros as one) is not: it
-    would raise OverflowError in ``math.isfinite``.
-    """
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return False
-    try:
-        return math.isfinite(value)
-    except OverflowError:
-        return False
-
-
-def _positive(value: Any, key: str) -> float:
-    if not _is_finite_number(value) or value <= 0:
-        raise ConfigError(key, value, "must be a finite number > 0")
-    return float(value)
-
-
-def _at_most(value: float, key: str, limit: float, unit: str) -> None:
-    if value > limit:
-        raise ConfigError(key, value, f"must be <= {limit:g}{unit} (larger is not plausible)")
-
-
-def _nonnegative(value: Any, key: str) -> float:
-    if not _is_finite_number(value) or value < 0:
-        raise ConfigError(key, value, "must be a finite number >= 0")
-    return float(value)
-
-
-#: Largest step duration accepted [s].
-MAX_STEP_DURATION = 5.0
-#: Largest dense-verification rate [Hz] (100 kHz: 58 000 samples of a 0.58 s half step).
-MAX_VERIFICATION_RATE = 1e5
-#: Largest prescribed velocity [m/s], friction coefficient and solve time [s] accepted.
-MAX_TARGET_VELOCITY, MAX_FRICTION, MAX_SOLVE_TIME = 10.0, 10.0, 86400.0
-
-
 def _duration_bounds(value: Any, key: str) -> tuple[float, float]:
     """Validate a (lower, upper) pair of step durations [s]."""
-    if (not isinstance(value, (list, tuple)) or len(value) != 2
-            or not all(_is_finite_number(v) for v in value)
-            or not 0 < value[0] < value[1] <= MAX_STEP_DURATION):
-        raise ConfigError(key, value, "must be a number in (0, 5] s or a pair [lower, upper] "
-                                      "with 0 < lower < upper <= 5 s")
-    return float(value[0]), float(value[1])
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise ConfigError(key, value, "must be a number or a pair [lower, upper] of numbers "
+                                      f"{RANGES['step_duration'].interval()}")
+    lower, upper = (check_number(v, f"{key}[{i}]", "step_duration") for i, v in enumerate(value))
+    if not lower < upper:
+        raise ConfigError(f"{key}[1]", value[1], f"must be greater than lower = {lower:g}")
+    return lower, upper
 
 
 def validate_gait_options(options: GaitOptions) -> None:
-    """Raise ConfigError naming the first invalid option."""
-    _positive(options.step_duration, "step_duration")
-    if options.step_duration > MAX_STEP_DURATION:
-        raise ConfigError("step_duration", options.step_duration, "must be <= 5 s")
+    """Raise ConfigError naming the first invalid option (ranges: :data:`RANGES`)."""
+    check_number(options.step_duration, "step_duration", "step_duration")
     if options.step_duration_bounds is not None:
         lower, upper = _duration_bounds(options.step_duration_bounds, "step_duration")
         if not lower <= options.step_duration <= upper:
             raise ConfigError("step_duration", options.step_duration,
                               f"the initial Ts must lie in the bounds [{lower:g}, {upper:g}]")
-    if (isinstance(options.grid_intervals, bool) or not isinstance(options.grid_intervals, int)
-            or not 6 <= options.grid_intervals <= 2000):
-        raise ConfigError("grid_intervals", options.grid_intervals,
-                          "must be an integer in [6, 2000]")
-    _at_most(_positive(options.verification_rate, "verification_rate"), "verification_rate",
-             MAX_VERIFICATION_RATE, " Hz")
-    if options.target_velocity is not None:
-        _at_most(_positive(options.target_velocity, "target_velocity"), "target_velocity",
-                 MAX_TARGET_VELOCITY, " m/s")
-    if options.friction_coefficient is not None:
-        _at_most(_positive(options.friction_coefficient, "friction_coefficient"),
-                 "friction_coefficient", MAX_FRICTION, "")
+    check_number(options.grid_intervals, "grid_intervals", "grid_intervals")
+    check_number(options.verification_rate, "verification_rate", "verification_rate")
+    for name in ("target_velocity", "friction_coefficient"):
+        if getattr(options, name) is not None:
+            check_number(getattr(options, name), name, name)
     for name in ConstraintOptions.__dataclass_fields__:
         value = getattr(options.constraints, name)
         if name not in HARDWARE_CONSTRAINT_OPTIONS:
-            _nonnegative(value, f"constraints.{name}")
+            check_number(value, f"constraints.{name}", "margin")
         elif value is not None:
-            _positive(value, f"constraints.{name}")
+            check_number(value, f"constraints.{name}", "hardware_bound")
     roll, pitch = options.constraints.max_torso_roll, options.constraints.max_torso_pitch
     if (roll is None) != (pitch is None):
         raise ConfigError("constraints.max_torso_roll" if roll is None
@@ -206,24 +159,17 @@ def validate_gait_options(options: GaitOptions) -> None:
     solver = options.solver
     if solver.method not in SOLVER_METHODS:
         raise ConfigError("solver.method", solver.method, f"must be one of {SOLVER_METHODS}")
-    if (isinstance(solver.max_iterations, bool) or not isinstance(solver.max_iterations, int)
-            or not 1 <= solver.max_iterations <= 100000):
-        raise ConfigError("solver.max_iterations", solver.max_iterations,
-                          "must be an integer in [1, 100000]")
-    _at_most(_positive(solver.tolerance, "solver.tolerance"), "solver.tolerance", 1.0, "")
-    _at_most(_positive(solver.max_solve_time, "solver.max_solve_time"), "solver.max_solve_time",
-             MAX_SOLVE_TIME, " s")
-    _at_most(_positive(solver.feasibility_tolerance, "solver.feasibility_tolerance"),
-             "solver.feasibility_tolerance", 1.0, "")
+    for name, quantity in (("max_iterations", "max_iterations"), ("tolerance", "tolerance"),
+                           ("max_solve_time", "max_solve_time"),
+                           ("feasibility_tolerance", "tolerance")):
+        check_number(getattr(solver, name), f"solver.{name}", quantity)
     if solver.hessian not in HESSIAN_STARTS:
         raise ConfigError("solver.hessian", solver.hessian, f"must be one of {HESSIAN_STARTS}")
     if solver.gradient not in GRADIENT_MODES:
         raise ConfigError("solver.gradient", solver.gradient, f"must be one of {GRADIENT_MODES}")
-    guess = options.initial_guess
     for name in InitialGuessOptions.__dataclass_fields__:
-        value = getattr(guess, name)
-        if not _is_finite_number(value):
-            raise ConfigError(f"initial_guess.{name}", value, "must be a finite number")
+        check_number(getattr(options.initial_guess, name), f"initial_guess.{name}",
+                     "guess_shape")
 
 
 def _section(data: Mapping[str, Any], key: str, cls: type) -> Any:

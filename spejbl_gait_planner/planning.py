@@ -7,48 +7,27 @@ requests with the same messages and produce the same solutions.
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
 from typing import Callable
 
 from spejbl_gait_planner.errors import GaitPlannerError, PlanningError, RequestError
+from spejbl_gait_planner.ranges import check_number, Range, RANGES
 from spejbl_gait_planner.robot.model import RobotModel
 from spejbl_gait_planner.options import GaitOptions
 from spejbl_gait_planner.solve.solver import GaitSolution, Progress, solve
 
 
-@dataclass(frozen=True)
-class FieldRange:
-    """Accepted values of a numeric request field: 0 (= the default) or [low, high].
-
-    Attributes:
-        low, high: bounds, in ``unit``.
-        unit: SI unit shown in messages and descriptions ('' for a pure number).
-        integer: the field holds an integer.
-    """
-
-    low: float
-    high: float
-    unit: str = ""
-    integer: bool = False
-
-    def describe(self) -> str:
-        """Return the rule as the README and the messages state it."""
-        unit = f" {self.unit}" if self.unit else ""
-        return f"0 (default) or in [{self.low:g}, {self.high:g}]{unit}"
+#: The numeric request fields and their quantities in :data:`~spejbl_gait_planner.ranges.RANGES`
+#: (the one table of ranges; the node's parameter descriptors take theirs from it too).
+REQUEST_QUANTITIES: dict[str, str] = {
+    "step_duration": "step_duration", "step_duration_min": "step_duration",
+    "step_duration_max": "step_duration", "target_velocity": "target_velocity",
+    "friction_coefficient": "friction_coefficient", "max_iterations": "max_iterations",
+    "max_solve_time": "request_solve_time", "half_steps": "half_steps"}
 
 
-#: The one table of the numeric request fields' ranges. Request validation and the node's
-#: parameter descriptors (its defaults for these fields) are derived from it.
-REQUEST_RANGES: dict[str, FieldRange] = {
-    "step_duration": FieldRange(0.1, 3.0, "s"),
-    "step_duration_min": FieldRange(0.1, 3.0, "s"),
-    "step_duration_max": FieldRange(0.1, 3.0, "s"),
-    "target_velocity": FieldRange(0.01, 3.0, "m/s"),
-    "friction_coefficient": FieldRange(0.01, 5.0),
-    "max_iterations": FieldRange(1, 100000, integer=True),
-    "max_solve_time": FieldRange(0.05, 3600.0, "s"),
-    "half_steps": FieldRange(1, 100, integer=True),
-}
+def request_range(name: str) -> Range:
+    """Return the range of a numeric request field (besides 0, the default)."""
+    return RANGES[REQUEST_QUANTITIES[name]]
 
 
 @dataclass(frozen=True)
@@ -129,7 +108,8 @@ def validate_in_simulation(solution: GaitSolution, half_steps: int = VALIDATION_
         half_steps: half steps to walk, >= 1.
         settings: ``simulation.SimulationSettings`` (default: its documented defaults).
     """
-    from spejbl_gait_planner.simulation.run import simulate_solution  # MuJoCo is loaded only when asked for
+    # MuJoCo is loaded only when asked for
+    from spejbl_gait_planner.simulation.run import simulate_solution
 
     result = simulate_solution(solution, half_steps, settings)
     metrics = result.metrics
@@ -145,32 +125,17 @@ def validate_in_simulation(solution: GaitSolution, half_steps: int = VALIDATION_
 
 
 def check_field(name: str, value: float) -> float | None:
-    """Check one numeric request field against :data:`REQUEST_RANGES`.
+    """Check one numeric request field against its range (:func:`request_range`).
 
     Returns:
-        The value as a float, or None for 0 (the default).
+        The value (an int for integer fields), or None for 0 (the default).
 
     Raises:
         RequestError: naming the field, the rule and the value.
     """
-    bounds = REQUEST_RANGES[name]
-    if isinstance(value, bool):
-        raise RequestError(name, value, "must be a number")
-    try:
-        number = float(value)
-    except OverflowError:  # an int beyond the float range
-        raise RequestError(name, value, f"must be {bounds.describe()}") from None
-    except (TypeError, ValueError):
-        raise RequestError(name, value, "must be a number") from None
-    if not math.isfinite(number):
-        raise RequestError(name, value, "must be finite")
-    if number == 0.0:
-        return None
-    if not bounds.low <= number <= bounds.high:
-        raise RequestError(name, value, f"must be {bounds.describe()}")
-    if bounds.integer and number != int(number):
-        raise RequestError(name, value, "must be an integer")
-    return number
+    number = check_number(value, name, REQUEST_QUANTITIES[name], error=RequestError,
+                          zero_is_default=True)
+    return None if number == 0 else number
 
 
 def resolve_half_steps(request: PlanRequest, default: int) -> int:

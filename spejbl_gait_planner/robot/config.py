@@ -1,8 +1,9 @@
 """Robot description: load and validate the YAML file that describes a SPEJBL-like biped.
 
 The file format is documented in ``config/spejbl.yaml``. Loading is strict: unknown keys,
-missing keys, wrong types, non-finite numbers, absurd magnitudes (:data:`LIMITS`, e.g. a
-10 km leg or a 1e300 kg torso), non-positive masses, inertias that are not positive definite
+missing keys, wrong types, non-finite numbers, absurd magnitudes (the ranges of
+:data:`spejbl_gait_planner.ranges.RANGES`, e.g. a 10 km leg or a 1e300 kg torso), non-positive
+masses, inertias that are not positive definite
 (or violate the triangle inequality) and inverted limits all raise
 :class:`~spejbl_gait_planner.errors.ConfigError` naming the key and the value.
 """
@@ -10,7 +11,6 @@ missing keys, wrong types, non-finite numbers, absurd magnitudes (:data:`LIMITS`
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -18,6 +18,7 @@ import numpy as np
 import yaml
 
 from spejbl_gait_planner.errors import ConfigError
+from spejbl_gait_planner.ranges import check_number
 from spejbl_gait_planner.resources import config_file
 
 #: Leg segments from the foot up (right leg); the left leg uses the same names, mirrored.
@@ -100,14 +101,23 @@ class RobotConfig:
         return sum(s.mass * (1 if n == "pelvis" else 2) for n, s in self.segments.items())
 
 
-def _require_mapping(value: Any, key: str) -> Mapping[str, Any]:
+def require_mapping(value: Any, key: str) -> Mapping[str, Any]:
+    """Return ``value`` if it is a mapping, else raise ConfigError naming ``key``."""
     if not isinstance(value, Mapping):
         raise ConfigError(key, value, "must be a mapping")
     return value
 
 
-def _check_keys(mapping: Mapping[str, Any], key: str, required: tuple[str, ...],
-                optional: tuple[str, ...] = ()) -> None:
+def check_keys(mapping: Mapping[str, Any], key: str, required: tuple[str, ...],
+               optional: tuple[str, ...] = ()) -> None:
+    """Refuse non-string, unknown (not in ``required`` or ``optional``) and missing keys.
+
+    Args:
+        mapping: the section read.
+        key: its dotted path ('' for the root), the prefix of the keys named in errors.
+        required: the keys the section must hold.
+        optional: the keys it may hold besides.
+    """
     for name in mapping:
         if not isinstance(name, str):
             raise ConfigError(f"{key}.{name}" if key else str(name), name,
@@ -120,37 +130,10 @@ def _check_keys(mapping: Mapping[str, Any], key: str, required: tuple[str, ...],
             raise ConfigError(f"{key}.{name}" if key else name, None, "missing key")
 
 
-#: Magnitudes beyond which a value is refused as absurd (finite, but no robot this planner is
-#: for has them): lengths [m], masses [kg], inertias and rotor inertias [kg m^2], torques
-#: [N m], joint speeds [rad/s], joint angles [rad], friction coefficient, gravity [m/s^2].
-LIMITS = {"length": 10.0, "mass": 1e4, "inertia": 1e4, "torque": 1e5, "speed": 1e4,
-          "angle": 2.0 * math.pi, "friction": 10.0, "gravity": 100.0}
-
-
-def _number(value: Any, key: str, *, positive: bool = False, nonnegative: bool = False,
-            kind: str | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(key, value, "must be a number")
-    try:
-        number = float(value)
-    except OverflowError:
-        raise ConfigError(key, value, "too large for a float") from None
-    if not math.isfinite(number):
-        raise ConfigError(key, value, "must be finite")
-    if positive and number <= 0.0:
-        raise ConfigError(key, value, "must be > 0")
-    if nonnegative and number < 0.0:
-        raise ConfigError(key, value, "must be >= 0")
-    if kind is not None and abs(number) > LIMITS[kind]:
-        raise ConfigError(key, value, f"is not a plausible {kind}: |value| must be <= "
-                                      f"{LIMITS[kind]:g}")
-    return number
-
-
-def _vector(value: Any, key: str, size: int, kind: str | None = None) -> np.ndarray:
+def _vector(value: Any, key: str, size: int, quantity: str) -> np.ndarray:
     if not isinstance(value, (list, tuple)) or len(value) != size:
         raise ConfigError(key, value, f"must be a list of {size} numbers")
-    return np.array([_number(v, f"{key}[{i}]", kind=kind) for i, v in enumerate(value)])
+    return np.array([check_number(v, f"{key}[{i}]", quantity) for i, v in enumerate(value)])
 
 
 def _inertia(value: Any, key: str) -> np.ndarray:
@@ -173,61 +156,59 @@ def _inertia(value: Any, key: str) -> np.ndarray:
 
 
 def _segment(value: Any, key: str) -> SegmentInertial:
-    mapping = _require_mapping(value, key)
-    _check_keys(mapping, key, ("mass", "com", "inertia"))
+    mapping = require_mapping(value, key)
+    check_keys(mapping, key, ("mass", "com", "inertia"))
     return SegmentInertial(
-        mass=_number(mapping["mass"], f"{key}.mass", positive=True, kind="mass"),
-        com=_vector(mapping["com"], f"{key}.com", 3, "length"),
+        mass=check_number(mapping["mass"], f"{key}.mass", "mass"),
+        com=_vector(mapping["com"], f"{key}.com", 3, "offset"),
         inertia=_inertia(mapping["inertia"], f"{key}.inertia"))
 
 
 def _joint(value: Any, key: str) -> JointLimits:
-    mapping = _require_mapping(value, key)
-    _check_keys(mapping, key, ("lower", "upper", "torque_limit", "velocity_limit"),
-                ("armature",))
-    lower = _number(mapping["lower"], f"{key}.lower", kind="angle")
-    upper = _number(mapping["upper"], f"{key}.upper", kind="angle")
+    mapping = require_mapping(value, key)
+    check_keys(mapping, key, ("lower", "upper", "torque_limit", "velocity_limit"),
+               ("armature",))
+    lower = check_number(mapping["lower"], f"{key}.lower", "joint_angle")
+    upper = check_number(mapping["upper"], f"{key}.upper", "joint_angle")
     if not lower < upper:
         raise ConfigError(f"{key}.upper", upper, f"must be greater than lower = {lower}")
     return JointLimits(
         lower=lower, upper=upper,
-        torque_limit=_number(mapping["torque_limit"], f"{key}.torque_limit", positive=True,
-                             kind="torque"),
-        velocity_limit=_number(mapping["velocity_limit"], f"{key}.velocity_limit",
-                               positive=True, kind="speed"),
-        armature=_number(mapping.get("armature", 0.0), f"{key}.armature", nonnegative=True,
-                         kind="inertia"))
+        torque_limit=check_number(mapping["torque_limit"], f"{key}.torque_limit",
+                                  "torque_limit"),
+        velocity_limit=check_number(mapping["velocity_limit"], f"{key}.velocity_limit",
+                                    "velocity_limit"),
+        armature=check_number(mapping.get("armature", 0.0), f"{key}.armature", "armature"))
 
 
 def robot_config_from_mapping(data: Any) -> RobotConfig:
     """Validate a parsed YAML mapping and build a :class:`RobotConfig`."""
-    root = _require_mapping(data, "<root>")
-    _check_keys(root, "", ("name", "geometry", "foot", "friction_coefficient", "segments",
-                           "joints"), ("gravity",))
+    root = require_mapping(data, "<root>")
+    check_keys(root, "", ("name", "geometry", "foot", "friction_coefficient", "segments",
+                          "joints"), ("gravity",))
     if not isinstance(root["name"], str) or not root["name"]:
         raise ConfigError("name", root["name"], "must be a non-empty string")
-    geometry = _require_mapping(root["geometry"], "geometry")
-    _check_keys(geometry, "geometry", GEOMETRY_KEYS)
-    lengths = {k: _number(geometry[k], f"geometry.{k}", kind="length") for k in GEOMETRY_KEYS}
-    for k in ("d1", "d3", "d4", "d7"):
-        if lengths[k] <= 0.0:
-            raise ConfigError(f"geometry.{k}", geometry[k], "must be > 0")
-    foot = _require_mapping(root["foot"], "foot")
-    _check_keys(foot, "foot", ("width", "length"))
-    foot_width = _number(foot["width"], "foot.width", positive=True, kind="length")
-    foot_length = _number(foot["length"], "foot.length", positive=True, kind="length")
+    geometry = require_mapping(root["geometry"], "geometry")
+    check_keys(geometry, "geometry", GEOMETRY_KEYS)
+    lengths = {k: check_number(geometry[k], f"geometry.{k}",
+                               "offset" if k in ("l1", "l4") else "length")
+               for k in GEOMETRY_KEYS}
+    foot = require_mapping(root["foot"], "foot")
+    check_keys(foot, "foot", ("width", "length"))
+    foot_width = check_number(foot["width"], "foot.width", "length")
+    foot_length = check_number(foot["length"], "foot.length", "length")
     if not -foot_length < lengths["l1"] < 0.0:
         raise ConfigError("geometry.l1", geometry["l1"],
                           f"the ankle must lie over the sole: -foot.length = {-foot_length}"
                           " < l1 < 0")
-    friction = _number(root["friction_coefficient"], "friction_coefficient", positive=True,
-                       kind="friction")
-    gravity = _number(root.get("gravity", 9.81), "gravity", positive=True, kind="gravity")
-    segments_map = _require_mapping(root["segments"], "segments")
-    _check_keys(segments_map, "segments", SEGMENT_NAMES)
+    friction = check_number(root["friction_coefficient"], "friction_coefficient",
+                            "friction_coefficient")
+    gravity = check_number(root.get("gravity", 9.81), "gravity", "gravity")
+    segments_map = require_mapping(root["segments"], "segments")
+    check_keys(segments_map, "segments", SEGMENT_NAMES)
     segments = {n: _segment(segments_map[n], f"segments.{n}") for n in SEGMENT_NAMES}
-    joints_map = _require_mapping(root["joints"], "joints")
-    _check_keys(joints_map, "joints", JOINT_KINDS)
+    joints_map = require_mapping(root["joints"], "joints")
+    check_keys(joints_map, "joints", JOINT_KINDS)
     joints = {n: _joint(joints_map[n], f"joints.{n}") for n in JOINT_KINDS}
     for kind in ("ankle_roll", "hip_roll", "hip_yaw"):
         limits = joints[kind]

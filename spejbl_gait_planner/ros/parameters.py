@@ -1,8 +1,9 @@
 """The parameters of the ``gait_planner`` node: declarations, checks and one snapshot.
 
 The defaults of the request fields (``default_step_duration``, ``max_iterations``, ...) take
-their ranges from :data:`spejbl_gait_planner.planning.REQUEST_RANGES`, the table the request
-validation uses, and are merged with the gait config by the same
+their ranges from :data:`spejbl_gait_planner.ranges.RANGES` (through
+:func:`~spejbl_gait_planner.planning.request_range`), the table the request validation uses,
+and are merged with the gait config by the same
 :func:`~spejbl_gait_planner.planning.resolve_options` that merges a request.
 """
 
@@ -16,7 +17,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 
 from spejbl_gait_planner.errors import GaitPlannerError, RequestError
 from spejbl_gait_planner.options import GaitOptions, GRADIENT_MODES
-from spejbl_gait_planner.planning import check_field, PlanRequest, REQUEST_RANGES, resolve_options
+from spejbl_gait_planner.planning import check_field, PlanRequest, request_range, resolve_options
 from spejbl_gait_planner.walk.chain import MAX_SAMPLE_RATE
 from spejbl_gait_planner.ros.messages import MessageSettings
 
@@ -33,19 +34,19 @@ class ParameterSpec:
     high: float | int | None = None
     read_only: bool = False
     constraints: str = ''
-    field: str = ''  # the request field whose range (REQUEST_RANGES) the value follows
+    field: str = ''  # the request field whose range (request_range) the value follows
 
 
 def _request_default(field: str, description: str, allow_zero: bool = True) -> ParameterSpec:
-    """Return the parameter of a request field's default (its range: REQUEST_RANGES)."""
-    bounds = REQUEST_RANGES[field]
+    """Return the parameter of a request field's default (its range: request_range)."""
+    bounds = request_range(field)
     if not allow_zero:
         low = int(bounds.low) if bounds.integer else bounds.low
         return ParameterSpec(low, description, bounds.low, bounds.high, field=field,
-                             constraints=f'in [{bounds.low:g}, {bounds.high:g}]')
+                             constraints=bounds.interval())
     zero = 0 if bounds.integer else 0.0
     return ParameterSpec(zero, description, zero, bounds.high, field=field,
-                         constraints=bounds.describe())
+                         constraints=bounds.describe(zero_is_default=True))
 
 
 def parameter_specs() -> dict[str, ParameterSpec]:

@@ -27,11 +27,12 @@ from pathlib import Path
 import re
 from typing import Any, Iterator, Mapping, Sequence
 
-from spejbl_gait_planner.robot.config import (_check_keys as _check_config_keys, _number as _finite,
-                     _require_mapping, load_yaml_file, robot_config_from_mapping)
 from spejbl_gait_planner.errors import ConfigError
-from spejbl_gait_planner.options import (gait_options_from_mapping, gait_options_to_mapping, GaitOptions,
-                      load_gait_options, MAX_STEP_DURATION)
+from spejbl_gait_planner.options import (gait_options_from_mapping, gait_options_to_mapping,
+                                         GaitOptions, load_gait_options)
+from spejbl_gait_planner.ranges import check_number, RANGES
+from spejbl_gait_planner.robot.config import (check_keys, load_yaml_file, require_mapping,
+                                              robot_config_from_mapping)
 from spejbl_gait_planner.resources import config_file
 
 DESIGNS = ("grid", "one_at_a_time", "latin_hypercube")
@@ -207,24 +208,22 @@ def resolve_path(data: Any, path: str, key: str) -> list[tuple[Any, str | int, s
     return [(parent, last, where) for parent, last, where in nodes]
 
 
-def _numbers(value: Any, key: str, *, positive: bool = False, size: int | None = None
+def _numbers(value: Any, key: str, quantity: str = "level", size: int | None = None
              ) -> tuple[float, ...]:
+    """Check a non-empty list of numbers, each in the range of ``quantity`` (RANGES)."""
     if not isinstance(value, (list, tuple)) or not value:
         raise ConfigError(key, value, "must be a non-empty list of numbers")
     if size is not None and len(value) != size:
         raise ConfigError(key, value, f"must be a list of {size} numbers")
-    numbers = tuple(_finite(v, f"{key}[{i}]") for i, v in enumerate(value))
-    if positive and any(n <= 0 for n in numbers):
-        raise ConfigError(key, value, "every value must be > 0")
-    return numbers
+    return tuple(check_number(v, f"{key}[{i}]", quantity) for i, v in enumerate(value))
 
 
 def _check_keys(mapping: Mapping[str, Any], key: str, allowed: Sequence[str]) -> None:
-    _check_config_keys(mapping, key, (), tuple(allowed))
+    check_keys(mapping, key, (), tuple(allowed))
 
 
 def _parameter(entry: Any, key: str, bases: Mapping[str, Any], design: str) -> StudyParameter:
-    entry = _require_mapping(entry, key)
+    entry = require_mapping(entry, key)
     _check_keys(entry, key, ("robot", "gait", "label", "values", "scale", "range",
                              "scale_range"))
     targets = [t for t in TARGETS if t in entry]
@@ -251,7 +250,8 @@ def _parameter(entry: Any, key: str, bases: Mapping[str, Any], design: str) -> S
         raise ConfigError(key, dict(entry), f"the {design} design needs exactly one of "
                                             f"{list(allowed)}")
     kind = kinds[0]
-    numbers = _numbers(entry[kind], f"{key}.{kind}", positive=kind.startswith("scale"),
+    numbers = _numbers(entry[kind], f"{key}.{kind}",
+                       "scale" if kind.startswith("scale") else "level",
                        size=2 if kind.endswith("range") else None)
     bounds = None
     if kind.endswith("range"):
@@ -373,43 +373,40 @@ def _step_durations(value: Any) -> tuple[tuple[float, ...] | None, tuple[float, 
     """Return the fixed Ts values, or the bounds of Ts as a variable (``{bounds: [lo, hi]}``)."""
     if isinstance(value, Mapping):
         _check_keys(value, "step_durations", ("bounds",))
-        low, high = _numbers(value.get("bounds"), "step_durations.bounds", positive=True,
+        low, high = _numbers(value.get("bounds"), "step_durations.bounds", "step_duration",
                              size=2)
         try:
             GaitOptions().with_step_duration_bounds((low, high))
         except ConfigError as error:
             raise ConfigError("step_durations.bounds", value["bounds"],
-                              "must be [low, high] with 0 < low < high <= "
-                              f"{MAX_STEP_DURATION:g} s") from error
+                              "must be [low, high] with low < high, both "
+                              f"{RANGES['step_duration'].interval()}") from error
         return None, (low, high)
-    return _numbers(value, "step_durations", positive=True), None
+    return _numbers(value, "step_durations", "step_duration"), None
 
 
 def _solver_budget(section: Any) -> SolverBudget:
-    section = _require_mapping(section, "solver")
+    section = require_mapping(section, "solver")
     for key, reason in RETIRED_SOLVER_KEYS.items():
         if key in section:
             raise ConfigError(f"solver.{key}", section[key], reason)
     _check_keys(section, "solver", tuple(SolverBudget.__dataclass_fields__))
     budget = SolverBudget(**section)
     for key in ("max_iterations", "point_iteration_budget"):
-        value = getattr(budget, key)
-        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 100000:
-            raise ConfigError(f"solver.{key}", value, "must be an integer in [1, 100000]")
-    if _finite(budget.max_solve_time, "solver.max_solve_time") <= 0:
-        raise ConfigError("solver.max_solve_time", budget.max_solve_time, "must be > 0")
+        check_number(getattr(budget, key), f"solver.{key}", "max_iterations")
+    check_number(budget.max_solve_time, "solver.max_solve_time", "max_solve_time")
     return budget
 
 
 def _apply_base(section: Any, bases: dict[str, Any]) -> dict[str, Any]:
     """Set the study's fixed changes (``base: {robot: {PATH: value}, gait: {...}}``)."""
-    section = _require_mapping(section, "base")
+    section = require_mapping(section, "base")
     _check_keys(section, "base", TARGETS)
     for target in TARGETS:
-        changes = _require_mapping(section.get(target, {}), f"base.{target}")
+        changes = require_mapping(section.get(target, {}), f"base.{target}")
         for path, value in changes.items():
             key = f"base.{target}.{path}"
-            number = _finite(value, key)
+            number = check_number(value, key, "level")
             for parent, last, _ in resolve_path(bases[target], path, key):
                 parent[last] = number
         try:
@@ -428,7 +425,7 @@ def study_from_mapping(data: Any, directory: Path = Path(".")) -> Study:
         data: the parsed YAML.
         directory: folder of the study file (relative robot/gait files are looked up there).
     """
-    root = _require_mapping(data, "<root>")
+    root = require_mapping(data, "<root>")
     _check_keys(root, "", ("name", "robot_file", "gait_file", "design", "samples", "seed",
                            "base", "parameters", "speeds", "step_durations", "solver"))
     name = root.get("name", "study")
@@ -452,13 +449,10 @@ def study_from_mapping(data: Any, directory: Path = Path(".")) -> Study:
     duplicate = next((label for label in labels if labels.count(label) > 1), None)
     if duplicate is not None:
         raise ConfigError("parameters", duplicate, "two parameters share this label")
-    samples = root.get("samples", 10)
-    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= 100000:
-        raise ConfigError("samples", samples, "must be an integer in [1, 100000]")
-    seed = root.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError("seed", seed, "must be an integer >= 0")
-    speeds = _numbers(root["speeds"], "speeds", positive=True) if root.get("speeds") else ()
+    samples = int(check_number(root.get("samples", 10), "samples", "samples"))
+    seed = int(check_number(root.get("seed", 0), "seed", "seed"))
+    speeds = (_numbers(root["speeds"], "speeds", "target_velocity") if root.get("speeds")
+              else ())
     # default: the gait file's Ts, fixed, or bounded when it gives [min, max]
     default = gait_base["step_duration"]
     durations, duration_bounds = _step_durations(root.get(

@@ -261,7 +261,7 @@ def test_non_positive_mass(mapping: dict[str, Any], value: float) -> None:
     error = _expect_error(
         lambda: robot_config_from_mapping(_set(mapping, "segments.thigh.mass", value)),
         "segments.thigh.mass")
-    assert "> 0" in error.reason
+    assert "must be in (0, " in error.reason and "mass" in error.reason
 
 
 @pytest.mark.parametrize("path", ["geometry.d1", "geometry.d3", "geometry.d4", "geometry.d7",

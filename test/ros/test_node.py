@@ -579,8 +579,8 @@ def test_parameters_have_descriptors_and_match_planner_yaml(inprocess) -> None:
 
 
 def test_request_ranges_and_parameter_ranges_are_one_table(inprocess) -> None:
-    """The descriptors' ranges and the refusal messages come from planning.REQUEST_RANGES."""
-    from spejbl_gait_planner.planning import REQUEST_RANGES
+    """The descriptors' ranges and the refusal messages come from the one table of ranges."""
+    from spejbl_gait_planner.planning import request_range
     node = inprocess()
     for parameter, field in (('default_step_duration', 'step_duration'),
                              ('friction_coefficient', 'friction_coefficient'),
@@ -589,12 +589,12 @@ def test_request_ranges_and_parameter_ranges_are_one_table(inprocess) -> None:
                              ('default_half_steps', 'half_steps')):
         (descriptor,) = node.describe_parameters([parameter])
         (bounds,) = descriptor.integer_range or descriptor.floating_point_range
-        assert bounds.to_value == REQUEST_RANGES[field].high, parameter
-        too_big = REQUEST_RANGES[field].high * 2
+        assert bounds.to_value == request_range(field).high, parameter
+        too_big = request_range(field).high * 2
         value = int(too_big) if descriptor.integer_range else float(too_big)
         result = node.set_parameters([Parameter(parameter, value=value)])[0]
         assert not result.successful
-        assert REQUEST_RANGES[field].describe().split(' or ')[-1] in result.reason + \
+        assert request_range(field).interval() in result.reason + \
             descriptor.additional_constraints, parameter
 
 

@@ -13,7 +13,8 @@ from spejbl_gait_planner.robot.model import build_robot_model
 from spejbl_gait_planner.options import load_gait_options
 from spejbl_gait_planner.planning import plan, PlanRequest
 from spejbl_gait_planner.resources import config_file
-from spejbl_gait_planner.studies.study import load_study, resolve_path, SolverBudget, study_from_mapping
+from spejbl_gait_planner.studies.study import (load_study, resolve_path, SolverBudget,
+                                               study_from_mapping)
 from spejbl_gait_planner.studies.runner import make_task, solve_variant
 
 REPO = Path(__file__).resolve().parents[2]
@@ -129,7 +130,7 @@ def test_a_value_that_makes_an_invalid_file_is_refused_naming_the_path(parameter
 
 @pytest.mark.parametrize('change, key', [
     ({'design': 'random'}, 'design'),
-    ({'speeds': [0.3, -1]}, 'speeds'),
+    ({'speeds': [0.3, -1]}, 'speeds[1]'),
     ({'step_durations': []}, 'step_durations'),
     ({'solver': {'max_iterations': 0}}, 'solver.max_iterations'),
     ({'solver': {'point_iteration_budget': 0}}, 'solver.point_iteration_budget'),
@@ -137,14 +138,14 @@ def test_a_value_that_makes_an_invalid_file_is_refused_naming_the_path(parameter
     ({'solver': {'max_solve_time': 0}}, 'solver.max_solve_time'),
     ({'solver': {'budget': 3}}, 'solver.budget'),
     ({'step_durations': {'bounds': [0.8, 0.3]}}, 'step_durations.bounds'),
-    ({'step_durations': {'bounds': [0.3, 9.0]}}, 'step_durations.bounds'),
+    ({'step_durations': {'bounds': [0.3, 9.0]}}, 'step_durations.bounds[1]'),
     ({'step_durations': {'range': [0.3, 0.8]}}, 'step_durations.range'),
     ({'colour': 'red'}, 'colour'),
     ({'parameters': [{'robot': 'foot.length'}]}, 'parameters[0]'),
     ({'parameters': [{'robot': 'foot.length', 'gait': 'step_duration', 'values': [1]}]},
      'parameters[0]'),
     ({'parameters': [{'robot': 'foot.length', 'range': [0.1, 0.2]}]}, 'parameters[0]'),
-    ({'parameters': [{'robot': 'foot.length', 'scale': [-1]}]}, 'parameters[0].scale'),
+    ({'parameters': [{'robot': 'foot.length', 'scale': [-1]}]}, 'parameters[0].scale[0]'),
 ])
 def test_malformed_studies_are_refused(change, key):
     data = {'parameters': [{'robot': 'foot.length', 'values': [0.178]}], 'speeds': [0.3],

@@ -141,7 +141,7 @@ def _related_keys(path: KeyPath) -> list[str]:
 
 def _key_is_related(key: str, paths: list[KeyPath]) -> bool:
     """Whether ``key`` is an ancestor, equal or descendant of a mutated path (or related)."""
-    key = key.lstrip(".")  # config._check_keys spells root-level non-string keys '.7'
+    key = key.lstrip(".")  # config.check_keys spells root-level non-string keys '.7'
     return fuzz_tools.key_is_related(key, paths, _related_keys, ".[")
 
 
