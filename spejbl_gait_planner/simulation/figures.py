@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from spejbl_gait_planner.walk.figures import _pyplot, _save
+from spejbl_gait_planner.walk.figures import pyplot, save_figure
 from spejbl_gait_planner.robot.model import JOINT_NAMES
 
 
@@ -22,7 +22,7 @@ def _label(axis, xlabel: str, ylabel: str, title: str = "", **legend) -> None:
 
 def _write(plt, figure, path: Path) -> Path:
     figure.tight_layout()
-    _save(figure, path)
+    save_figure(figure, path)
     plt.close(figure)
     return path
 
@@ -37,7 +37,7 @@ def plot_simulation(result: Any, directory: Path) -> list[Path]:
     Returns:
         The paths written.
     """
-    plt = _pyplot()
+    plt = pyplot()
     trace = result.trace
     times = trace.times
 
