@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
-from spejbl_gait_planner.robot.frames import homogeneous, invert, mirror_transform, rot_y
+from spejbl_gait_planner.robot.frames import homogeneous, invert, mirror_transform
 from spejbl_gait_planner.robot.kinematics import DoubleSupportPose, whole_body_configuration
 from spejbl_gait_planner.robot.model import RobotModel
 from spejbl_gait_planner.options import GaitOptions
@@ -39,7 +40,7 @@ def initial_parameters(robot: RobotModel, options: GaitOptions) -> GaitParameter
     for fraction in (1.0 / 3.0, 2.0 / 3.0):
         position = (1 - fraction) * pelvis_start[:3, 3] + fraction * pelvis_end[:3, 3]
         position[1] *= 1.0 - options.initial_guess.pelvis_sway  # lean over the stance foot
-        pelvis = homogeneous(rot_y(pose.pelvis_pitch), position)
+        pelvis = homogeneous(pin.rpy.rpyToMatrix(0.0, pose.pelvis_pitch, 0.0), position)
         sole_position = (1 - fraction) * sole_start[:3, 3] + fraction * sole_end[:3, 3]
         sole_position[2] += lift
         sole = homogeneous(np.eye(3), sole_position)

@@ -9,6 +9,7 @@ REP 103 axes (x forward, y left, z up). The world frame of the core is the stanc
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 #: Rotation of the paper's R0 axes expressed in REP 103 axes (columns: x0, y0, z0).
 #: x0 = up, y0 = right, z0 = forward. Symmetric and an involution.
@@ -22,54 +23,29 @@ SAGITTAL_MIRROR: np.ndarray = np.diag([1.0, -1.0, 1.0])
 #: Signs of a rigid transform's entries under the sagittal mirror (M R M and M t).
 _MIRROR_SIGNS: np.ndarray = np.array([[1.0, -1.0, 1.0, 1.0], [-1.0, 1.0, -1.0, -1.0],
                                       [1.0, -1.0, 1.0, 1.0], [1.0, 1.0, 1.0, 1.0]])
-_HOMOGENEOUS_LAST_ROW: np.ndarray = np.array([0.0, 0.0, 0.0, 1.0])
-
-
-def paper_to_rep(vector_paper: np.ndarray) -> np.ndarray:
-    """Convert vectors (..., 3) from the paper's R0 axes to REP 103 axes."""
-    return np.asarray(vector_paper) @ R_REP_FROM_PAPER.T
-
-
-def rep_to_paper(vector_rep: np.ndarray) -> np.ndarray:
-    """Convert vectors (..., 3) from REP 103 axes to the paper's R0 axes."""
-    return np.asarray(vector_rep) @ R_REP_FROM_PAPER
-
-
-def rot_x(angle: float) -> np.ndarray:
-    """Rotation matrix about x by ``angle`` [rad]."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def rot_y(angle: float) -> np.ndarray:
-    """Rotation matrix about y by ``angle`` [rad]."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def rot_z(angle: float) -> np.ndarray:
-    """Rotation matrix about z by ``angle`` [rad]."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def homogeneous(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
-    """Build a 4x4 homogeneous transform from a rotation (3, 3) and a translation (3,)."""
-    transform = np.eye(4)
-    transform[:3, :3] = rotation
-    transform[:3, 3] = translation
-    return transform
+    """Build a 4x4 homogeneous transform from a rotation (3, 3) and a translation (3,) [m]."""
+    return pin.SE3(np.asarray(rotation, dtype=float), np.asarray(translation, dtype=float)
+                   ).homogeneous
 
 
 def invert(transform: np.ndarray) -> np.ndarray:
     """Invert a 4x4 rigid transform."""
-    inverse = np.empty((4, 4))
-    rotation_t = transform[:3, :3].T
-    inverse[:3, :3] = rotation_t
-    np.matmul(rotation_t, transform[:3, 3], out=inverse[:3, 3])
-    np.negative(inverse[:3, 3], out=inverse[:3, 3])
-    inverse[3] = _HOMOGENEOUS_LAST_ROW
-    return inverse
+    return pin.SE3(np.asarray(transform, dtype=float)).inverse().homogeneous
+
+
+def rotation_from_z(direction: np.ndarray) -> np.ndarray:
+    """Return the smallest rotation (3, 3) mapping +z onto ``direction`` (any length).
+
+    The sense of ``direction`` is ignored (an axis of a cylinder has none): of the two
+    directions the one with z >= 0 is used, so the rotation turns by at most 90 degrees.
+    """
+    direction = np.asarray(direction, dtype=float)
+    if direction[2] < 0.0:
+        direction = -direction
+    return pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), direction).matrix()
 
 
 def mirror_transform(transform: np.ndarray) -> np.ndarray:

@@ -1,10 +1,11 @@
-"""Table 1 of the paper: the Khalil-Kleinfinger modified DH chain, in plain numpy.
+"""Table 1 of the paper: the Khalil-Kleinfinger modified DH chain (forward kinematics).
 
 Frame j is placed relative to its antecedent a(j) = j - 1 by
 ``Rot(x, alpha_j) Trans(x, d_j) Rot(z, theta_j) Trans(z, r_j)`` with theta_j = q_j + offset.
 Frame 0 is the right sole R0 (paper axes: x up, y right, z forward); frame 13 is the left
 sole R13 (a fixed frame on link 12). This module is the independent reference that the
-Pinocchio model is tested against.
+Pinocchio model is tested against: it chains the MDH transforms itself, only the elementary
+rotations and rigid transforms are Pinocchio's (``pin.rpy``, ``pin.SE3``).
 """
 
 from __future__ import annotations
@@ -12,9 +13,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from spejbl_gait_planner.robot.config import RobotConfig
-from spejbl_gait_planner.robot.frames import homogeneous, rot_x, rot_z
 
 
 @dataclass(frozen=True)
@@ -52,10 +53,9 @@ def mdh_table(config: RobotConfig) -> list[MdhRow]:
 def mdh_transform(row: MdhRow, q: float) -> np.ndarray:
     """Transform of frame j in frame a(j) for joint value q [rad] (ignored for fixed rows)."""
     theta = row.theta_offset + (q if row.is_joint else 0.0)
-    rotation = rot_x(row.alpha) @ rot_z(theta)
-    translation = np.array([row.d, 0.0, 0.0]) + rot_x(row.alpha) @ rot_z(theta) @ np.array(
-        [0.0, 0.0, row.r])
-    return homogeneous(rotation, translation)
+    x_part = pin.SE3(pin.rpy.rpyToMatrix(row.alpha, 0.0, 0.0), np.array([row.d, 0.0, 0.0]))
+    z_part = pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, theta), np.array([0.0, 0.0, row.r]))
+    return (x_part * z_part).homogeneous
 
 
 def mdh_forward_kinematics(config: RobotConfig, q: np.ndarray) -> list[np.ndarray]:

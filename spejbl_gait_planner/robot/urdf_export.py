@@ -29,7 +29,6 @@ model's body inertias moved to the URDF link frames, so both models have the sam
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
 import os
 from pathlib import Path
 import tempfile
@@ -37,9 +36,11 @@ from typing import Sequence
 import xml.etree.ElementTree as ET
 
 import numpy as np
+import pinocchio as pin
 
-from spejbl_gait_planner.robot.frames import invert
-from spejbl_gait_planner.robot.model import JOINT_NAMES, LINK_NAMES, LINK_SEGMENTS, mdh_frame_name, RobotModel
+from spejbl_gait_planner.robot.frames import invert, rotation_from_z
+from spejbl_gait_planner.robot.model import (JOINT_NAMES, LINK_NAMES, LINK_SEGMENTS,
+                                             mdh_frame_name, RobotModel)
 
 #: Name of the URDF root link.
 ROOT_LINK = "pelvis"
@@ -157,38 +158,11 @@ def _format(values: Sequence[float] | np.ndarray) -> str:
     return " ".join(_short(v) for v in np.ravel(values))
 
 
-def _rpy(rotation: np.ndarray) -> np.ndarray:
-    """URDF roll, pitch, yaw [rad] of a rotation matrix: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    pitch = math.atan2(-rotation[2, 0], math.hypot(rotation[0, 0], rotation[1, 0]))
-    if math.cos(pitch) > 1e-9:
-        roll = math.atan2(rotation[2, 1], rotation[2, 2])
-        yaw = math.atan2(rotation[1, 0], rotation[0, 0])
-    else:  # gimbal lock: put everything in yaw
-        roll = 0.0
-        yaw = math.atan2(-rotation[0, 1], rotation[1, 1])
-    return np.array([roll, pitch, yaw])
-
-
-def _rotation_z_to(direction: np.ndarray) -> np.ndarray:
-    """Return a rotation that maps +z onto ``direction`` (any length, either sense)."""
-    direction = direction / np.linalg.norm(direction)
-    if direction[2] < 0.0:  # a cylinder has no sense: keep the rotation small
-        direction = -direction
-    axis = np.cross([0.0, 0.0, 1.0], direction)
-    sine, cosine = np.linalg.norm(axis), direction[2]
-    if sine < 1e-12:
-        return np.eye(3)
-    axis = axis / sine
-    skew = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]],
-                     [-axis[1], axis[0], 0.0]])
-    return np.eye(3) + sine * skew + (1.0 - cosine) * skew @ skew
-
-
 def _origin_element(parent: ET.Element, transform: np.ndarray) -> ET.Element:
     """Append ``<origin xyz rpy>`` for a 4x4 transform [m, rad]."""
     return ET.SubElement(parent, "origin", {
         "xyz": _format(_clean(transform[:3, 3], _LENGTH_ZERO)),
-        "rpy": _format(_clean(_rpy(transform[:3, :3]), _LENGTH_ZERO))})
+        "rpy": _format(_clean(pin.rpy.matrixToRpy(transform[:3, :3]), _LENGTH_ZERO))})
 
 
 def _inertial_element(link: ET.Element, mass: float, com: np.ndarray,
@@ -304,7 +278,7 @@ def _add_visuals(robot: RobotModel, link: ET.Element, name: str,
         ends = [zero[mdh_frame_name(body)][:3, 3], zero[mdh_frame_name(body + 1)][:3, 3]]
         axis = ends[1] - ends[0]
         cylinder = np.eye(4)
-        cylinder[:3, :3] = link_frame[:3, :3].T @ _rotation_z_to(axis)
+        cylinder[:3, :3] = link_frame[:3, :3].T @ rotation_from_z(axis)
         cylinder[:3, 3] = (to_link @ np.append(0.5 * (ends[0] + ends[1]), 1.0))[:3]
         _visual_element(link, cylinder, "cylinder", {
             "radius": _format([LIMB_VISUAL_RADIUS]),
@@ -353,7 +327,8 @@ def robot_to_urdf(robot: RobotModel) -> str:
     """Describe the biped as URDF text (root ``pelvis``, REP 103 axes, SI units).
 
     Args:
-        robot: the internal model built by :func:`~spejbl_gait_planner.robot.model.build_robot_model`.
+        robot: the internal model built by
+            :func:`~spejbl_gait_planner.robot.model.build_robot_model`.
 
     Returns:
         The URDF document (UTF-8 XML text). The 12 revolute joints are named

@@ -6,6 +6,7 @@ from dataclasses import replace
 
 from helpers import spejbl
 import numpy as np
+import pinocchio as pin
 import pytest
 from spejbl_gait_planner.nlp.constraints.paper import ConstraintContext
 from spejbl_gait_planner.errors import ConfigError
@@ -20,7 +21,6 @@ from spejbl_gait_planner.options import ConstraintOptions, GaitOptions, load_gai
 from spejbl_gait_planner.gait.parameters import GaitParameters, PARAMETER_COUNT
 from spejbl_gait_planner.nlp.problem import build_problem
 from spejbl_gait_planner.solve.solver import solve
-from spejbl_gait_planner.robot.urdf_export import _rpy
 
 SEEDS = (11, 12, 13)
 STEP = 1e-6
@@ -95,7 +95,8 @@ def test_torso_rows_are_the_pelvis_roll_and_pitch(candidate):
     rows = TorsoAttitude().values(ev, ctx).reshape(4, -1) * 0.1
     roll, pitch = 0.5 * (rows[1] - rows[0]), 0.5 * (rows[3] - rows[2])
     for i in (0, 10, 25, 40):
-        angles = _rpy(frame_placements(robot, ev.q[i], ["pelvis"])["pelvis"][:3, :3])
+        pelvis = frame_placements(robot, ev.q[i], ["pelvis"])["pelvis"]
+        angles = pin.rpy.matrixToRpy(pelvis[:3, :3])
         assert (roll[i], pitch[i]) == pytest.approx(tuple(angles[:2]), abs=1e-12)
     # the initial pose fixes the pelvis roll to zero and its pitch to the pose's pitch
     assert roll[0] == pytest.approx(0.0, abs=1e-12)
