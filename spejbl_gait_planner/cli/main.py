@@ -12,7 +12,7 @@ import sys
 import time
 from typing import Sequence
 
-from spejbl_gait_planner.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK, GaitPlannerError  # noqa: F401
+from spejbl_gait_planner.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK, GaitPlannerError
 
 
 def _positive_float(text: str) -> float:
@@ -162,7 +162,8 @@ def _progress_printer(stream):
 
 def _run_plan(args: argparse.Namespace) -> int:
     from spejbl_gait_planner.planning import plan, PlanRequest
-    from spejbl_gait_planner.walk.results import headline_table, write_summary, write_trajectory_csv
+    from spejbl_gait_planner.walk.results import (headline_table, write_summary,
+                                                  write_trajectory_csv)
     from spejbl_gait_planner.robot.urdf_export import write_urdf
 
     config, robot, options = _load(args)
@@ -224,7 +225,8 @@ def _run_plan(args: argparse.Namespace) -> int:
 def _run_sweep(args: argparse.Namespace) -> int:
     from spejbl_gait_planner.walk.figures import plot_sweep
     from spejbl_gait_planner.walk.results import PAPER_REFERENCE
-    from spejbl_gait_planner.studies.sweep import highest_feasible_velocity, run_sweep, write_sweep_csv
+    from spejbl_gait_planner.studies.sweep import (highest_feasible_velocity, run_sweep,
+                                                   write_sweep_csv)
 
     config, _, options = _load(args)
     if args.step_duration_bounds:

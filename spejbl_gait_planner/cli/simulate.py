@@ -9,7 +9,7 @@ import argparse
 from dataclasses import replace
 import sys
 
-from spejbl_gait_planner.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE as EXIT_FELL, EXIT_OK as EXIT_WALKED
+from spejbl_gait_planner.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK
 from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.robot.model import build_robot_model
 from spejbl_gait_planner.simulation.run import SimulationSettings, simulate_plan
@@ -56,4 +56,4 @@ def run_simulate(args: argparse.Namespace) -> int:
           f"{m['max_torso_roll_deg']:.1f} deg, pitch {m['max_torso_pitch_deg']:.1f} deg, "
           f"foot slip {1000 * m['max_foot_slip_m']:.2f} mm\n"
           f"files in {out}")
-    return EXIT_WALKED if result.walked else EXIT_FELL
+    return EXIT_OK if result.walked else EXIT_INFEASIBLE  # walked / fell

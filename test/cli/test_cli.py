@@ -5,7 +5,8 @@ import json
 
 import pytest
 
-from spejbl_gait_planner.cli.main import EXIT_BAD_INPUT, EXIT_OK, main
+from spejbl_gait_planner.cli.main import main
+from spejbl_gait_planner.errors import EXIT_BAD_INPUT, EXIT_OK
 from spejbl_gait_planner.robot.model import JOINT_NAMES
 
 FAST = """grid_intervals: 16

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import yaml
 
-from spejbl_gait_planner.cli.main import EXIT_BAD_INPUT, main
+from spejbl_gait_planner.cli.main import main
 from spejbl_gait_planner.robot.config import load_yaml_file, robot_config_from_mapping
-from spejbl_gait_planner.errors import ConfigError
+from spejbl_gait_planner.errors import ConfigError, EXIT_BAD_INPUT
 from spejbl_gait_planner.robot.model import build_robot_model
 from spejbl_gait_planner.options import load_gait_options
 from spejbl_gait_planner.planning import plan, PlanRequest

@@ -18,8 +18,8 @@ import pytest
 from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.studies.study import study_from_mapping
 from spejbl_gait_planner.studies.runner import (expected_keys, make_client, read_rows,
-                                              RESULT_FIELDS, RESULTS_NAME, run_serially,
-                                              run_study, TIMING_FIELDS)
+                                                RESULT_FIELDS, RESULTS_NAME, run_serially,
+                                                run_study, TIMING_FIELDS)
 
 #: Every test here starts or uses a Dask cluster and solves converged plans (a few seconds each).
 pytestmark = pytest.mark.slow
@@ -242,7 +242,8 @@ def test_rows_survive_a_round_trip_through_the_csv(grid, serial_rows, tmp_path):
 def test_cli_runs_a_study_on_a_given_scheduler(client, serial_rows, tmp_path, capsys):
     import yaml
 
-    from spejbl_gait_planner.cli.main import EXIT_OK, main
+    from spejbl_gait_planner.cli.main import main
+    from spejbl_gait_planner.errors import EXIT_OK
 
     study_file = tmp_path / 'grid.yaml'
     study_file.write_text(yaml.safe_dump(GRID))
