@@ -31,18 +31,6 @@ PARAMETER_COUNT = 43
 DURATION_INDEX = 43
 
 
-def parameter_names() -> list[str]:
-    """Human-readable name of each of the 43 entries (e.g. ``q_int1[3]``, ``pose.pelvis_z``)."""
-    names = []
-    for block, part in LAYOUT.items():
-        size = part.stop - part.start
-        if block == "pose":
-            names.extend(f"pose.{name}" for name in POSE_NAMES)
-        else:
-            names.extend(f"{block}[{i}]" for i in range(size))
-    return names
-
-
 @dataclass(frozen=True)
 class GaitParameters:
     """A parameter vector split into its named blocks (copies, never views)."""

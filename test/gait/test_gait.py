@@ -8,7 +8,7 @@ from spejbl_gait_planner.robot.frames import R_REP_FROM_PAPER, SAGITTAL_MIRROR
 from spejbl_gait_planner.gait.half_step import build_half_step, cycle_displacement
 from spejbl_gait_planner.gait.guess import initial_parameters
 from spejbl_gait_planner.options import GaitOptions
-from spejbl_gait_planner.gait.parameters import GaitParameters, LAYOUT, parameter_names
+from spejbl_gait_planner.gait.parameters import GaitParameters, LAYOUT
 
 from helpers import spejbl
 
@@ -91,9 +91,6 @@ def test_cycle_displacement_with_toe_out_is_a_straight_walk():
     assert np.allclose(displacement, step[:2, 3] + rotated)
 
 
-def test_parameter_names_cover_the_layout():
-    names = parameter_names()
-    assert len(names) == 43
-    assert names[36] == "pose.swing_foot_x" and names[-1] == "pose.pelvis_pitch"
+def test_parameter_vector_round_trips_through_the_layout():
     x = np.arange(43, dtype=float)
     assert np.array_equal(GaitParameters.from_vector(x).to_vector(), x)

@@ -7,7 +7,7 @@ import pytest
 
 from spejbl_gait_planner.nlp.constraints import paper as c
 from spejbl_gait_planner.robot.config import load_robot_config
-from spejbl_gait_planner.nlp.costs.criterion import criterion, torque_integral
+from spejbl_gait_planner.nlp.costs.criterion import criterion
 from spejbl_gait_planner.robot.dynamics import center_of_pressure
 from spejbl_gait_planner.nlp.evaluation import GridEvaluator, uniform_grid
 from spejbl_gait_planner.gait.half_step import build_half_step
@@ -134,10 +134,6 @@ def test_cop_rows_agree_with_the_cop_position(evaluation):
 
 
 def test_criterion_is_torque_integral_over_step_length(evaluation):
-    expected = torque_integral(evaluation.times, evaluation.torque) \
-        / evaluation.half_step.step_length
-    assert criterion(evaluation) == pytest.approx(expected, rel=1e-14)
-    # trapezoid integral of a known function
-    times = np.linspace(0.0, 1.0, 2001)
-    torque = np.column_stack([times, np.ones_like(times)])
-    assert torque_integral(times, torque) == pytest.approx(1.0 / 3.0 + 1.0, rel=1e-6)
+    squared = np.sum(evaluation.torque**2, axis=1)
+    expected = np.trapezoid(squared, evaluation.times) / evaluation.half_step.step_length
+    assert criterion(evaluation) == pytest.approx(expected, rel=1e-12)

@@ -18,11 +18,6 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
     from spejbl_gait_planner.nlp.derivatives import CandidateDerivatives
 
 
-def torque_integral(times: np.ndarray, torque: np.ndarray) -> float:
-    """Trapezoidal integral of the squared torque norm [N^2 m^2 s] over the grid."""
-    return float(trapezoid_weights(times) @ np.einsum("ij,ij->i", torque, torque))
-
-
 def criterion(ev: GridEvaluation) -> float:
     """J_Gamma [N^2 m s] of eq. (27), with d the half-step length of the solution.
 
