@@ -1,4 +1,11 @@
-"""A deterministic initial walk for the optimiser (design notes section 5)."""
+"""A deterministic initial walk for the optimiser.
+
+The SQP converges from a guess that is already a plausible walk: a symmetric double-support
+pose (left foot behind, pelvis above the ankles' midpoint), intermediate configurations that
+lift the swing foot and bring it forward while the pelvis moves forward uniformly, and
+q_dot^- the slope of the last third of that motion. The same options always give the same
+guess.
+"""
 
 from __future__ import annotations
 

@@ -10,10 +10,10 @@ REPO = Path(__file__).resolve().parents[2]
 PATHS = [p for p in ('spejbl_gait_planner', 'test', 'scripts', 'setup.py') if (REPO / p).exists()]
 MAX_LINE_LENGTH = 99
 # ament_pep257 checks every pydocstyle code except its 'ament' ignore list (D100-D107, D203,
-# D212, D404). We also ignore the codes that would forbid Google-style docstrings (design.md
-# section 4: summary on the first line, 'Args:' / 'Returns:' / 'Raises:' sections): D213
-# (summary on the second line), D406/D407 (numpy-style section underlines) and D413 (blank
-# line after the last section).
+# D212, D404). The project writes Google-style docstrings (summary on the first line,
+# 'Args:' / 'Returns:' / 'Raises:' sections, units in brackets), so we also ignore the codes
+# that would forbid them: D213 (summary on the second line), D406/D407 (numpy-style section
+# underlines) and D413 (blank line after the last section).
 PEP257_EXTRA_IGNORE = ['D213', 'D406', 'D407', 'D413']
 
 
