@@ -29,6 +29,8 @@ class VariantSummary:
         binding: constraints binding at the free optimum.
         highest_speed: highest verified feasible speed [m/s] (nan when none).
         curve: (target velocity, J) of the feasible prescribed speeds, by velocity.
+        restarted_from: the prescribed speed whose solution the free optimum was re-solved
+            from, because that gave a lower J ('' when the first free solve was kept).
     """
 
     name: str
@@ -42,6 +44,7 @@ class VariantSummary:
     binding: str
     highest_speed: float
     curve: tuple[tuple[float, float], ...]
+    restarted_from: str = ""
 
 
 def _number(text: Any) -> float:
@@ -80,7 +83,8 @@ def summarise(rows: Sequence[Mapping[str, str]]) -> list[VariantSummary]:
             step_duration=_number(free["step_duration"]) if free else math.nan,
             binding=free["binding"] if free else "",
             highest_speed=max(speeds) if speeds else math.nan,
-            curve=tuple(sorted(best.items()))))
+            curve=tuple(sorted(best.items())),
+            restarted_from=free.get("restarted_from", "") if free else ""))
     return summaries
 
 

@@ -17,51 +17,24 @@ values for every variant (the nominal included) before the parameters are varied
 
 from __future__ import annotations
 
-import copy
 from dataclasses import asdict, dataclass, field
 import hashlib
-import itertools
 import json
-import math
 from pathlib import Path
-import re
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
-from spejbl_gait_planner.robot.config import (_check_keys as _check_config_keys, _number as _finite,
-                     _require_mapping, load_yaml_file, robot_config_from_mapping)
 from spejbl_gait_planner.errors import ConfigError
-from spejbl_gait_planner.options import (gait_options_from_mapping, gait_options_to_mapping, GaitOptions,
-                      load_gait_options, MAX_STEP_DURATION)
+from spejbl_gait_planner.options import (gait_options_from_mapping, gait_options_to_mapping,
+                                         GaitOptions, load_gait_options, MAX_STEP_DURATION)
+from spejbl_gait_planner.robot.config import (_check_keys as _check_config_keys,
+                                              _number as _finite, _require_mapping,
+                                              load_yaml_file, robot_config_from_mapping)
 from spejbl_gait_planner.resources import config_file
+from spejbl_gait_planner.studies.paths import resolve_path
+from spejbl_gait_planner.studies.variants import (design_variants, invalid_file_reason,
+                                                  StudyParameter, TARGETS, Variant)
 
 DESIGNS = ("grid", "one_at_a_time", "latin_hypercube")
-TARGETS = ("robot", "gait")
-_TOKEN = re.compile(r"([^.\[\]]+)|\[(\*|-?\d+)\]|(\.)")
-
-
-@dataclass(frozen=True)
-class StudyParameter:
-    """One varied quantity: one or more scalar paths set together.
-
-    Attributes:
-        label: name shown in tables and figures (the first path unless given).
-        target: ``robot`` (robot file) or ``gait`` (gait options).
-        paths: the paths, as written in the study file.
-        values: absolute levels (grid and one-at-a-time), or None.
-        scale: factors of the nominal value(s) (grid and one-at-a-time), or None.
-        bounds: (low, high) for the Latin hypercube (``range`` or ``scale_range``).
-        relative: levels and bounds are factors of the base file's value(s).
-        nominal: the base file's value at the first matched scalar.
-    """
-
-    label: str
-    target: str
-    paths: tuple[str, ...]
-    values: tuple[float, ...] | None
-    scale: tuple[float, ...] | None
-    bounds: tuple[float, float] | None
-    relative: bool
-    nominal: float
 
 
 @dataclass(frozen=True)
@@ -91,28 +64,6 @@ RETIRED_SOLVER_KEYS = {
 
 
 @dataclass(frozen=True)
-class Variant:
-    """One robot/gait variant of a study.
-
-    Attributes:
-        name: stable identifier (used as the resume key).
-        parameter: label of the one parameter changed (one-at-a-time), ``nominal``, or ``*``.
-        level: that parameter's level as written, a factor for ``scale`` parameters (nan for
-            the nominal and multi-parameter variants).
-        changes: the levels set, by parameter label (factors for ``scale`` parameters).
-        robot: the full robot mapping of the variant (validated).
-        gait: the full gait options mapping of the variant (validated).
-    """
-
-    name: str
-    parameter: str
-    level: float
-    changes: dict[str, float]
-    robot: dict[str, Any]
-    gait: dict[str, Any]
-
-
-@dataclass(frozen=True)
 class Study:
     """A validated study.
 
@@ -137,74 +88,6 @@ class Study:
     budget: SolverBudget
     variants: tuple[Variant, ...] = field(repr=False)
     fingerprint: str = ""
-
-
-def _tokens(path: str, key: str) -> list[str | int]:
-    """Split a path into keys (str), indices (int) and wildcards ('*' or '[*]')."""
-    if not isinstance(path, str) or not path.strip():
-        raise ConfigError(key, path, "a path must be a non-empty string")
-    tokens: list[str | int] = []
-    position, expect_key = 0, True
-    for match in _TOKEN.finditer(path):
-        if match.start() != position:
-            break
-        position = match.end()
-        name, index, dot = match.groups()
-        if dot:
-            if expect_key:
-                raise ConfigError(key, path, "empty key in path")
-            expect_key = True
-        elif name is not None:
-            if not expect_key:
-                raise ConfigError(key, path, "a key must follow a '.'")
-            tokens.append(name)
-            expect_key = False
-        else:
-            if expect_key and tokens:
-                raise ConfigError(key, path, "an index must follow a key")
-            tokens.append("[*]" if index == "*" else int(index))
-            expect_key = False
-    if position != len(path) or expect_key:
-        raise ConfigError(key, path, "is not a path like segments.pelvis.com[2]")
-    return tokens
-
-
-def resolve_path(data: Any, path: str, key: str) -> list[tuple[Any, str | int, str]]:
-    """Return (container, key-or-index, concrete path) of every scalar the path names.
-
-    Raises:
-        ConfigError: naming ``key`` and the path when a key or an index does not exist or
-            the path ends on a mapping or a list.
-    """
-    nodes: list[tuple[Any, str | int | None, str]] = [(data, None, "")]
-    for token in _tokens(path, key):
-        expanded: list[tuple[Any, str | int | None, str]] = []
-        for parent, last, where in nodes:
-            node = parent if last is None else parent[last]
-            if token == "*" and isinstance(node, Mapping):
-                expanded.extend((node, k, f"{where}.{k}" if where else k) for k in node)
-            elif token == "[*]" and isinstance(node, list):
-                expanded.extend((node, i, f"{where}[{i}]") for i in range(len(node)))
-            elif token in ("*", "[*]"):
-                raise ConfigError(key, path, f"'{token}' at '{where or '<root>'}' does not "
-                                             "match a mapping (*) or a list ([*])")
-            elif isinstance(token, int):
-                if not isinstance(node, list) or not -len(node) <= token < len(node):
-                    size = f"{len(node)} items" if isinstance(node, list) else "not a list"
-                    raise ConfigError(key, path, f"no item [{token}] at '{where}' ({size})")
-                expanded.append((node, token, f"{where}[{token}]"))
-            else:
-                if not isinstance(node, Mapping) or token not in node:
-                    known = sorted(node) if isinstance(node, Mapping) else "not a mapping"
-                    raise ConfigError(key, path, f"unknown key '{token}' at "
-                                                 f"'{where or '<root>'}'; expected one of {known}")
-                expanded.append((node, token, f"{where}.{token}" if where else token))
-        nodes = expanded
-    for parent, last, where in nodes:
-        value = parent[last]
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(key, path, f"must name numbers, but '{where}' is {value!r}")
-    return [(parent, last, where) for parent, last, where in nodes]
 
 
 def _numbers(value: Any, key: str, *, positive: bool = False, size: int | None = None
@@ -264,93 +147,6 @@ def _parameter(entry: Any, key: str, bases: Mapping[str, Any], design: str) -> S
                           bounds=bounds, relative=kind.startswith("scale"), nominal=nominal)
 
 
-def _set(base: Mapping[str, Any], parameter: StudyParameter, level: float,
-         data: dict[str, Any]) -> list[str]:
-    """Write one level of a parameter into ``data`` (a deep copy of ``base``).
-
-    Returns:
-        the concrete paths written.
-    """
-    written = []
-    for path in parameter.paths:
-        for (parent, last, where), (base_parent, _, _) in zip(
-                resolve_path(data, path, parameter.label),
-                resolve_path(base, path, parameter.label)):
-            parent[last] = base_parent[last] * level if parameter.relative else level
-            written.append(where)
-    return written
-
-
-def _levels(parameter: StudyParameter) -> tuple[float, ...]:
-    """Levels of a parameter as written (factors of the nominal when ``relative``)."""
-    return parameter.scale if parameter.scale is not None else parameter.values or ()
-
-
-def _is_nominal(parameter: StudyParameter, level: float) -> bool:
-    return level == (1.0 if parameter.relative else parameter.nominal)
-
-
-def _culprit(error_key: str, written: Mapping[str, list[str]]) -> str:
-    """Return the study parameter whose written paths the validation error points at."""
-    for label, paths in written.items():
-        if any(error_key == p or p.startswith(error_key + ".") or p.startswith(error_key + "[")
-               or error_key.startswith(p + ".") for p in paths):
-            return label
-    return next(iter(written), "<base file>")
-
-
-def _variant_name(settings: Sequence[tuple[StudyParameter, float]]) -> str:
-    """``nominal``, or ``label=value`` (``label*factor`` for scale parameters) joined by ','."""
-    if not settings:
-        return "nominal"
-    return ",".join(f"{p.label}{'*' if p.relative else '='}{value:.6g}" for p, value in settings)
-
-
-def _make_variant(parameter: str, level: float,
-                  settings: Sequence[tuple[StudyParameter, float]],
-                  bases: Mapping[str, Any], name: str | None = None) -> Variant:
-    """Apply the settings to copies of the base files and validate them as files are."""
-    data = {target: copy.deepcopy(bases[target]) for target in TARGETS}
-    changes: dict[str, float] = {}
-    written: dict[str, dict[str, list[str]]] = {target: {} for target in TARGETS}
-    for study_parameter, value in settings:
-        written[study_parameter.target][study_parameter.label] = _set(
-            bases[study_parameter.target], study_parameter, value, data[study_parameter.target])
-        changes[study_parameter.label] = value
-    for target, check in (("robot", robot_config_from_mapping),
-                          ("gait", gait_options_from_mapping)):
-        try:
-            check(data[target])
-        except ConfigError as error:
-            label = _culprit(error.key, written[target])
-            raise ConfigError(label, changes.get(label),
-                              f"makes an invalid {target} file: {error}") from error
-    return Variant(name=name or _variant_name(settings), parameter=parameter, level=level,
-                   changes=changes, robot=data["robot"], gait=data["gait"])
-
-
-def _design_variants(design: str, parameters: Sequence[StudyParameter], samples: int,
-                     seed: int, bases: Mapping[str, Any]) -> Iterator[Variant]:
-    if design == "grid":
-        for combination in itertools.product(*(_levels(p) for p in parameters)):
-            yield _make_variant("*", math.nan, list(zip(parameters, combination)), bases)
-        return
-    yield _make_variant("nominal", math.nan, [], bases)
-    if design == "one_at_a_time":
-        for parameter in parameters:
-            for value in _levels(parameter):
-                if not _is_nominal(parameter, value):
-                    yield _make_variant(parameter.label, value, [(parameter, value)], bases)
-        return
-    from scipy.stats import qmc
-
-    unit = qmc.LatinHypercube(d=len(parameters), seed=seed).random(samples)
-    for row, point in enumerate(unit):
-        settings = [(p, p.bounds[0] + fraction * (p.bounds[1] - p.bounds[0]))
-                    for p, fraction in zip(parameters, point)]
-        yield _make_variant("*", math.nan, settings, bases, name=f"lhs{row:03d}")
-
-
 def _base_file(value: Any, key: str, directory: Path, default: str) -> Path:
     if value is None:
         return config_file(default)
@@ -407,17 +203,19 @@ def _apply_base(section: Any, bases: dict[str, Any]) -> dict[str, Any]:
     _check_keys(section, "base", TARGETS)
     for target in TARGETS:
         changes = _require_mapping(section.get(target, {}), f"base.{target}")
+        written: dict[str, tuple[str, float]] = {}
         for path, value in changes.items():
             key = f"base.{target}.{path}"
             number = _finite(value, key)
-            for parent, last, _ in resolve_path(bases[target], path, key):
+            for parent, last, where in resolve_path(bases[target], path, key):
                 parent[last] = number
+                written[where] = (key, number)
         try:
             (robot_config_from_mapping if target == "robot" else gait_options_from_mapping)(
                 bases[target])
         except ConfigError as error:
-            raise ConfigError(f"base.{target}", dict(changes),
-                              f"makes an invalid {target} file: {error}") from error
+            key, value = written.get(error.key, (f"base.{target}", dict(changes)))
+            raise ConfigError(key, value, invalid_file_reason(target, error, value)) from error
     return bases
 
 
@@ -464,7 +262,7 @@ def study_from_mapping(data: Any, directory: Path = Path(".")) -> Study:
     durations, duration_bounds = _step_durations(root.get(
         "step_durations", {"bounds": default} if isinstance(default, list) else [default]))
     budget = _solver_budget(root.get("solver", {}))
-    variants = tuple(_design_variants(design, parameters, samples, seed, bases))
+    variants = tuple(design_variants(design, parameters, samples, seed, bases))
     names = [v.name for v in variants]
     if len(set(names)) != len(names):
         twice = next(n for n in names if names.count(n) > 1)

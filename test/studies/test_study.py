@@ -13,8 +13,9 @@ from spejbl_gait_planner.robot.model import build_robot_model
 from spejbl_gait_planner.options import load_gait_options
 from spejbl_gait_planner.planning import plan, PlanRequest
 from spejbl_gait_planner.resources import config_file
-from spejbl_gait_planner.studies.study import load_study, resolve_path, SolverBudget, study_from_mapping
-from spejbl_gait_planner.studies.runner import make_task, solve_variant
+from spejbl_gait_planner.studies.paths import resolve_path
+from spejbl_gait_planner.studies.study import load_study, SolverBudget, study_from_mapping
+from spejbl_gait_planner.studies.tasks import make_task, solve_variant
 
 REPO = Path(__file__).resolve().parents[2]
 

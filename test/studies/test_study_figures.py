@@ -3,7 +3,7 @@
 import math
 
 from spejbl_gait_planner.studies.figures import plot_study, summarise, tornado_data
-from spejbl_gait_planner.studies.runner import RESULT_FIELDS
+from spejbl_gait_planner.studies.tasks import RESULT_FIELDS
 
 
 def _row(variant, parameter, level, target, feasible, cost, velocity, step=0.2,

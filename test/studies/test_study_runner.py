@@ -17,9 +17,9 @@ import pytest
 
 from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.studies.study import study_from_mapping
-from spejbl_gait_planner.studies.runner import (expected_keys, make_client, read_rows,
-                                              RESULT_FIELDS, RESULTS_NAME, run_serially,
-                                              run_study, TIMING_FIELDS)
+from spejbl_gait_planner.studies.results_file import read_rows, ResultsWriter, RESULTS_NAME
+from spejbl_gait_planner.studies.runner import make_client, run_serially, run_study
+from spejbl_gait_planner.studies.tasks import expected_keys, RESULT_FIELDS, TIMING_FIELDS
 
 #: Every test here starts or uses a Dask cluster and solves converged plans (a few seconds each).
 pytestmark = pytest.mark.slow
@@ -231,8 +231,6 @@ def test_a_separate_scheduler_and_two_workers_give_identical_rows(client, serial
 
 def test_rows_survive_a_round_trip_through_the_csv(grid, serial_rows, tmp_path):
     path = Path(tmp_path) / RESULTS_NAME
-    from spejbl_gait_planner.studies.runner import ResultsWriter
-
     writer = ResultsWriter(path, [])
     writer.write(serial_rows)
     writer.close()
