@@ -4,7 +4,8 @@
 # the heel together) and wider, on the base of relaxed_limits.yaml (torque 10 N m and speed
 # 30 rad/s on every joint, hip-ankle distance up to 0.2399 m): if the CoP were what limits the
 # step, a larger sole would give longer steps and 0.63 m/s. For contrast, the joint ranges
-# (the geometry of the step) are widened one at a time too.
+# (the geometry of the step) are widened one at a time too, and the ankle-pitch range together
+# with the longer sole.
 # Run: spejbl-gait study config/studies/sole_size.yaml --out out/study_sole --workers 2
 name: sole_size
 design: one_at_a_time
@@ -47,7 +48,11 @@ parameters:
     scale: [1.25]
   - label: ankle pitch range
     robot: [joints.ankle_pitch.lower, joints.ankle_pitch.upper]   # nominal +-0.9 rad
-    scale: [1.5]
+    scale: [1.353, 1.5]
+  - label: ankle pitch range and sole longer at toe and heel
+    robot: [joints.ankle_pitch.lower, joints.ankle_pitch.upper, foot.length, geometry.l1,
+            "segments.foot.com[0]"]
+    scale: [1.353]
   - label: knee range
     robot: joints.knee.lower           # nominal -2.0 rad
     values: [-2.5]

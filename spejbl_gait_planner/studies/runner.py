@@ -341,7 +341,7 @@ def run_study_command(study_file: Path, out: Path, *, scheduler: str | None = No
             the output folder is invalid, or the cluster cannot be reached (nothing has run
             and nothing is written then).
     """
-    from spejbl_gait_planner.studies.figures import plot_study, summarise
+    from spejbl_gait_planner.studies.figures import nominal_levels, plot_study, summarise
     from spejbl_gait_planner.studies.study import load_study
 
     check_workers(workers)
@@ -355,7 +355,7 @@ def run_study_command(study_file: Path, out: Path, *, scheduler: str | None = No
           f"{durations} s, on {where}", file=sys.stderr)
     run = run_study(study, Path(out), scheduler=scheduler, workers=workers, resume=resume,
                     progress=sys.stderr)
-    figures = plot_study(run.rows, Path(out) / "figures")
+    figures = plot_study(run.rows, Path(out) / "figures", nominal_levels(study.parameters))
     print(f"{'variant':<44} {'J':>8} {'d [m]':>7} {'v [m/s]':>7} {'v max':>6}  binding")
     for summary in summarise(run.rows):
         restarted = (f" (re-solved from {float(summary.restarted_from):g} m/s)"

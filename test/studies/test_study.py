@@ -194,12 +194,19 @@ def test_a_study_with_ts_bounded_optimises_ts_in_every_row():
     free, prescribed = rows
     assert prescribed['velocity'] == pytest.approx(0.3, rel=1e-6)
     assert free['step_duration'] != prescribed['step_duration']  # each row its own Ts
-    # the free row is the planner's own Ts-free optimum (here: not the initial 0.58 s)
+    # the free row is the planner's own Ts-free optimum (not at the initial 0.58 s), or a
+    # cheaper one that the re-solve from the 0.3 m/s gait found: never costlier than that gait
     robot = build_robot_model(robot_config_from_mapping(study.variants[0].robot))
     options = load_gait_options().with_step_duration_bounds((0.3, 0.8))
     reference = plan(robot, PlanRequest(), options).solution
-    assert free['cost'] == reference.report.cost
-    assert free['step_duration'] == reference.half_step.duration != 0.58
+    assert free['cost'] <= prescribed['cost']
+    if free['restarted_from']:
+        assert free['restarted_from'] == '0.3' and free['cost'] < reference.report.cost
+        assert f'(from the initial walk: J = {reference.report.cost:.6g})' in free['message']
+    else:
+        assert free['cost'] == reference.report.cost
+        assert free['step_duration'] == reference.half_step.duration
+    assert free['step_duration'] != 0.58
 
 
 def test_rows_ended_by_the_wall_clock_safety_net_say_so():
@@ -259,4 +266,28 @@ def test_base_changes_apply_to_every_variant_and_are_validated():
     with pytest.raises(ConfigError, match='makes an invalid robot file') as error:
         _study([{'robot': 'foot.length', 'values': [0.178]}],
                base={'robot': {'joints.*.torque_limit': -1.0}})
-    assert error.value.key == 'base.robot'
+    assert error.value.key == 'base.robot.joints.*.torque_limit'
+    assert str(error.value).count('-1.0') == 1, str(error.value)
+
+
+@pytest.mark.parametrize('study, value', [
+    ({'parameters': [{'robot': 'foot.length', 'values': [-0.05]}]}, '-0.05'),
+    ({'parameters': [{'gait': 'constraints.cop_margin', 'values': [-0.01]}]}, '-0.01'),
+    ({'parameters': [{'robot': 'foot.length', 'values': [0.178]}],
+      'base': {'robot': {'foot.length': -0.05}}}, '-0.05'),
+    ({'parameters': [{'robot': 'foot.length', 'values': [0.178]}],
+      'base': {'gait': {'constraints.cop_margin': -0.01}}}, '-0.01'),
+])
+def test_an_invalid_level_is_named_once_with_its_value(study, value):
+    with pytest.raises(ConfigError) as error:
+        study_from_mapping({'name': 'x', **study})
+    text = str(error.value)
+    assert 'makes an invalid' in text and 'must be' in text
+    assert text.count(value) == 1 and text.count('(got ') == 1, text
+    # a level that breaks another key shows that key's value too, once
+    with pytest.raises(ConfigError) as error:
+        study_from_mapping({'name': 'x', 'parameters': [{'robot': 'foot.length',
+                                                         'values': [0.05]}]})
+    text = str(error.value)
+    assert error.value.key == 'foot.length' and "'geometry.l1'" in text
+    assert text.count('(got 0.05)') == 1 and text.count('-0.095') == 1, text

@@ -5,8 +5,10 @@ and end on iteration budgets (their wall-clock safety net is far away), so that 
 do not depend on the machine's load: two clusters give identical rows.
 """
 
+import io
 import os
 from pathlib import Path
+import shutil
 import signal
 import subprocess
 import sys
@@ -16,7 +18,8 @@ import time
 import pytest
 
 from spejbl_gait_planner.errors import ConfigError
-from spejbl_gait_planner.studies.study import study_from_mapping
+from spejbl_gait_planner.cli.main import EXIT_BAD_INPUT, EXIT_OK, main
+from spejbl_gait_planner.studies.study import load_study, study_from_mapping
 from spejbl_gait_planner.studies.results_file import read_rows, ResultsWriter, RESULTS_NAME
 from spejbl_gait_planner.studies.runner import make_client, run_serially, run_study
 from spejbl_gait_planner.studies.tasks import expected_keys, RESULT_FIELDS, TIMING_FIELDS
@@ -32,6 +35,20 @@ GRID = {'name': 'grid2x2', 'design': 'grid',
 #: then the continuation's) use up the point's budget of 200 iterations.
 GAP = {**GRID, 'name': 'gap2x2', 'speeds': [0.3, 0.5],
        'solver': {'max_iterations': 400, 'point_iteration_budget': 200}}
+#: A heavier torso: the SQP's first free optimum can be a costlier local optimum than the
+#: gait it finds at 0.3 m/s from there.
+PELVIS = {'name': 'pelvis', 'design': 'one_at_a_time', 'speeds': [0.3],
+          'parameters': [{'label': 'pelvis mass', 'robot': 'segments.pelvis.mass',
+                          'scale': [0.8, 1.3]}],
+          'solver': {'max_iterations': 400, 'point_iteration_budget': 400}}
+
+
+def _study_file(tmp_path, data=GRID):
+    import yaml
+
+    path = tmp_path / f"{data['name']}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
 
 
 def _same_rows(actual, expected):
@@ -156,9 +173,10 @@ def test_a_study_whose_worker_is_killed_mid_task_completes(grid, tmp_path):
     client = make_client(workers=2)
     killed, stop = [], threading.Event()
     killer = threading.Thread(target=_kill_first_busy_worker, args=(client, killed, stop))
+    stream = io.StringIO()
     try:
         killer.start()
-        run = run_study(study, tmp_path, client=client, progress=None)
+        run = run_study(study, tmp_path, client=client, progress=stream)
     finally:
         stop.set()
         killer.join()
@@ -171,6 +189,13 @@ def test_a_study_whose_worker_is_killed_mid_task_completes(grid, tmp_path):
     assert {(r['variant'], r['target_velocity']) for r in run.rows} == {
         (v.name, t) for v in study.variants for t in ('free', '0.3')}
     assert str(killed[0]) not in {row['worker_pid'] for row in run.rows}
+    # the user is told, one line per task the dead worker held, which variant runs again
+    notices = [line for line in stream.getvalue().splitlines() if ' died' in line]
+    assert run.retried and len(notices) == len(run.retried), stream.getvalue()
+    for name, line in zip(run.retried, notices):
+        assert name in {v.name for v in study.variants}
+        assert line.startswith(f'variant {name}: its worker tcp://127.0.0.1:')
+        assert 'runs it again' in line
 
 
 def _exact(rows):
@@ -240,8 +265,6 @@ def test_rows_survive_a_round_trip_through_the_csv(grid, serial_rows, tmp_path):
 def test_cli_runs_a_study_on_a_given_scheduler(client, serial_rows, tmp_path, capsys):
     import yaml
 
-    from spejbl_gait_planner.cli.main import EXIT_OK, main
-
     study_file = tmp_path / 'grid.yaml'
     study_file.write_text(yaml.safe_dump(GRID))
     out = tmp_path / 'out'
@@ -257,8 +280,90 @@ def test_cli_runs_a_study_on_a_given_scheduler(client, serial_rows, tmp_path, ca
 
 
 def test_an_unreachable_scheduler_is_refused_and_nothing_is_written(
-        grid, tmp_path, monkeypatch):
+        grid, tmp_path, monkeypatch, capsys):
     monkeypatch.setattr('spejbl_gait_planner.studies.runner.CONNECT_TIMEOUT', '2s')
     with pytest.raises(ConfigError, match='cannot start or reach'):
-        run_study(grid, tmp_path, scheduler='tcp://127.0.0.1:1', progress=None)
-    assert not (tmp_path / RESULTS_NAME).exists()
+        run_study(grid, tmp_path / 'out', scheduler='tcp://127.0.0.1:1', progress=None)
+    assert not (tmp_path / 'out').exists()
+    # through the command line: exit 2, and a folder that exists keeps only what it held
+    out = tmp_path / 'kept'
+    out.mkdir()
+    (out / 'notes.txt').write_text('mine\n')
+    assert main(['study', str(_study_file(tmp_path)), '--out', str(out), '--scheduler',
+                 'tcp://127.0.0.1:1']) == EXIT_BAD_INPUT
+    assert "'--scheduler'" in capsys.readouterr().err
+    assert [p.name for p in out.iterdir()] == ['notes.txt']
+
+
+@pytest.mark.parametrize('address, reason', [
+    ('http://127.0.0.1:8787', "unknown address scheme 'http'"),
+    ('tcp://127.0.0.1:port', 'no valid host:port'),
+    ('tcp://', 'has no host'),
+])
+def test_a_scheduler_address_dask_cannot_use_is_refused_before_anything_is_written(
+        grid, tmp_path, capsys, address, reason):
+    out = tmp_path / 'out'
+    assert main(['study', str(_study_file(tmp_path)), '--out', str(out), '--scheduler',
+                 address]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert reason in error and repr(address) in error and 'Traceback' not in error
+    assert not out.exists()
+    with pytest.raises(ConfigError, match=reason):
+        run_study(grid, out, scheduler=address, progress=None)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize('workers', ['0', '-1'])
+def test_a_worker_count_below_one_is_refused_before_anything_is_written(
+        grid, tmp_path, capsys, workers):
+    out = tmp_path / 'out'
+    assert main(['study', str(_study_file(tmp_path)), '--out', str(out), '--workers',
+                 workers]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert "'--workers'" in error and f'(got {workers})' in error and '>= 1' in error
+    assert not out.exists()
+    with pytest.raises(ConfigError, match='--workers'):
+        run_study(grid, out, workers=int(workers), progress=None)
+    assert not out.exists()
+
+
+def test_resuming_a_complete_study_needs_no_cluster_and_redraws_the_figures(
+        client, tmp_path):
+    study_file = _study_file(tmp_path)
+    out = tmp_path / 'out'
+    run_study(load_study(study_file), out, client=client, progress=None)
+    results = (out / RESULTS_NAME).read_bytes()
+    # the command line in its own process (no Dask client in it): LocalCluster and
+    # scheduler alike (that one unreachable: nothing needs it)
+    for extra in ([], ['--workers', '2'], ['--scheduler', 'tcp://127.0.0.1:1']):
+        shutil.rmtree(out / 'figures', ignore_errors=True)
+        done = subprocess.run([sys.executable, '-m', 'spejbl_gait_planner.cli.main', 'study',
+                               str(study_file), '--out', str(out), '--resume', *extra],
+                              capture_output=True, text=True, timeout=600)
+        assert done.returncode == EXIT_OK, done.stderr
+        assert 'nothing left to run: all 4 variants' in done.stderr
+        assert '0 variants solved, 4 already done, 0 failed' in done.stderr
+        assert 'Traceback' not in done.stderr
+        assert (out / 'figures' / 'j_of_v.png').stat().st_size > 1000
+        assert (out / 'figures' / 'summary.json').exists()
+        assert (out / RESULTS_NAME).read_bytes() == results
+
+
+def test_a_free_optimum_is_no_costlier_than_its_variants_prescribed_speeds(client, tmp_path):
+    study = study_from_mapping(PELVIS)
+    run = run_study(study, tmp_path, client=client, progress=None)
+    assert run.failed == 0 and len(run.rows) == 3 * 2
+    for variant in study.variants:
+        free, = [r for r in run.rows if r['variant'] == variant.name
+                 and r['target_velocity'] == 'free']
+        speed, = [r for r in run.rows if r['variant'] == variant.name
+                  and r['target_velocity'] == '0.3']
+        assert free['feasible'] == speed['feasible'] == 'True', (free, speed)
+        # the free optimum is a minimum over every velocity, 0.3 m/s included
+        assert float(free['cost']) <= float(speed['cost']) * (1 + 1e-6), variant.name
+        assert free['restarted_from'] in ('', '0.3') and speed['restarted_from'] == ''
+        if free['restarted_from']:
+            # the re-solve from the 0.3 m/s gait was kept because it is cheaper
+            first = float(free['message'].split('(from the initial walk: J = ')[1][:-1])
+            assert float(free['cost']) < first
+            assert 're-solved from the 0.3 m/s solution' in free['message']
