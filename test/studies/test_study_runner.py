@@ -5,7 +5,9 @@ and end on iteration budgets (their wall-clock safety net is far away), so that 
 do not depend on the machine's load: two clusters give identical rows.
 """
 
+import contextlib
 import io
+import json
 import os
 from pathlib import Path
 import shutil
@@ -252,6 +254,68 @@ def test_a_separate_scheduler_and_two_workers_give_identical_rows(client, serial
         assert row['feasible'] == 'False' and row['iterations'] == '200', row['message']
         assert '(200 iterations in ' in row['message'] and 'budget 200)' in row['message']
         assert row['violated'] and float(row['cost']) > 0
+
+
+@contextlib.contextmanager
+def _separate_cluster(tmp_path, workers=2):
+    """A ``dask scheduler`` and ``workers`` ``dask worker`` processes on 127.0.0.1.
+
+    Yields the scheduler's address; every process is stopped (SIGTERM to its group) after.
+    """
+    scheduler_file = tmp_path / 'scheduler.json'
+    log = (tmp_path / 'dask.log').open('w')
+    processes = [_start(['dask_scheduler', '--host', '127.0.0.1', '--port', '0',
+                         '--no-dashboard', '--scheduler-file', str(scheduler_file)], log)]
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        for _ in range(workers):
+            processes.append(_start(['dask_worker', '--scheduler-file', str(scheduler_file),
+                                     '--host', '127.0.0.1', '--nthreads', '1',
+                                     '--no-dashboard'], log))
+        from distributed import Client
+
+        address = json.loads(scheduler_file.read_text())['address']
+        with Client(address, timeout='60s') as probe:
+            probe.wait_for_workers(workers, timeout=60)
+        yield address
+    finally:
+        for process in reversed(processes):
+            os.killpg(process.pid, signal.SIGTERM)
+        for process in processes:
+            process.wait(timeout=30)
+        log.close()
+
+
+def test_a_worker_of_a_separate_scheduler_killed_mid_task_is_named_and_its_variant_rerun(
+        tmp_path):
+    study = study_from_mapping({**GRID, 'name': 'killed_separate',
+                                'solver': {'max_iterations': 50,
+                                           'point_iteration_budget': 300}})
+    from distributed import Client
+
+    stream = io.StringIO()
+    killed, stop = [], threading.Event()
+    with _separate_cluster(tmp_path) as address:
+        with Client(address, timeout='60s') as watcher:
+            killer = threading.Thread(target=_kill_first_busy_worker,
+                                      args=(watcher, killed, stop))
+            killer.start()
+            try:
+                run = run_study(study, tmp_path / 'out', scheduler=address, progress=stream)
+            finally:
+                stop.set()
+                killer.join()
+    assert len(killed) == 1
+    assert run.failed == 0 and run.solved == 4
+    assert all(row['status'] == 'ok' for row in run.rows)
+    assert str(killed[0]) not in {row['worker_pid'] for row in run.rows}
+    notices = [line for line in stream.getvalue().splitlines() if ' died' in line]
+    assert run.retried and len(notices) == len(run.retried), stream.getvalue()
+    for name, line in zip(run.retried, notices):
+        assert name in {v.name for v in study.variants}
+        assert line.startswith(f'variant {name}: its worker tcp://127.0.0.1:')
 
 
 def test_rows_survive_a_round_trip_through_the_csv(grid, serial_rows, tmp_path):
