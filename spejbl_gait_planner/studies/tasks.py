@@ -159,13 +159,16 @@ def _outward(speeds: Sequence[float], pivot: float) -> list[list[float]]:
 
 def _restart_free(robot, options, free, best, started: float, task: VariantTask,
                   setting: str) -> dict[str, Any]:
-    """The free optimum's row: the better of ``free`` and a re-solve from ``best``.
+    """Return the free optimum's row: the better of ``free`` and a re-solve from ``best``.
 
     Args:
+        robot: the variant's biped.
         options: the free problem's options (no target velocity).
         free: the :class:`~spejbl_gait_planner.planning.PlanOutcome` of the free optimum.
         best: (target velocity, solution) of the cheapest verified prescribed speed, or None.
         started: ``time.monotonic()`` when the free optimum's first solve started.
+        task: the variant's task.
+        setting: label of the step-duration setting.
     """
     from spejbl_gait_planner.errors import GaitPlannerError
     from spejbl_gait_planner.solve.solver import solve
@@ -264,7 +267,7 @@ def solve_variant(task: VariantTask) -> list[dict[str, Any]]:
 
 
 def failed_rows(study: Study, variant: Variant, error: BaseException) -> list[dict[str, Any]]:
-    """The rows of a variant whose task failed (``status`` failed, the error as message)."""
+    """Return the rows of a variant whose task failed (status failed, the error as message)."""
     task = make_task(study, variant)
     rows = []
     for _, target, setting in sorted(expected_keys(study, variant)):

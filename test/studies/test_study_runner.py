@@ -258,7 +258,7 @@ def test_a_separate_scheduler_and_two_workers_give_identical_rows(client, serial
 
 @contextlib.contextmanager
 def _separate_cluster(tmp_path, workers=2):
-    """A ``dask scheduler`` and ``workers`` ``dask worker`` processes on 127.0.0.1.
+    """Start a ``dask scheduler`` and ``workers`` ``dask worker`` processes on 127.0.0.1.
 
     Yields the scheduler's address; every process is stopped (SIGTERM to its group) after.
     """
