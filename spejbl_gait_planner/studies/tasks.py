@@ -47,9 +47,11 @@ STATUS_OK, STATUS_TIME_LIMIT, STATUS_FAILED = "ok", "time_limit", "failed"
 BINDING_TOLERANCE = 0.02
 FREE = "free"
 #: A free optimum re-solved from a prescribed speed's solution replaces the first one when
-#: its J is lower by more than this fraction (smaller differences are the same optimum, to
-#: the solver's tolerance).
-RESTART_IMPROVEMENT = 1e-6
+#: its J is lower by more than this fraction (0.01 %): smaller differences are the same
+#: optimum, converged a little further along a flat valley (seen: 4e-6), while another local
+#: optimum differs by about 1 % (a heavier torso: J 7.056 from the initial walk, 6.988 from
+#: the 0.3 m/s gait).
+RESTART_IMPROVEMENT = 1e-4
 
 
 @dataclass(frozen=True)
