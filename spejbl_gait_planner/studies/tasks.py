@@ -48,9 +48,9 @@ BINDING_TOLERANCE = 0.02
 FREE = "free"
 #: A free optimum re-solved from a prescribed speed's solution replaces the first one when
 #: its J is lower by more than this fraction (0.01 %): smaller differences are the same
-#: optimum, converged a little further along a flat valley (seen: 4e-6), while another local
-#: optimum differs by about 1 % (a heavier torso: J 7.056 from the initial walk, 6.988 from
-#: the 0.3 m/s gait).
+#: optimum, converged a little further along a flat valley (seen: equal J to 6 digits), while
+#: another local optimum differs by about 1 % (a heavier torso: J 7.056 from the initial walk,
+#: 6.988 from the 0.3 m/s gait).
 RESTART_IMPROVEMENT = 1e-4
 
 
