@@ -102,7 +102,8 @@ def _parser() -> argparse.ArgumentParser:
 def _add_simulate_parser(commands) -> None:
     """Register ``simulate`` (options and defaults: ``simulation.SimulationSettings``)."""
     simulate = commands.add_parser("simulate", help="walk a plan in MuJoCo (feedforward + PD)")
-    simulate.add_argument("plan_dir", type=Path, help="output directory of 'plan'")
+    simulate.add_argument("plan_dir", type=Path,
+                          help="output directory of 'plan', or a walk directory (walk.csv)")
     simulate.add_argument("--steps", type=int, default=10, help="half steps (default 10)")
     simulate.add_argument("--config", type=Path,
                           help="robot YAML the plan was made with (default: packaged SPEJBL)")

@@ -1,5 +1,6 @@
 """``spejbl-gait simulate``: walk a plan in MuJoCo and print the verdict.
 
+A directory holding ``walk.csv`` is a walk directory: :mod:`.simulate_walk` simulates it.
 Exit codes: 0 the robot walked all the half steps; 1 it fell; 2 bad input.
 """
 
@@ -13,6 +14,7 @@ from spejbl_gait_planner.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE as EXIT_F
 from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.robot.model import build_robot_model
 from spejbl_gait_planner.simulation.run import SimulationSettings, simulate_plan
+from spejbl_gait_planner.simulation.walk_file import is_walk_directory
 
 
 def settings_from_arguments(args: argparse.Namespace) -> SimulationSettings:
@@ -29,6 +31,9 @@ def settings_from_arguments(args: argparse.Namespace) -> SimulationSettings:
 
 def run_simulate(args: argparse.Namespace) -> int:
     """Run the ``simulate`` subcommand; returns the exit code."""
+    if is_walk_directory(args.plan_dir):
+        from spejbl_gait_planner.cli.simulate_walk import run_simulate_walk
+        return run_simulate_walk(args)
     if args.steps < 1:
         print(f"spejbl-gait: error: --steps must be >= 1, got {args.steps}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -1,0 +1,42 @@
+"""``spejbl-gait simulate DIR`` on a walk directory (``DIR/walk.csv``): MuJoCo from its first row.
+
+Exit codes: 0 the robot ended standing; 1 it fell or did not come to rest; 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from spejbl_gait_planner.errors import EXIT_INFEASIBLE, EXIT_OK
+from spejbl_gait_planner.robot.config import load_robot_config
+from spejbl_gait_planner.robot.model import build_robot_model
+from spejbl_gait_planner.simulation.walk_file import OUTPUT_DIR, simulate_walk_directory
+
+__all__ = ["run_simulate_walk"]
+
+
+def run_simulate_walk(args: argparse.Namespace) -> int:
+    """Simulate ``args.plan_dir/walk.csv`` and print the report; returns the exit code."""
+    from spejbl_gait_planner.cli.simulate import settings_from_arguments
+
+    robot = build_robot_model(load_robot_config(args.config))
+    out = args.out if args.out is not None else args.plan_dir / OUTPUT_DIR
+    result = simulate_walk_directory(args.plan_dir, robot, settings_from_arguments(args),
+                                     out_dir=out, figures=not args.no_figures)
+    r = result.report
+    if r.fell:
+        verdict = f"FELL at t = {r.fell_at_s:.3f} s"
+    elif r.ended_standing:
+        verdict = "ended standing"
+    else:
+        verdict = "did NOT end standing (still moving or not on both soles)"
+    peak = max(r.impact_peak_body_weights, default=None)
+    print(f"MuJoCo, walk file ({r.walk_duration_s:.3f} s + hold {r.hold_s:.2f} s): {verdict}\n"
+          f"  distance {r.distance_m:.4f} m (planned {r.planned_distance_m:.4f} m), lateral "
+          f"drift {1000 * r.lateral_drift_m:+.1f} mm, heading drift "
+          f"{r.heading_drift_deg:+.2f} deg\n"
+          f"  max stance slip {r.max_stance_slip_mm:.2f} mm, impact peak "
+          f"{'-' if peak is None else '%.2f' % peak} x body weight, torso roll "
+          f"{r.max_torso_roll_deg:.1f} deg, pitch {r.max_torso_pitch_deg:.1f} deg\n"
+          f"files in {out}")
+    return EXIT_OK if r.ended_standing else EXIT_INFEASIBLE
