@@ -5,7 +5,8 @@ the walk directory's ``robot.urdf`` (or of the robot model's URDF). The initial 
 file's first row exactly: the free joint gets the row's pelvis pose, the joints its ``q`` and
 ``dq``; the base velocity is the one-sided finite difference of the first rows' pelvis poses
 (second order when the first three rows are evenly spaced and before any impact, first order
-otherwise; exactly zero when the pelvis does not move), nothing set by hand. The joints then
+otherwise), or exactly zero when the walk starts at rest (all ``dq`` of the first row zero:
+with a sole on the ground and the joints still, the pelvis is still); nothing set by hand. The joints then
 track the file with the controller of :mod:`~spejbl_gait_planner.simulation.run`
 (:func:`~spejbl_gait_planner.simulation.controller.joint_command`): between two rows the
 reference ``q`` is the cubic Hermite interpolant of the rows' ``q`` and ``dq``, ``dq`` and
@@ -145,14 +146,14 @@ def _rotation_log(rotation: np.ndarray) -> np.ndarray:
 
 
 def base_velocity(table: WalkTable) -> tuple[np.ndarray, np.ndarray]:
-    """Pelvis velocity at the first row from the first rows' poses (module docstring).
+    """Pelvis velocity at the first row: zero at rest, else the poses' finite difference.
 
     Returns:
         The linear velocity (3,) [m/s] of the pelvis origin in odom and the angular velocity
         (3,) [rad/s] in the pelvis frame (MuJoCo's free-joint ``qvel`` convention).
     """
-    if len(table) < 2 or table.t[1] == table.t[0]:
-        return np.zeros(3), np.zeros(3)
+    if len(table) < 2 or table.t[1] == table.t[0] or not np.any(table.dq[0]):
+        return np.zeros(3), np.zeros(3)  # at rest: a sole on the ground, the joints still
     poses = table.pelvis_poses()[:3]
     step = table.t[1] - table.t[0]
     first = (poses[1, :3, 3] - poses[0, :3, 3],

@@ -128,6 +128,7 @@ def test_initial_state_is_the_first_row(standing):
 
 def test_base_velocity_of_a_uniform_motion_is_exact():
     """The pelvis finite difference gives back a uniform translation and body rotation."""
+    # (first row's dq nonzero: the robot moves; the finite difference applies)
     linear, angular = np.array([0.3, -0.1, 0.02]), np.array([0.4, -0.7, 1.1])
     t = np.array([0.0, 1e-3, 2e-3])
     rotations = []
@@ -138,7 +139,7 @@ def test_base_velocity_of_a_uniform_motion_is_exact():
     table = WalkTable(t=t, phase=("p",) * 3, stance=("r",) * 3,
                       pelvis_position=np.array([0.1, 0.0, 0.2]) + t[:, None] * linear,
                       pelvis_orientation=np.array(rotations), q=np.zeros((3, 12)),
-                      dq=np.zeros((3, 12)), tau=np.zeros((3, 12)))
+                      dq=np.full((3, 12), 0.1), tau=np.zeros((3, 12)))
     for rows in (table, dataclasses.replace(
             table, t=t[:2], phase=("p",) * 2, stance=("r",) * 2,
             pelvis_position=table.pelvis_position[:2],
@@ -147,6 +148,9 @@ def test_base_velocity_of_a_uniform_motion_is_exact():
         found_linear, found_angular = base_velocity(rows)
         np.testing.assert_allclose(found_linear, linear, atol=1e-9)
         np.testing.assert_allclose(found_angular, angular, atol=1e-9)
+    # joints at rest in the first row: the walk starts at rest, whatever the rounding
+    at_rest = base_velocity(dataclasses.replace(table, dq=np.zeros((3, 12))))
+    assert all(np.all(v == 0.0) for v in at_rest)
 
 
 def test_the_reference_is_the_rows_at_their_times_and_post_impact_at_an_impact():
