@@ -35,7 +35,8 @@ def run_simulate_walk(args: argparse.Namespace) -> int:
           f"  distance {r.distance_m:.4f} m (planned {r.planned_distance_m:.4f} m), lateral "
           f"drift {1000 * r.lateral_drift_m:+.1f} mm, heading drift "
           f"{r.heading_drift_deg:+.2f} deg\n"
-          f"  max stance slip {r.max_stance_slip_mm:.2f} mm, impact peak "
+          f"  stance slip {r.max_walk_slip_mm:.2f} mm walking, {r.hold_slip_mm:.2f} mm in the "
+          f"hold, impact peak "
           f"{'-' if peak is None else '%.2f' % peak} x body weight, torso roll "
           f"{r.max_torso_roll_deg:.1f} deg, pitch {r.max_torso_pitch_deg:.1f} deg\n"
           f"files in {out}")

@@ -6,8 +6,8 @@ file's first row exactly: the free joint gets the row's pelvis pose, the joints 
 ``dq``; the base velocity is the one-sided finite difference of the first rows' pelvis poses
 (second order when the first three rows are evenly spaced and before any impact, first order
 otherwise), or exactly zero when the walk starts at rest (all ``dq`` of the first row zero:
-with a sole on the ground and the joints still, the pelvis is still); nothing set by hand. The joints then
-track the file with the controller of :mod:`~spejbl_gait_planner.simulation.run`
+with a sole on the ground and the joints still, the pelvis is still); nothing set by hand.
+The joints then track the file with the controller of :mod:`~spejbl_gait_planner.simulation.run`
 (:func:`~spejbl_gait_planner.simulation.controller.joint_command`): between two rows the
 reference ``q`` is the cubic Hermite interpolant of the rows' ``q`` and ``dq``, ``dq`` and
 ``tau`` are linear; at an impact (two rows with one t) the post-impact row applies from that

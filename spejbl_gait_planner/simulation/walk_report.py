@@ -8,8 +8,9 @@ offset across the planned direction of travel (the first row's pelvis heading wh
 does not travel). A stance phase is a run of rows with one ``stance`` value between impacts;
 its slip is the largest horizontal displacement of a stance sole frame origin from where it
 is ``slip_settle`` after the phase starts. The hold after the last row is a phase of its own
-(``hold``, the last row's stance). An impact peak is the largest normal force on the
-landing sole in ``[t - impact_window / 2, t + impact_window]``, divided by the body weight.
+(``hold``, the last row's stance): ``max_stance_slip_mm`` is the largest slip of all phases,
+``max_walk_slip_mm`` that of the file's phases and ``hold_slip_mm`` that of the hold. An
+impact peak is the largest normal force on the landing sole in ``[t - impact_window / 2, t + impact_window]``, divided by the body weight.
 Units: SI; ``*_deg`` in degrees, ``*_mm`` in millimetres.
 """
 
@@ -60,6 +61,8 @@ class WalkSimulationReport:
     heading_drift_deg: float
     lateral_drift_m: float
     max_stance_slip_mm: float
+    max_walk_slip_mm: float
+    hold_slip_mm: float
     impact_times_s: list[float]
     impact_peak_body_weights: list[float]
     max_torso_roll_deg: float
@@ -168,6 +171,9 @@ def walk_report(trace: SimulationTrace, pelvis_velocity: np.ndarray, table: Walk
         distance_m=float(np.linalg.norm(end - start)),
         heading_drift_deg=math.degrees(heading_drift), lateral_drift_m=lateral,
         max_stance_slip_mm=max((p.slip_mm for p in phases), default=0.0),
+        max_walk_slip_mm=max((p.slip_mm for p in phases if p.phase != HOLD_PHASE),
+                             default=0.0),
+        hold_slip_mm=max((p.slip_mm for p in phases if p.phase == HOLD_PHASE), default=0.0),
         impact_times_s=impact_times, impact_peak_body_weights=peaks,
         max_torso_roll_deg=math.degrees(float(np.abs(angles[:, 0]).max())),
         max_torso_pitch_deg=math.degrees(float(np.abs(angles[:, 1]).max())),

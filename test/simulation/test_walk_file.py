@@ -248,6 +248,8 @@ def test_the_cyclic_walk_simulates_with_distances_of_the_file(tmp_path):
     walk_phases = [p for p in r.stance_phases if p.phase == "cyclic"]
     assert [p.stance for p in walk_phases] == ["r", "l"] * (HALF_STEPS // 2)
     assert max(p.slip_mm for p in walk_phases) < 5.0
+    assert r.max_walk_slip_mm == max(p.slip_mm for p in walk_phases)
+    assert r.max_stance_slip_mm == max(r.max_walk_slip_mm, r.hold_slip_mm)
     assert r.max_torso_roll_deg == pytest.approx(r.planned_max_torso_roll_deg, abs=3.0)
     summary = json.loads((tmp_path / "simulation" / "summary.json").read_text())
     assert summary["distance_m"] == pytest.approx(r.distance_m)
