@@ -10,7 +10,8 @@ its slip is the largest horizontal displacement of a stance sole frame origin fr
 is ``slip_settle`` after the phase starts. The hold after the last row is a phase of its own
 (``hold``, the last row's stance): ``max_stance_slip_mm`` is the largest slip of all phases,
 ``max_walk_slip_mm`` that of the file's phases and ``hold_slip_mm`` that of the hold. An
-impact peak is the largest normal force on the landing sole in ``[t - impact_window / 2, t + impact_window]``, divided by the body weight.
+impact peak is the largest normal force on the landing sole in
+``[t - impact_window / 2, t + impact_window]``, divided by the body weight.
 Units: SI; ``*_deg`` in degrees, ``*_mm`` in millimetres.
 """
 
