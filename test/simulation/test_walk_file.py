@@ -165,10 +165,12 @@ def test_the_reference_is_the_rows_at_their_times_and_post_impact_at_an_impact()
         np.testing.assert_allclose(reference.dq[sample], table.dq[row], atol=1e-12)
         np.testing.assert_allclose(reference.tau[sample], table.tau[row], atol=1e-12)
     assert not np.allclose(table.dq[impact], table.dq[impact + 1])
-    # between two rows q follows the Hermite interpolant: between the rows' values
-    middle = int(round((table.t[300] + 0.5e-3) / timestep))
-    assert np.all((reference.q[middle] - table.q[300]) * (reference.q[middle] - table.q[301])
-                  <= 1e-15)
+    # between two rows the reference stays on the planned splines (first half step: right
+    # stance, physical joints = the planned ones): q to the Hermite error, dq to the linear
+    samples = np.arange(1, int(round(table.t[impact] / timestep)), 3)
+    q, dq, _ = solution().half_step.sample(reference.times[samples])
+    np.testing.assert_allclose(reference.q[samples], q, rtol=0, atol=5e-8)  # linear: 2e-5
+    np.testing.assert_allclose(reference.dq[samples], dq, rtol=0, atol=1e-3)
     hold = reference.holding
     assert hold.sum() == int(round(0.1 / timestep)) + 1
     np.testing.assert_array_equal(reference.q[hold], np.broadcast_to(table.q[-1],
