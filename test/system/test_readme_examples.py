@@ -1,12 +1,16 @@
-"""Every ``ros2 service call`` of the README names a service of the node and parses.
+"""Every ``ros2`` example of the README and docs/ works against the node as it is.
 
-The YAML of each call is put into the request message field by field, as ``ros2 service
-call`` does (an unknown field or a value of the wrong type is an error), and a plan request
-must also be one the planner accepts.
+Each ``ros2 service call`` names a service of the node, and its YAML is put into the request
+message field by field, as ``ros2 service call`` does (an unknown field or a value of the
+wrong type is an error); a plan request must also be one the planner accepts. Each ``ros2
+topic echo`` that passes a QoS flag also asks for reliable delivery: with any ``--qos-*``
+flag ros2topic starts from the best-effort sensor-data profile, and a best-effort subscriber
+never receives the node's latched (reliable, transient local) messages.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 import re
 import shlex
 from typing import Any
@@ -22,19 +26,28 @@ import yaml
 
 SERVICES = {'/gait_planner/plan_gait': ('spejbl_gait_msgs/srv/PlanGait', PlanGait),
             '/gait_planner/replay': ('std_srvs/srv/Trigger', Trigger)}
+DOCUMENTS = [REPO / 'README.md', *sorted((REPO / 'docs').glob('*.md'))]
+
+
+def _commands(prefix: str, documents: list[Path] | None = None) -> list[str]:
+    """Return the shell commands of the documents that start with ``prefix``.
+
+    Commands are taken from the ``bash`` blocks, continuation lines joined and comments cut.
+    """
+    commands = []
+    for document in DOCUMENTS if documents is None else documents:
+        for block in re.findall(r'```bash\n(.*?)```', document.read_text(), re.DOTALL):
+            joined = re.sub(r'\\\n\s*', ' ', block)
+            for line in joined.splitlines():
+                line = line.split(' # ')[0].strip()
+                if line.startswith(prefix):
+                    commands.append(line)
+    return commands
 
 
 def _calls() -> list[str]:
-    """Return the README's ``ros2 service call`` commands, continuation lines joined."""
-    text = (REPO / 'README.md').read_text()
-    commands = []
-    for block in re.findall(r'```bash\n(.*?)```', text, re.DOTALL):
-        joined = re.sub(r'\\\n\s*', ' ', block)
-        for line in joined.splitlines():
-            line = line.split(' # ')[0].strip()
-            if line.startswith('ros2 service call'):
-                commands.append(line)
-    return commands
+    """Return the ``ros2 service call`` commands of the README and docs/."""
+    return _commands('ros2 service call')
 
 
 def _fill(message: Any, values: Any, where: str) -> None:
@@ -50,7 +63,7 @@ def _fill(message: Any, values: Any, where: str) -> None:
 
 
 def test_the_readme_has_service_call_examples() -> None:
-    calls = _calls()
+    calls = _commands('ros2 service call', [REPO / 'README.md'])
     assert len(calls) >= 6
     assert any('half_steps: 6' in call for call in calls)
     assert any('/gait_planner/replay' in call for call in calls)
@@ -70,3 +83,21 @@ def test_service_call_example_parses(command: str) -> None:
         plan_request = plan_request_from_message(request.request)
         resolve_options(plan_request, load_gait_options())  # raises for a refused request
         assert 1 <= resolve_half_steps(plan_request, 1) <= 100
+
+
+def _qos_echoes(documents: list[Path] | None = None) -> list[str]:
+    """Return the ``ros2 topic echo`` commands that pass a QoS flag."""
+    return [command for command in _commands('ros2 topic echo', documents)
+            if any(word.startswith('--qos-') for word in shlex.split(command))]
+
+
+def test_the_readme_shows_how_to_echo_a_latched_topic() -> None:
+    echoes = _qos_echoes([REPO / 'README.md'])
+    assert any('--qos-durability transient_local' in echo for echo in echoes), echoes
+
+
+@pytest.mark.parametrize('command', _qos_echoes())
+def test_a_topic_echo_with_qos_flags_asks_for_reliable_delivery(command: str) -> None:
+    words = shlex.split(command)
+    assert '--qos-reliability' in words, command
+    assert words[words.index('--qos-reliability') + 1] == 'reliable', command
