@@ -2,7 +2,8 @@
 
 Checked: paths under the repository's folders (``spejbl_gait_planner/...``, ``config/...``,
 ``test/...``, ``scripts/...``, ``bench/...``, ``docs/...``, ``msg_defs/...``, ``.ci/...``; a
-glob must match a file), bare Python file names (some file of the repository has that name),
+glob must match a file), bare Python (in backquotes) and Markdown file names (some file of
+the repository has that name),
 dotted module names ``spejbl_gait_planner.x.y[.name]`` (the module exists and defines the
 name) and relative Markdown links with their ``#anchors``. Generated paths (``out/...``,
 ``build/...``) are not repository paths and are not checked.
@@ -23,7 +24,7 @@ DOCUMENTS = [REPO / 'README.md', *sorted((REPO / 'docs').glob('*.md'))]
 FOLDERS = ('spejbl_gait_planner', 'config', 'test', 'scripts', 'bench', 'docs', 'msg_defs',
            r'\.ci')
 PATH = re.compile(r'(?<![\w./~$<>-])((?:%s)/[\w./*-]*)' % '|'.join(FOLDERS))
-PYTHON_FILE = re.compile(r'`([\w-]+\.py)`')
+FILE_NAME = re.compile(r'`([\w-]+\.py)`|(?<![\w./-])([\w-]+\.md)\b')
 MODULE = re.compile(r'(?<![\w./])(spejbl_gait_planner(?:\.\w+)+)')
 LINK = re.compile(r'\]\(([^)\s]+)\)')
 
@@ -98,7 +99,9 @@ def missing(text: str, document: Path) -> list[str]:
     """Return the problems of one document's text: names that do not exist."""
     problems = [f'path {path!r}' for path in PATH.findall(text) if not _path_exists(path)]
     names = _repository_names()
-    problems += [f'file {name!r}' for name in PYTHON_FILE.findall(text) if name not in names]
+    prose = LINK.sub('](...)', text)  # link targets are checked as links
+    problems += [f'file {name!r}' for pair in FILE_NAME.findall(prose)
+                 if (name := ''.join(pair)) not in names]
     problems += [f'module {name!r}' for name in MODULE.findall(text)
                  if not _module_exists(name)]
     problems += [problem for target in LINK.findall(text)
@@ -122,12 +125,13 @@ def test_the_check_finds_what_does_not_exist(tmp_path: Path) -> None:
     (tmp_path / 'here.md').write_text('# A heading\n')
     text = ('`spejbl_gait_planner/nowhere.py`, `config/*.nothing`, `walk.py`, '
             '`spejbl_gait_planner.planning.no_such_name`, [x](absent.md), [y](here.md#other), '
+            '(design.md section 2), '
             'but `spejbl_gait_planner/planning.py`, `config/*.yaml`, `test_layout.py`, '
             '`spejbl_gait_planner.planning.REQUEST_RANGES`, [z](here.md#a-heading), '
             '`out/plan/figures/` and [w](https://example.org/x) are fine')
     problems = missing(text, tmp_path / 'doc.md')
     assert problems == [
         "path 'spejbl_gait_planner/nowhere.py'", "path 'config/*.nothing'", "file 'walk.py'",
-        "module 'spejbl_gait_planner.planning.no_such_name'",
+        "file 'design.md'", "module 'spejbl_gait_planner.planning.no_such_name'",
         "link to 'absent.md': no such file",
         "link to 'here.md#other': no heading with anchor 'other'"], problems
