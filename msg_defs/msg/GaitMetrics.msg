@@ -43,9 +43,10 @@ float64 cyclic_residual
 int32 iterations
 float64 solve_time_s
 
-# Check in a physics simulation (reserved; false until a simulator is available):
-# simulated: the plan was simulated; simulation_walked: the simulated robot walked the plan
-# without falling; simulation_message: what the simulation found.
+# Check in the physics simulation (MuJoCo; requested by GaitRequest.validate_in_simulation):
+# simulated: the plan was simulated (false when not requested or when the gait was not
+# verified feasible); simulation_walked: the simulated robot walked the plan without falling;
+# simulation_message: what the simulation found ('' when not simulated).
 bool simulated
 bool simulation_walked
 string simulation_message

@@ -6,12 +6,14 @@
 
 # Duration of the half step [s]; 0 = the node's default step duration.
 float64 step_duration
-# Bounds of a variable step duration [s] (Ts optimised within them); 0 = not set. Reserved:
-# a request that sets them is refused until the planner supports a variable Ts.
+# Bounds of a variable step duration [s]: with both set (0 < min < max) Ts is optimised
+# within them, and step_duration, when set, must lie in [min, max] (it is the initial value);
+# 0 in both = not set (Ts fixed, or the gait config's bounds). Setting only one is refused.
 float64 step_duration_min
 float64 step_duration_max
-# Target average forward velocity [m/s], used only when constrain_velocity is true;
-# otherwise the velocity is free and results from the optimisation.
+# Target average forward velocity [m/s], required (> 0) when constrain_velocity is true;
+# with constrain_velocity false the velocity is free (it results from the optimisation) and
+# target_velocity must be 0: a request that sets it without constrain_velocity is refused.
 bool constrain_velocity
 float64 target_velocity
 # Coulomb friction coefficient between soles and ground [1]; 0 = the robot config's value.
@@ -22,7 +24,9 @@ float64 max_solve_time
 # Half steps of the published walk (right stance, then left stance mirrored, ...);
 # 0 = the node's default_half_steps.
 int32 half_steps
-# Check the plan in a physics simulation. Reserved: refused until a simulator is available.
+# Walk a verified gait 6 half steps in the MuJoCo physics simulation before it is accepted
+# (or always, with the node's validate_in_simulation parameter); a gait that falls there is
+# not a success. The verdict is in the metrics (simulated, simulation_walked, ...).
 bool validate_in_simulation
 # Publish the plan on the node's topics (trajectory, ground reaction, metrics).
 bool publish

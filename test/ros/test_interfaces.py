@@ -127,3 +127,23 @@ def test_service_type_names():
         GaitMetrics.get_fields_and_field_types())
     assert set(PlanGait.Response.get_fields_and_field_types()) == {
         'success', 'message', 'trajectory', 'ground_reaction', 'metrics', 'bag_path'}
+
+
+def test_interface_comments_promise_nothing_reserved() -> None:
+    """Every field the interfaces document works: no comment calls one reserved or refused.
+
+    The request's variable Ts, its simulation check and the metrics' simulation verdict all
+    work (test_node.py serves them), so a comment saying otherwise misleads a user.
+    """
+    from pathlib import Path
+    import re
+
+    root = Path(__file__).resolve().parents[2] / 'msg_defs'
+    files = sorted(p for p in root.rglob('*') if p.suffix in ('.msg', '.srv', '.txt', '.xml'))
+    assert len(files) >= 6, files
+    stale = re.compile(r'reserved|refused until|not (yet )?(supported|available)', re.I)
+    found = [f'{path.relative_to(root)}:{number}: {line.strip()}'
+             for path in files
+             for number, line in enumerate(path.read_text().splitlines(), 1)
+             if stale.search(line)]
+    assert found == [], '\n'.join(found)
