@@ -69,3 +69,10 @@ class RecordingError(GaitPlannerError, OSError):
 #: Exit codes of the command-line tools: success (a verified gait, a walk that did not fall),
 #: no verified gait / the robot fell (files are still written), bad input.
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class Cancelled(Exception):
+    """A solve or a simulation stopped because its cancel event was set (e.g. a shutdown).
+
+    Deliberately not a :class:`GaitPlannerError`: no handler of planning failures swallows it.
+    """

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+import threading
 from typing import Callable
 
 from spejbl_gait_planner.errors import GaitPlannerError, PlanningError, RequestError
@@ -121,17 +122,20 @@ class PlanOutcome:
 
 
 def validate_in_simulation(solution: GaitSolution, half_steps: int = VALIDATION_HALF_STEPS,
-                           settings: object | None = None) -> SimulationVerdict:
+                           settings: object | None = None,
+                           cancel: threading.Event | None = None) -> SimulationVerdict:
     """Walk a solution ``half_steps`` half steps in MuJoCo (feedforward torques + joint PD).
 
     Args:
         solution: the verified solution.
         half_steps: half steps to walk, >= 1.
         settings: ``simulation.SimulationSettings`` (default: its documented defaults).
+        cancel: checked at every simulation step; when set, :class:`Cancelled` is raised.
     """
-    from spejbl_gait_planner.simulation.run import simulate_solution  # MuJoCo is loaded only when asked for
+    # MuJoCo is loaded only when asked for
+    from spejbl_gait_planner.simulation.run import simulate_solution
 
-    result = simulate_solution(solution, half_steps, settings)
+    result = simulate_solution(solution, half_steps, settings, cancel=cancel)
     metrics = result.metrics
     if result.walked:
         message = (f"walks {half_steps} half steps in simulation: "
@@ -216,8 +220,10 @@ def resolve_options(request: PlanRequest, defaults: GaitOptions) -> GaitOptions:
         if target is None:
             raise RequestError("target_velocity", request.target_velocity,
                                "must be > 0 when constrain_velocity is true")
-    elif request.target_velocity not in (0, 0.0):
-        check_field("target_velocity", request.target_velocity)
+    elif check_field("target_velocity", request.target_velocity) is not None:
+        raise RequestError("target_velocity", request.target_velocity,
+                           "must be 0 when constrain_velocity is false (the velocity is "
+                           "then free); set constrain_velocity true to prescribe it")
     iterations = check_field("max_iterations", request.max_iterations)
     solve_time = check_field("max_solve_time", request.max_solve_time)
     check_field("half_steps", request.half_steps)
@@ -241,6 +247,26 @@ def resolve_options(request: PlanRequest, defaults: GaitOptions) -> GaitOptions:
         max_solve_time=solve_time if solve_time is not None else defaults.solver.max_solve_time)
 
 
+def simulate_outcome(outcome: PlanOutcome, cancel: threading.Event | None = None
+                     ) -> PlanOutcome:
+    """Return a successful outcome checked in the simulation (a fall is not a success).
+
+    Args:
+        outcome: a success of :func:`plan` (its solution verified feasible).
+        cancel: checked at every simulation step.
+
+    Raises:
+        Cancelled: ``cancel`` was set during the simulation.
+    """
+    try:
+        verdict = validate_in_simulation(outcome.solution, cancel=cancel)
+    except GaitPlannerError as error:
+        return PlanOutcome(False, f"{outcome.message}; simulation failed: {error}",
+                           outcome.solution, outcome.options)
+    return PlanOutcome(verdict.walked, f"{outcome.message}; {verdict.message}",
+                       outcome.solution, outcome.options, simulation=verdict)
+
+
 def plan(robot: RobotModel, request: PlanRequest, defaults: GaitOptions,
          progress: Callable[[Progress], None] | None = None) -> PlanOutcome:
     """Validate and run one request; never raises for bad input or an infeasible target."""
@@ -259,15 +285,8 @@ def plan(robot: RobotModel, request: PlanRequest, defaults: GaitOptions,
         message = (f"verified feasible gait: step {step.step_length:.4f} m, "
                    f"{step.velocity:.4f} m/s, J = {solution.report.cost:.4g}, "
                    f"{solution.iterations} iterations in {solution.solve_time:.2f} s")
-        if not request.validate_in_simulation:
-            return PlanOutcome(True, message, solution, options)
-        try:
-            verdict = validate_in_simulation(solution)
-        except GaitPlannerError as error:
-            return PlanOutcome(False, f"{message}; simulation failed: {error}", solution,
-                               options)
-        return PlanOutcome(verdict.walked, f"{message}; {verdict.message}", solution, options,
-                           simulation=verdict)
+        outcome = PlanOutcome(True, message, solution, options)
+        return simulate_outcome(outcome) if request.validate_in_simulation else outcome
     violations = solution.report.violations
     shown = violations[:5] + [item for item in violations[5:] if item[0] == "target_velocity"]
     details = ", ".join(f"{name} by {amount:.3g}" for name, amount in shown)

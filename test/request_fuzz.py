@@ -64,6 +64,8 @@ def invalid_fields(fields: dict[str, Any]) -> list[str]:
         low, high = RANGES[name]
         if name == 'target_velocity' and fields['constrain_velocity'] and value == 0:
             bad.append(name)  # a constrained velocity needs a target
+        elif name == 'target_velocity' and not fields['constrain_velocity'] and value != 0:
+            bad.append(name)  # a free velocity takes no target (NaN != 0 too)
         elif not (value == 0 or low <= value <= high):  # NaN fails both comparisons
             bad.append(name)
     return bad

@@ -13,6 +13,7 @@ from pathlib import Path
 import re
 import secrets
 import shutil
+import threading
 import time
 
 from spejbl_gait_planner.errors import RecordingError
@@ -116,3 +117,33 @@ def remove_stale_partials(directory: str | os.PathLike, max_age: float,
 def partial_path(bag_dir: Path) -> Path:
     """Return a new name ``.<name>.<8 hex digits>.partial`` next to ``bag_dir`` to write it in."""
     return bag_dir.with_name(f'.{bag_dir.name}.{secrets.token_hex(4)}.partial')
+
+
+class BagNamer:
+    """Hands out new bag paths: generated names, numbered from 1, never an existing path.
+
+    Thread-safe: concurrent callers get distinct paths.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._sequence = 0
+
+    def next_path(self, directory: str | os.PathLike, when: float | None = None) -> Path:
+        """Return a new bag path directly inside the resolved ``directory``.
+
+        Args:
+            directory: the bag directory (``~`` expanded, links resolved).
+            when: time of the plan [s since the epoch]; now if None.
+
+        Raises:
+            RecordingError: the directory is invalid or the counter overflowed.
+        """
+        root = resolve_bag_directory(directory)
+        when = time.time() if when is None else when
+        with self._lock:
+            while True:
+                self._sequence += 1
+                candidate = bag_path_in(root, plan_bag_name(self._sequence, when))
+                if not (candidate.exists() or candidate.is_symlink()):
+                    return candidate

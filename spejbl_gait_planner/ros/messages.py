@@ -1,19 +1,20 @@
-"""ROS 2 messages of a planned gait, and the bag records of a plan.
+"""ROS 2 messages of a planned gait (and the QoS profiles of the node's topics).
 
 Everything here follows REP 103 (x forward, y left, z up), SI units and radians. Joint values
-are the paper's q1..q12 under the URDF joint names :data:`~spejbl_gait_planner.robot.model.JOINT_NAMES`,
-so messages carry q unchanged. The walks (several half steps chained by the leg exchange E)
-come from :mod:`spejbl_gait_planner.walk.chain`; this module only converts them.
+are the paper's q1..q12 under the URDF joint names
+:data:`~spejbl_gait_planner.robot.model.JOINT_NAMES`, so messages carry q unchanged. The walks
+(several half steps chained by the leg exchange E) come from
+:mod:`spejbl_gait_planner.walk.chain`; this module only converts them.
 
 :func:`plan_messages` builds the messages of one plan once; the node answers, publishes and
-records those very objects (:func:`bag_records`).
+records those very objects (:func:`~spejbl_gait_planner.ros.bag_records.bag_records`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-from typing import Any, Callable
+from typing import Any
 
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import (Point, Quaternion, Transform, TransformStamped, Vector3,
@@ -45,12 +46,7 @@ FLOAT_METRICS = (
     'max_abs_joint_velocity', 'min_torque_margin', 'min_velocity_margin',
     'min_joint_limit_margin', 'min_cop_margin', 'min_friction_margin',
     'min_impact_friction_margin', 'min_clearance', 'cyclic_residual', 'solve_time_s')
-"""The float fields of GaitMetrics filled from :func:`~spejbl_gait_planner.walk.results.summary`."""
-
-LATCHED = 'reliable_transient_local'
-"""Bag QoS name of the latched topics (reliable, transient local, depth 1)."""
-VOLATILE = 'reliable_volatile'
-"""Bag QoS name of the streamed topics (reliable, volatile)."""
+"""The float fields of GaitMetrics (from :func:`~spejbl_gait_planner.walk.results.summary`)."""
 
 LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE,
@@ -60,18 +56,11 @@ STREAM_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 """QoS of the streamed topics (playback, ground-reaction samples in a bag)."""
-
-#: Topic names of a plan (as the node publishes and records them).
-TOPIC_ROBOT_DESCRIPTION = '/robot_description'
-TOPIC_REQUEST = '/gait_planner/plan_gait/request'
-TOPIC_STATUS = '/gait_planner/status'
-TOPIC_METRICS = '/gait_planner/gait_metrics'
-TOPIC_TRAJECTORY = '/gait_planner/joint_trajectory'
-TOPIC_GROUND_REACTION = '/gait_planner/ground_reaction'
-TOPIC_GROUND_REACTION_SAMPLES = '/gait_planner/ground_reaction_samples'
-TOPIC_JOINT_STATES = '/joint_states'
-TOPIC_TF = '/tf'
-
+SERVICE_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+"""QoS of the plan_gait service: keep every waiting request (rclpy's default keeps the last
+10, so that the 11th request waiting behind a solve would silently drop the oldest one)."""
 
 # -- small conversions ------------------------------------------------------------------------
 
@@ -401,57 +390,3 @@ def plan_messages(request: GaitRequest, outcome: PlanOutcome, stamp_ns: int,
                                                        settings.stance_frame_id)
     messages.recorded_walk = recorded_walk if recorded_walk is not None else trajectory_walk
     return messages
-
-
-Record = tuple[int, str, Any, str]
-"""A bag record: (log time [ns since the epoch], topic, message, :data:`LATCHED` or
-:data:`VOLATILE`)."""
-
-
-def bag_records(messages: PlanMessages, robot_description: String,
-                settings: MessageSettings,
-                tf_message: Callable[[list[TransformStamped]], Any]) -> list[Record]:
-    """Return the records of a plan bag in log-time order (ties in topic order below).
-
-    ``/robot_description``, the request, the status and the metrics at the plan time; with
-    a solution also the published trajectory and the ground-reaction profile at the plan
-    time, each ground-reaction sample at ``plan time + time_from_start``, and the joint
-    states (with efforts) and ``/tf`` poses of the recorded walk from the plan time on.
-    ``tf_message`` makes the recorder's ``tf2_msgs/msg/TFMessage`` of transforms.
-    """
-    stamp = messages.stamp_ns
-    ordered: list[tuple[int, int, str, Any, str]] = [
-        (stamp, 0, TOPIC_ROBOT_DESCRIPTION, robot_description, LATCHED),
-        (stamp, 1, TOPIC_REQUEST, messages.request, VOLATILE),
-        (stamp, 2, TOPIC_STATUS, messages.status, LATCHED),
-        (stamp, 3, TOPIC_METRICS, messages.metrics, LATCHED),
-    ]
-    walk = messages.recorded_walk
-    if messages.published_trajectory is not None and messages.ground_reaction is not None:
-        ordered += [(stamp, 4, TOPIC_TRAJECTORY, messages.published_trajectory, LATCHED),
-                    (stamp, 5, TOPIC_GROUND_REACTION, messages.ground_reaction, LATCHED)]
-        for sample in messages.ground_reaction.samples:
-            ordered.append((stamp + duration_nanoseconds(sample.time_from_start), 6,
-                            TOPIC_GROUND_REACTION_SAMPLES, sample, VOLATILE))
-    if walk is not None:
-        for i, sample_stamp in enumerate(walk_stamps(walk, stamp)):
-            ordered.append((sample_stamp, 7, TOPIC_JOINT_STATES,
-                            joint_state(walk, i, sample_stamp), VOLATILE))
-            ordered.append((sample_stamp, 8, TOPIC_TF, tf_message([pelvis_pose(
-                walk, i, sample_stamp, settings.odom_frame_id, settings.base_frame_id)]),
-                VOLATILE))
-    ordered.sort(key=lambda record: (record[0], record[1]))
-    return [(when, topic, message, qos) for when, _, topic, message, qos in ordered]
-
-
-__all__ = [
-    'FLOAT_METRICS', 'LATCHED', 'LATCHED_QOS', 'MessageSettings', 'PlanMessages', 'Record',
-    'STREAM_QOS', 'VOLATILE',
-    'TFMessage', 'bag_records', 'duration_message', 'duration_nanoseconds',
-    'duration_seconds',
-    'gait_metrics', 'gait_request_message', 'ground_reaction_profile', 'ground_reactions',
-    'joint_state', 'joint_trajectory', 'pelvis_pose', 'plan_messages',
-    'plan_request_from_message', 'stamp_nanoseconds', 'time_message',
-    'transform_matrix', 'transform_message', 'walk_stamps',
-    'without_effort',
-]

@@ -19,6 +19,7 @@ from spejbl_gait_planner.options import GaitOptions, GRADIENT_MODES
 from spejbl_gait_planner.planning import check_field, PlanRequest, REQUEST_RANGES, resolve_options
 from spejbl_gait_planner.walk.chain import MAX_SAMPLE_RATE
 from spejbl_gait_planner.ros.messages import MessageSettings
+from spejbl_gait_planner.serving import ServeSettings
 
 DEFAULT_BAG_DIRECTORY = '~/.ros/spejbl_gait_planner/bags'
 
@@ -142,18 +143,13 @@ class Settings:
     """One snapshot of the node's parameters, taken when a request is served.
 
     Attributes:
-        options: the request defaults (gait config + parameters), or None when invalid.
-        options_error: why ``options`` is None.
+        serve: what :func:`~spejbl_gait_planner.serving.serve` needs of it.
+        bag_directory: where the bags go (the parameter's text).
+        messages: frames and trajectory options of the messages.
     """
 
-    options: GaitOptions | None
-    options_error: str
-    default_half_steps: int
-    validate_in_simulation: bool
-    record: bool
+    serve: ServeSettings
     bag_directory: str
-    trajectory_sample_rate: float
-    playback_rate: float
     messages: MessageSettings
 
 
@@ -171,12 +167,14 @@ def settings_from_values(values: dict[str, Any], gait_options: GaitOptions) -> S
     except GaitPlannerError as failure:
         options, error = None, str(failure)
     return Settings(
-        options=options, options_error=error,
-        default_half_steps=int(values['default_half_steps']),
-        validate_in_simulation=bool(values['validate_in_simulation']),
-        record=bool(values['record']), bag_directory=values['bag_directory'],
-        trajectory_sample_rate=float(values['trajectory_sample_rate']),
-        playback_rate=float(values['playback_rate']),
+        serve=ServeSettings(
+            options=options, options_error=error,
+            default_half_steps=int(values['default_half_steps']),
+            validate_in_simulation=bool(values['validate_in_simulation']),
+            record=bool(values['record']),
+            trajectory_sample_rate=float(values['trajectory_sample_rate']),
+            playback_rate=float(values['playback_rate'])),
+        bag_directory=values['bag_directory'],
         messages=MessageSettings(
             stance_frame_id=values['stance_frame_id'],
             odom_frame_id=values['odom_frame_id'], base_frame_id=values['base_frame_id'],

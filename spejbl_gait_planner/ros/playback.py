@@ -1,13 +1,28 @@
-"""Playback schedule of a walk: which samples are due when, repeated when looping.
+"""The node's playback of published walks: a schedule, and the ROS side that streams it.
 
-ROS-free: the node asks :meth:`WalkPlayer.due` at each timer tick and publishes the samples
-returned. A looping player continues the walk with the same chaining code
-(:func:`~spejbl_gait_planner.walk.chain.walk_samples`, from the next half step and the next stance
-sole on), so the robot keeps walking forward instead of jumping back.
+:class:`WalkPlayer` (no ROS in it) says which samples of a walk are due when; a looping
+player continues the walk with the same chaining code
+(:func:`~spejbl_gait_planner.walk.chain.walk_samples`, from the next half step and the next
+stance sole on), so the robot keeps walking forward instead of jumping back.
+
+:class:`NodePlayback` gives a node ``/joint_states``, the pelvis pose (on ``/tf`` as
+``tf2_msgs/TFMessage`` when tf2_msgs is available, else ``~/base_pose``), the service
+``~/replay`` (``std_srvs/Trigger``) and a timer that publishes the due samples of the last
+published walk (again and again while the ``playback_loop`` parameter is true; setting it
+true restarts a walk that has ended).
 """
 
 from __future__ import annotations
 
+import threading
+
+from geometry_msgs.msg import TransformStamped
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from spejbl_gait_planner.ros.messages import joint_state, pelvis_pose, STREAM_QOS, TFMessage
 from spejbl_gait_planner.solve.solver import GaitSolution
 from spejbl_gait_planner.walk.chain import Walk, walk_samples
 
@@ -60,3 +75,91 @@ class WalkPlayer:
                                      first_half_step=int(walk.half_step_index[-1]) + 1,
                                      start_sole=walk.end_sole), self._stamps[-1], 1)
             self.repetitions += 1
+
+
+class NodePlayback:
+    """The playback interfaces of ``node`` (see the module docstring).
+
+    Args:
+        node: the node; its parameters ``playback_loop``, ``odom_frame_id`` and
+            ``base_frame_id`` are read at every tick.
+        rate: playback rate [Hz].
+    """
+
+    def __init__(self, node: Node, rate: float) -> None:
+        self._node = node
+        self._rate = rate
+        self._lock = threading.Lock()
+        self._player: WalkPlayer | None = None
+        self._last_walk: tuple[GaitSolution, int] | None = None
+        self._joint_states = node.create_publisher(JointState, '/joint_states', STREAM_QOS)
+        pose_type, topic = (TFMessage, '/tf') if TFMessage is not None else (
+            TransformStamped, '~/base_pose')
+        self._poses = node.create_publisher(pose_type, topic, STREAM_QOS)
+        group = MutuallyExclusiveCallbackGroup()
+        self._timer = node.create_timer(1.0 / rate, self._on_tick, callback_group=group)
+        self._timer.cancel()
+        self._replay = node.create_service(Trigger, '~/replay', self._on_replay,
+                                           callback_group=group)
+
+    @property
+    def pose_topic(self) -> str:
+        """Return the topic of the pelvis pose."""
+        return self._poses.topic_name
+
+    def play(self, solution: GaitSolution, half_steps: int) -> None:
+        """Make this walk the last published one and play it from now."""
+        with self._lock:
+            self._last_walk = (solution, half_steps)
+        self.restart()
+
+    def restart(self) -> bool:
+        """(Re)start the playback of the last published walk from now; False if none."""
+        with self._lock:
+            if self._last_walk is None:
+                return False
+            solution, half_steps = self._last_walk
+            self._player = WalkPlayer(solution, half_steps, self._rate,
+                                      self._node.get_clock().now().nanoseconds)
+        self._timer.reset()
+        return True
+
+    def loop_set(self, loop: bool) -> None:
+        """React to ``playback_loop`` set to ``loop``: true restarts a walk that has ended."""
+        with self._lock:
+            ended = self._player is None
+        if loop and ended:
+            self.restart()
+
+    def stop(self) -> None:
+        """Stop playing (the node shuts down)."""
+        self._timer.cancel()
+
+    def _on_tick(self) -> None:
+        now_ns = self._node.get_clock().now().nanoseconds
+        value = self._node.get_parameter
+        odom, base = value('odom_frame_id').value, value('base_frame_id').value
+        with self._lock:
+            player = self._player
+            if player is None:
+                self._timer.cancel()
+                return
+            for stamp, walk, index in player.due(now_ns, loop=bool(
+                    value('playback_loop').value)):
+                self._joint_states.publish(joint_state(walk, index, stamp))
+                pose = pelvis_pose(walk, index, stamp, odom, base)
+                self._poses.publish(TFMessage(transforms=[pose]) if TFMessage is not None
+                                    else pose)
+            if player.finished:
+                self._player = None
+                self._timer.cancel()
+
+    def _on_replay(self, request: Trigger.Request, response: Trigger.Response
+                   ) -> Trigger.Response:
+        response.success = self.restart()
+        if response.success:
+            _, half_steps = self._last_walk
+            response.message = f'playing the last published walk ({half_steps} half steps)'
+        else:
+            response.message = 'no published plan to play back yet'
+        return response

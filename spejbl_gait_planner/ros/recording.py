@@ -17,10 +17,13 @@ the walk: ``/gait_planner/ground_reaction_samples`` at ``stamp + time_from_start
 
 A bag is written in a hidden sibling ``.<name>.<random>.partial`` and renamed to ``<name>``
 when complete; a failure removes the partial directory and raises ``RecordingError``. The
-node's bag names and partial-directory clean-up (``spejbl_gait_planner.ros.bag_directory``)
-are re-exported here.
-Test hook: a positive number of seconds in ``SPEJBL_GAIT_TEST_RECORD_DELAY`` makes the writer
-sleep that long after each message (at most 60 s), so that tests can kill it mid-recording.
+node's bag names and partial-directory clean-up are in
+:mod:`spejbl_gait_planner.ros.bag_directory`.
+
+The ``spejbl_gait_msgs`` definitions are found through the ament index when
+``AMENT_PREFIX_PATH`` is set, else next to the imported ``spejbl_gait_msgs`` package (the
+install prefix holding its ``share/spejbl_gait_msgs/msg``), so a node started without the
+ROS environment (e.g. ``.venv/bin/gait_planner_node`` alone) records too.
 """
 
 from __future__ import annotations
@@ -29,12 +32,13 @@ from contextlib import suppress
 import ctypes
 import errno
 from functools import cache
+import importlib.util
 import os
 from pathlib import Path
 import shutil
 import sys
 import time
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 from geometry_msgs.msg import TransformStamped
@@ -45,18 +49,13 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from std_msgs.msg import String
 
-from spejbl_gait_planner.ros.bag_directory import (BAG_NAME_RE, bag_path_in, MAX_BAG_SEQUENCE, PARTIAL_NAME_RE,
-                             partial_path, plan_bag_name, remove_stale_partials,
-                             resolve_bag_directory)
+from spejbl_gait_planner.ros.bag_directory import partial_path
 from spejbl_gait_planner.errors import RecordingError
 from spejbl_gait_planner.robot.model import RobotModel
 from spejbl_gait_planner.planning import PlanOutcome, PlanRequest
 from spejbl_gait_planner.walk.chain import walk_samples
-from spejbl_gait_planner.ros.messages import (bag_records, gait_request_message, LATCHED, MessageSettings,
-                       plan_messages, Record, TOPIC_GROUND_REACTION,
-                       TOPIC_GROUND_REACTION_SAMPLES, TOPIC_JOINT_STATES, TOPIC_METRICS,
-                       TOPIC_REQUEST, TOPIC_ROBOT_DESCRIPTION, TOPIC_STATUS, TOPIC_TF,
-                       TOPIC_TRAJECTORY, VOLATILE)
+from spejbl_gait_planner.ros.bag_records import bag_records, LATCHED, Record, VOLATILE
+from spejbl_gait_planner.ros.messages import gait_request_message, MessageSettings, plan_messages
 from spejbl_gait_planner.robot.urdf_export import robot_to_urdf
 
 _INFINITE = QosTime(9223372036, 854775807)  # rmw's RMW_DURATION_INFINITE as rosbag2 writes it
@@ -68,24 +67,36 @@ QOS_PROFILES = {
                                     (VOLATILE, 10, QosDurability.VOLATILE))}
 
 METADATA_FILE = 'metadata.yaml'
-#: Environment variable of the recording test hook (see the module docstring).
-TEST_RECORD_DELAY_ENV = 'SPEJBL_GAIT_TEST_RECORD_DELAY'
-#: Longest accepted delay of the test hook [s].
-MAX_TEST_RECORD_DELAY = 60.0
+Recorder = Callable[[Path, list[Record], dict[str, str]], Path]
+"""``recorder(bag_dir, records, custom_metadata) -> bag path`` (like :func:`write_plan_bag`)."""
 _CUSTOM_PACKAGES = ('spejbl_gait_msgs',)
 _RENAME_EXCHANGE = 2  # linux/fs.h
 
 
-def _test_record_delay() -> float:
-    """Delay of the test hook [s]: the variable's value, 0 when unset or invalid."""
-    try:
-        delay = float(os.environ.get(TEST_RECORD_DELAY_ENV, '') or 0.0)
-    except ValueError:
-        return 0.0
-    return min(delay, MAX_TEST_RECORD_DELAY) if delay > 0 else 0.0
-
-
 # -- types and serialisation ------------------------------------------------------------------
+
+
+def package_share(package: str) -> Path:
+    """Return the ``share/<package>`` directory of an installed interface package.
+
+    The ament index answers when ``AMENT_PREFIX_PATH`` is set; without it (or when the index
+    does not know the package) the share directory is looked for in the install prefixes
+    above the imported Python package (``<prefix>/lib/python3.X/site-packages/<package>``),
+    then in ``sys.prefix``. The first candidate is returned when none holds ``msg/``.
+    """
+    try:
+        return Path(get_package_share_directory(package))
+    except (PackageNotFoundError, LookupError, ValueError, OSError):  # no (usable) index
+        pass
+    candidates = []
+    spec = importlib.util.find_spec(package)
+    if spec is not None and spec.origin:
+        candidates += [prefix / 'share' / package for prefix in Path(spec.origin).parents]
+    candidates.append(Path(sys.prefix) / 'share' / package)
+    for candidate in candidates:
+        if (candidate / 'msg').is_dir():
+            return candidate
+    return candidates[-1]
 
 
 @cache
@@ -98,10 +109,7 @@ def interface_typestore() -> Any:
     store = get_typestore(Stores.ROS2_JAZZY)
     types: dict[str, Any] = {}
     for package in _CUSTOM_PACKAGES:
-        try:
-            share = Path(get_package_share_directory(package))
-        except (PackageNotFoundError, LookupError, ValueError):  # no ament index
-            share = Path(sys.prefix) / 'share' / package
+        share = package_share(package)
         files = sorted((share / 'msg').glob('*.msg'))
         if not files:
             raise RecordingError(f'no .msg files of {package} in {share}')
@@ -197,7 +205,6 @@ def write_plan_bag(bag_dir: Path, records: Sequence[Record], custom: dict[str, s
 
 def _write(bag_dir: Path, records: Sequence[Record], custom: dict[str, str]) -> None:
     """Write a new bag with rosbags' rosbag2 Writer (MCAP storage, zstd chunks)."""
-    delay = _test_record_delay()
     writer = Writer(bag_dir, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
     for key, value in custom.items():
@@ -219,8 +226,6 @@ def _write(bag_dir: Path, records: Sequence[Record], custom: dict[str, str]) -> 
             if isinstance(stamp, bool) or not isinstance(stamp, int) or stamp < 0:
                 raise RecordingError(f'{topic}: stamp must be an int >= 0 [ns] (got {stamp!r})')
             writer.write(connections[topic], stamp, data)
-            if delay:
-                time.sleep(delay)
 
 
 def _sync(*paths: Path) -> None:
@@ -316,15 +321,10 @@ def record_plan(bag_dir: Path, request: PlanRequest, outcome: PlanOutcome, robot
                               tf_message)
     except (ValueError, TypeError, AssertionError) as error:
         raise RecordingError(f'cannot build the messages of bag {bag_dir}: {error}') from error
-    custom = {'spejbl_gait_planner.success': str(bool(outcome.success)).lower(),
-              'spejbl_gait_planner.message': outcome.message}
-    return write_plan_bag(Path(bag_dir), records, custom)
+    return write_plan_bag(Path(bag_dir), records, bag_metadata(outcome))
 
 
-__all__ = ['BAG_NAME_RE', 'LATCHED', 'MAX_BAG_SEQUENCE', 'PARTIAL_NAME_RE', 'QOS_PROFILES',
-           'Record', 'TOPIC_GROUND_REACTION', 'TOPIC_GROUND_REACTION_SAMPLES',
-           'TOPIC_JOINT_STATES', 'TOPIC_METRICS', 'TOPIC_REQUEST', 'TOPIC_ROBOT_DESCRIPTION',
-           'TOPIC_STATUS', 'TOPIC_TF', 'TOPIC_TRAJECTORY', 'VOLATILE', 'bag_path_in',
-           'interface_typestore', 'plan_bag_name', 'record_plan',
-           'remove_stale_partials', 'resolve_bag_directory', 'serialized', 'tf_message',
-           'write_plan_bag']
+def bag_metadata(outcome: PlanOutcome) -> dict[str, str]:
+    """Return the ``custom_data`` of a plan's bag: its success and its message."""
+    return {'spejbl_gait_planner.success': str(bool(outcome.success)).lower(),
+            'spejbl_gait_planner.message': outcome.message}

@@ -23,13 +23,14 @@ from dataclasses import asdict, dataclass, field
 import json
 import math
 from pathlib import Path
+import threading
 from typing import Any
 
 import mujoco
 import numpy as np
 
 from spejbl_gait_planner.robot.config import load_robot_config
-from spejbl_gait_planner.errors import ConfigError
+from spejbl_gait_planner.errors import Cancelled, ConfigError
 from spejbl_gait_planner.gait.half_step import build_half_step, HalfStep
 from spejbl_gait_planner.robot.model import build_robot_model, RobotModel
 from spejbl_gait_planner.simulation.mujoco_model import (build_mujoco_biped, ContactSettings, foot_normal_forces,
@@ -148,7 +149,8 @@ def _pose(data: mujoco.MjData, body: int) -> np.ndarray:
 
 
 def simulate_half_step(robot: RobotModel, half_step: HalfStep, urdf: str, steps: int,
-                       settings: SimulationSettings | None = None) -> SimulationResult:
+                       settings: SimulationSettings | None = None,
+                       cancel: threading.Event | None = None) -> SimulationResult:
     """Simulate ``steps`` half steps of the planned gait in MuJoCo.
 
     Args:
@@ -157,10 +159,12 @@ def simulate_half_step(robot: RobotModel, half_step: HalfStep, urdf: str, steps:
         urdf: URDF text of the same robot, with the sole collision boxes.
         steps: number of half steps, >= 1.
         settings: controller, contact and fall settings (default: SimulationSettings()).
+        cancel: checked before every time step; when set, the simulation stops.
 
     Raises:
         ConfigError: invalid settings, or a URDF whose mass differs from the robot's.
         ValueError: invalid ``steps``.
+        Cancelled: ``cancel`` was set.
     """
     settings = settings if settings is not None else SimulationSettings()
     settings.validate()
@@ -198,6 +202,8 @@ def simulate_half_step(robot: RobotModel, half_step: HalfStep, urdf: str, steps:
     record(0)
     last = count
     for i in range(count):
+        if cancel is not None and cancel.is_set():
+            raise Cancelled(f"simulation cancelled at {times[i]:.3f} s")
         command = (plan.effort[i] + settings.kp * (plan.position[i] - data.qpos[qpos_index])
                    + settings.kd * (plan.velocity[i] - data.qvel[dof_index]))
         clipped = np.clip(command, -limit, limit)
@@ -315,12 +321,16 @@ def half_step_from_summary(robot: RobotModel, summary: dict[str, Any]) -> HalfSt
 
 
 def simulate_solution(solution: GaitSolution, steps: int,
-                      settings: SimulationSettings | None = None) -> SimulationResult:
-    """Simulate ``steps`` half steps of a solution in memory (its robot's URDF, sole boxes)."""
+                      settings: SimulationSettings | None = None,
+                      cancel: threading.Event | None = None) -> SimulationResult:
+    """Simulate ``steps`` half steps of a solution in memory (its robot's URDF, sole boxes).
+
+    ``cancel`` is checked before every time step (see :func:`simulate_half_step`).
+    """
     from spejbl_gait_planner.robot.urdf_export import robot_to_urdf
 
     return simulate_half_step(solution.robot, solution.half_step,
-                              robot_to_urdf(solution.robot), steps, settings)
+                              robot_to_urdf(solution.robot), steps, settings, cancel)
 
 
 def simulate_plan(plan_dir: str | Path, steps: int, robot: RobotModel | None = None,

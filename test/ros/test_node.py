@@ -41,6 +41,7 @@ from ros_helpers import (assert_same, guess_solution, plan_gait_request, read_ba
 from sensor_msgs.msg import JointState
 from spejbl_gait_msgs.msg import GaitMetrics, GroundReactionProfile
 from spejbl_gait_msgs.srv import PlanGait
+from spejbl_gait_planner.ros import bag_records as br
 from spejbl_gait_planner.ros import messages as rm
 from spejbl_gait_planner.ros import node as node_module
 from spejbl_gait_planner.ros.parameters import parameter_specs
@@ -50,6 +51,7 @@ from spejbl_gait_planner.options import load_gait_options
 from spejbl_gait_planner.planning import plan, PlanOutcome, PlanRequest, VALIDATION_HALF_STEPS
 from spejbl_gait_planner.walk.results import summary
 from spejbl_gait_planner.robot.urdf_export import robot_to_urdf
+from spejbl_gait_planner.serving import CANCELLED_MESSAGE
 from spejbl_gait_planner.walk.chain import sample_times, walk_samples
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -512,9 +514,15 @@ def test_bad_configuration_stops_the_node_with_a_message(tmp_path: Path) -> None
 
 @pytest.fixture()
 def inprocess():
-    """Make nodes in this process, in a context on a domain of its own."""
+    """Make nodes in this process, in a context on a domain of its own, spun in a thread.
+
+    The tests reach them through their services and topics, as any client does.
+    """
     context = Context()
     rclpy.init(context=context, domain_id=DOMAIN_INPROCESS)
+    executor = MultiThreadedExecutor(num_threads=4, context=context)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
     nodes: list = []
 
     def make(planner: Any = plan, recorder: Any = None, **overrides: Any
@@ -524,16 +532,50 @@ def inprocess():
         created = node_module.GaitPlannerNode(planner=planner, context=context,
                                               parameter_overrides=parameters, **extra)
         nodes.append(created)
+        executor.add_node(created)
         return created
 
+    make.executor = executor
+    make.nodes = nodes  # destroyed after the executor stopped
     yield make
+    executor.shutdown(timeout_sec=5.0)
+    spinner.join(timeout=5.0)
     for created in nodes:
+        for key in [key for key in _CLIENTS if key[0] == id(created)]:
+            del _CLIENTS[key]
         created.destroy_node()
     rclpy.try_shutdown(context=context)
 
 
+_CLIENTS: dict[tuple[int, str], Any] = {}
+
+
+def _call(node: Any, service_type: Any, name: str, request: Any,
+          timeout: float = 60.0) -> Any:
+    """Call the service ``~/<name>`` of a spinning in-process node through a client.
+
+    The client stays with the node (destroyed with it, once the executor has stopped).
+    """
+    key = (id(node), name)
+    if key not in _CLIENTS:
+        _CLIENTS[key] = node.create_client(service_type, f'~/{name}')
+    client = _CLIENTS[key]
+    assert client.wait_for_service(timeout_sec=20.0), f'no service ~/{name}'
+    done = threading.Event()
+    future = client.call_async(request)
+    future.add_done_callback(lambda _: done.set())
+    assert done.wait(timeout), f'no answer from ~/{name} within {timeout} s'
+    return future.result()
+
+
 def _serve(node: node_module.GaitPlannerNode, **fields: Any) -> PlanGait.Response:
-    return node._on_plan_gait(plan_gait_request(**fields), PlanGait.Response())
+    """Send a PlanGait request holding ``fields`` to the node's ~/plan_gait."""
+    return _call(node, PlanGait, 'plan_gait', plan_gait_request(**fields))
+
+
+def _replay(node: node_module.GaitPlannerNode) -> Trigger.Response:
+    """Call the node's ~/replay."""
+    return _call(node, Trigger, 'replay', Trigger.Request())
 
 
 def _succeeding(robot: Any, calls: list | None = None) -> Any:
@@ -673,9 +715,11 @@ def test_one_settings_snapshot_and_one_set_of_messages_per_request(
     assert custom == {'spejbl_gait_planner.success': 'true',
                       'spejbl_gait_planner.message': 'verified feasible gait (stub)'}
     by_topic = {topic: message for _, topic, message, _ in records}
-    assert by_topic[rm.TOPIC_METRICS] is response.metrics
-    assert by_topic[rm.TOPIC_GROUND_REACTION] is response.ground_reaction
-    recorded = by_topic[rm.TOPIC_TRAJECTORY]
+    # The client gets a copy of the answer (the service serialises it): field for field
+    # equal, header stamps included, to what the bag got.
+    assert by_topic[br.TOPIC_METRICS] == response.metrics
+    assert by_topic[br.TOPIC_GROUND_REACTION] == response.ground_reaction
+    recorded = by_topic[br.TOPIC_TRAJECTORY]
     assert recorded.header.frame_id == response.trajectory.header.frame_id == 'r_sole'
     assert all(not p.effort for p in recorded.points)  # trajectory_effort was off
     assert rm.without_effort(response.trajectory) == recorded
@@ -695,7 +739,7 @@ def test_cancelled_request_is_answered_like_a_failure(inprocess, tmp_path: Path)
     node = inprocess(planner=planner, bag_directory=str(tmp_path / 'bags'))
     response = _serve(node, record=True, publish=True)
     assert not response.success
-    assert response.message == node_module.CANCELLED_MESSAGE
+    assert response.message == CANCELLED_MESSAGE
     assert math.isnan(response.metrics.cost) and not response.metrics.feasible
     assert response.bag_path == '' and not (tmp_path / 'bags').exists()
 
@@ -717,40 +761,71 @@ def test_playback_interfaces_exist_only_when_enabled(inprocess) -> None:
     assert '/gait_planner/replay' in services
 
 
-def test_replay_and_loop_play_the_last_published_walk(inprocess) -> None:
-    node = inprocess(planner=_succeeding(ROBOT), playback=True, playback_rate=200.0)
-    listener = rclpy.create_node('playback_listener', context=node.context)
+def _playback_listener(node: Any, inprocess: Any) -> tuple[Any, list]:
+    """Subscribe to /joint_states in the node's context; (listener node, received list)."""
+    listener = rclpy.create_node(f'playback_listener_{len(inprocess.executor.get_nodes())}',
+                                 context=node.context)
     streamed: list = []
     listener.create_subscription(JointState, '/joint_states', streamed.append, 1000)
-    executor = rclpy.executors.SingleThreadedExecutor(context=node.context)
-    for member in (node, listener):
-        executor.add_node(member)
+    inprocess.nodes.append(listener)
+    inprocess.executor.add_node(listener)
+    wait_for(lambda: listener.count_publishers('/joint_states'), 10.0, 'the playback', POLL)
+    return listener, streamed
 
-    def spin_until(predicate: Any, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline and not predicate():
-            executor.spin_once(timeout_sec=0.01)
 
+def _settle(streamed: list, count: int, seconds: float = 20.0) -> None:
+    """Wait until ``count`` samples arrived, then a little more for extra ones."""
+    wait_for(lambda: len(streamed) >= count, seconds, f'{count} joint states', POLL)
+    time.sleep(0.3)
+
+
+def test_replay_and_loop_play_the_last_published_walk(inprocess) -> None:
+    node = inprocess(planner=_succeeding(ROBOT), playback=True, playback_rate=200.0)
+    _, streamed = _playback_listener(node, inprocess)
     walk_length = 1 + (len(sample_times(0.58, 200.0)) - 1)
-    try:
-        spin_until(lambda: listener.count_publishers('/joint_states'), 10.0)
-        assert not node._on_replay(Trigger.Request(), Trigger.Response()).success
-        _serve(node, publish=True)  # 1 half step, played once
-        spin_until(lambda: len(streamed) >= walk_length, 20.0)
-        spin_until(lambda: False, 0.3)
-        assert len(streamed) == walk_length
-        reply = node._on_replay(Trigger.Request(), Trigger.Response())
-        assert reply.success and '1 half steps' in reply.message
-        spin_until(lambda: len(streamed) >= 2 * walk_length, 20.0)
-        spin_until(lambda: False, 0.3)
-        assert len(streamed) == 2 * walk_length
-        node.set_parameters([Parameter('playback_loop', value=True)])
-        assert node._on_replay(Trigger.Request(), Trigger.Response()).success
-        spin_until(lambda: len(streamed) >= 5 * walk_length, 20.0)
-        assert len(streamed) >= 5 * walk_length  # it goes on: three walks and more
-        looped = streamed[2 * walk_length:]
-        stamps = [rm.stamp_nanoseconds(m.header.stamp) for m in looped]
-        assert all(b > a for a, b in zip(stamps, stamps[1:]))
-    finally:
-        executor.shutdown(timeout_sec=2.0)
-        listener.destroy_node()
+    assert not _replay(node).success
+    _serve(node, publish=True)  # 1 half step, played once
+    _settle(streamed, walk_length)
+    assert len(streamed) == walk_length
+    reply = _replay(node)
+    assert reply.success and '1 half steps' in reply.message
+    _settle(streamed, 2 * walk_length)
+    assert len(streamed) == 2 * walk_length
+    node.set_parameters([Parameter('playback_loop', value=True)])
+    assert _replay(node).success
+    wait_for(lambda: len(streamed) >= 5 * walk_length, 20.0, 'five walks', POLL)
+    assert len(streamed) >= 5 * walk_length  # it goes on: three walks and more
+    looped = streamed[2 * walk_length:]
+    stamps = [rm.stamp_nanoseconds(m.header.stamp) for m in looped]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+
+
+def test_setting_playback_loop_restarts_a_walk_that_has_ended(inprocess) -> None:
+    """``ros2 param set ... playback_loop true`` after the walk ended starts the loop."""
+    node = inprocess(planner=_succeeding(ROBOT), playback=True, playback_rate=200.0)
+    _, streamed = _playback_listener(node, inprocess)
+    walk_length = 1 + (len(sample_times(0.58, 200.0)) - 1)
+    node.set_parameters([Parameter('playback_loop', value=True)])  # nothing to play yet
+    node.set_parameters([Parameter('playback_loop', value=False)])
+    time.sleep(0.3)
+    assert streamed == []
+    _serve(node, publish=True)
+    _settle(streamed, walk_length)
+    assert len(streamed) == walk_length  # played once, then the playback stopped
+    result = node.set_parameters([Parameter('playback_loop', value=True)])[0]
+    assert result.successful
+    wait_for(lambda: len(streamed) >= 3 * walk_length, 20.0, 'the loop', POLL)
+    stamps = [rm.stamp_nanoseconds(m.header.stamp) for m in streamed[walk_length:]]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+    assert stamps[0] > rm.stamp_nanoseconds(streamed[walk_length - 1].header.stamp)
+    node.set_parameters([Parameter('playback_loop', value=False)])  # ends after this walk
+    deadline = time.monotonic() + 20.0
+    while True:  # quiet for longer than one walk (0.58 s): the loop has ended
+        count = len(streamed)
+        time.sleep(0.8)
+        if len(streamed) == count:
+            break
+        assert time.monotonic() < deadline, 'the playback went on after playback_loop false'
+    # whole walks only: the first, the restarted one, then each repetition (its first sample
+    # is the previous one's last instant, not repeated)
+    assert (count - 2 * walk_length) % (walk_length - 1) == 0

@@ -23,8 +23,8 @@ from spejbl_gait_msgs.msg import GaitMetrics, GaitRequest, GroundReaction, Groun
 from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner.errors import RecordingError
 from spejbl_gait_planner.ros import recording
-from spejbl_gait_planner.ros.recording import (LATCHED, serialized, tf_message, VOLATILE,
-                                               write_plan_bag)
+from spejbl_gait_planner.ros.bag_records import LATCHED, VOLATILE
+from spejbl_gait_planner.ros.recording import serialized, tf_message, write_plan_bag
 from std_msgs.msg import Header, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 import yaml
@@ -326,7 +326,8 @@ def test_file_size_limit_midway_raises_and_keeps_earlier_bags(tmp_path: Path) ->
         from pathlib import Path
         from std_msgs.msg import UInt8MultiArray
         from spejbl_gait_planner.errors import RecordingError
-        from spejbl_gait_planner.ros.recording import VOLATILE, write_plan_bag
+        from spejbl_gait_planner.ros.bag_records import VOLATILE
+        from spejbl_gait_planner.ros.recording import write_plan_bag
 
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, (256 * 1024, 256 * 1024))

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from ros_helpers import guess_solution
 from spejbl_gait_msgs.msg import GaitRequest
+from spejbl_gait_planner.ros import bag_records as br
 from spejbl_gait_planner.ros import messages as rm
 from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.robot.dynamics import inverse_dynamics_batch
@@ -207,31 +208,31 @@ def test_plan_messages_are_built_once_and_recorded_as_built(solution, effort: bo
     assert all(bool(p.effort) is effort for p in messages.published_trajectory.points)
     assert rm.stamp_nanoseconds(messages.published_trajectory.header.stamp) == 0
     description = String(data='<robot/>')
-    records = rm.bag_records(messages, description, settings, _tf)
+    records = br.bag_records(messages, description, settings, _tf)
     stamps = [stamp for stamp, *_ in records]
     assert stamps == sorted(stamps) and stamps[0] == STAMP_NS
     by_topic: dict[str, list] = {}
     for stamp, topic, message, qos in records:
         by_topic.setdefault(topic, []).append((stamp, message, qos))
-    for topic, built in ((rm.TOPIC_ROBOT_DESCRIPTION, description),
-                         (rm.TOPIC_REQUEST, request), (rm.TOPIC_METRICS, messages.metrics),
-                         (rm.TOPIC_TRAJECTORY, messages.published_trajectory),
-                         (rm.TOPIC_GROUND_REACTION, messages.ground_reaction)):
+    for topic, built in ((br.TOPIC_ROBOT_DESCRIPTION, description),
+                         (br.TOPIC_REQUEST, request), (br.TOPIC_METRICS, messages.metrics),
+                         (br.TOPIC_TRAJECTORY, messages.published_trajectory),
+                         (br.TOPIC_GROUND_REACTION, messages.ground_reaction)):
         (entry,) = by_topic[topic]
         assert entry[1] is built, topic  # the very object, not a rebuilt one
     assert {topic: entries[0][2] for topic, entries in by_topic.items()} == {
-        rm.TOPIC_ROBOT_DESCRIPTION: rm.LATCHED, rm.TOPIC_REQUEST: rm.VOLATILE,
-        rm.TOPIC_STATUS: rm.LATCHED, rm.TOPIC_METRICS: rm.LATCHED,
-        rm.TOPIC_TRAJECTORY: rm.LATCHED, rm.TOPIC_GROUND_REACTION: rm.LATCHED,
-        rm.TOPIC_GROUND_REACTION_SAMPLES: rm.VOLATILE, rm.TOPIC_JOINT_STATES: rm.VOLATILE,
-        rm.TOPIC_TF: rm.VOLATILE}
-    states = by_topic[rm.TOPIC_JOINT_STATES]
-    assert len(states) == len(by_topic[rm.TOPIC_TF]) == walk.times.size
+        br.TOPIC_ROBOT_DESCRIPTION: br.LATCHED, br.TOPIC_REQUEST: br.VOLATILE,
+        br.TOPIC_STATUS: br.LATCHED, br.TOPIC_METRICS: br.LATCHED,
+        br.TOPIC_TRAJECTORY: br.LATCHED, br.TOPIC_GROUND_REACTION: br.LATCHED,
+        br.TOPIC_GROUND_REACTION_SAMPLES: br.VOLATILE, br.TOPIC_JOINT_STATES: br.VOLATILE,
+        br.TOPIC_TF: br.VOLATILE}
+    states = by_topic[br.TOPIC_JOINT_STATES]
+    assert len(states) == len(by_topic[br.TOPIC_TF]) == walk.times.size
     assert [s for s, _, _ in states] == rm.walk_stamps(walk, STAMP_NS)
     np.testing.assert_array_equal([m.effort for _, m, _ in states], walk.effort)
-    (pose,) = by_topic[rm.TOPIC_TF][-1][1]['transforms']
+    (pose,) = by_topic[br.TOPIC_TF][-1][1]['transforms']
     np.testing.assert_allclose(rm.transform_matrix(pose.transform), walk.pelvis[-1], atol=1e-12)
-    samples = by_topic[rm.TOPIC_GROUND_REACTION_SAMPLES]
+    samples = by_topic[br.TOPIC_GROUND_REACTION_SAMPLES]
     assert [m for _, m, _ in samples] == list(messages.ground_reaction.samples)
     assert samples[-1][0] == STAMP_NS + round(solution.half_step.duration * 1e9)
 
@@ -241,6 +242,6 @@ def test_plan_messages_of_a_refused_request() -> None:
     messages = rm.plan_messages(GaitRequest(), outcome, STAMP_NS, rm.MessageSettings())
     assert messages.trajectory is None and messages.ground_reaction is None
     assert math.isnan(messages.metrics.cost)
-    records = rm.bag_records(messages, String(data=''), rm.MessageSettings(), _tf)
+    records = br.bag_records(messages, String(data=''), rm.MessageSettings(), _tf)
     assert [topic for _, topic, _, _ in records] == [
-        rm.TOPIC_ROBOT_DESCRIPTION, rm.TOPIC_REQUEST, rm.TOPIC_STATUS, rm.TOPIC_METRICS]
+        br.TOPIC_ROBOT_DESCRIPTION, br.TOPIC_REQUEST, br.TOPIC_STATUS, br.TOPIC_METRICS]

@@ -3,8 +3,8 @@
 Faults are injected into a node running in a child process: a bag directory that cannot be
 created (under a regular file, or a regular file itself), a file-size limit
 (RLIMIT_FSIZE, SIGXFSZ ignored) that makes a write fail in the middle of a bag, and SIGKILL
-in the middle of a recording (slowed down by the test hook ``SPEJBL_GAIT_TEST_RECORD_DELAY``
-of :mod:`spejbl_gait_planner.ros.recording`). Where a successful plan is needed in
+in the middle of a recording (slowed down by ``test/slow_recorder_node.py``, which feeds the
+real writer its records with a pause after each). Where a successful plan is needed in
 milliseconds the node runs with the stub planner of ``test/stub_plan_node.py``; the rest of
 the node (service, conversion, recording) is the real one. The bag naming and the clean-up
 of stale partial directories are also tested directly with hostile input.
@@ -28,17 +28,19 @@ import pytest
 from ros_helpers import plan_gait_request
 from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner.errors import RecordingError
-from spejbl_gait_planner.ros import recording
-from spejbl_gait_planner.ros.recording import (bag_path_in, BAG_NAME_RE, PARTIAL_NAME_RE,
-                                               plan_bag_name, remove_stale_partials,
-                                               resolve_bag_directory, TEST_RECORD_DELAY_ENV,
-                                               write_plan_bag)
+from spejbl_gait_planner.ros.bag_directory import (bag_path_in, BAG_NAME_RE, PARTIAL_NAME_RE,
+                                                   plan_bag_name, remove_stale_partials,
+                                                   resolve_bag_directory)
+from spejbl_gait_planner.ros.recording import write_plan_bag
 from std_msgs.msg import String
 from stub_plan_node import STUB_MESSAGE
 
 #: File-size limit of the node in the mid-write test [bytes]: a bag of a refused request
 #: (about 14 kB of MCAP) fits, a bag with a trajectory (about 100 kB) does not.
 FILE_SIZE_LIMIT = 40_000
+#: The node of the SIGKILL test: the real one, its writer fed one record each 0.5 s.
+SLOW_RECORDER = [sys.executable, str(REPO / 'test' / 'slow_recorder_node.py'), '0.5',
+                 '--ros-args']
 GOOD = plan_gait_request(record=True, publish=True)
 REFUSED = plan_gait_request(record=True, step_duration=-1.0)
 _FIGURES: dict[str, str] = {}
@@ -151,8 +153,7 @@ def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, serv
     counts = assert_bag_directory_sound(bags)
     assert len(before) == 3 and min(counts.values()) > 0
 
-    slow, _, slow_client = serve(tmp_path / 'slow', parameters,
-                                 env={TEST_RECORD_DELAY_ENV: '0.5'})
+    slow, _, slow_client = serve(tmp_path / 'slow', parameters, command=SLOW_RECORDER)
     slow_client.call_async(plan_gait_request(record=True, max_iterations=1))
 
     def in_progress() -> bool:  # the writer has opened its MCAP file in a partial directory
@@ -280,15 +281,6 @@ def test_partial_pattern_matches_the_writer_and_cleanup_is_selective(tmp_path: P
     (tmp_path / 'plain').write_text('x')
     with pytest.raises(RecordingError):
         remove_stale_partials(tmp_path / 'plain', 600.0)
-
-
-def test_record_delay_hook_is_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
-    for value, expected in (('', 0.0), ('abc', 0.0), ('-1', 0.0), ('nan', 0.0), ('0.25', 0.25),
-                            ('1e9', recording.MAX_TEST_RECORD_DELAY)):
-        monkeypatch.setenv(TEST_RECORD_DELAY_ENV, value)
-        assert recording._test_record_delay() == expected, value
-    monkeypatch.delenv(TEST_RECORD_DELAY_ENV)
-    assert recording._test_record_delay() == 0.0
 
 
 def test_bag_directory_is_ros_free() -> None:

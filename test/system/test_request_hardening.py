@@ -27,7 +27,7 @@ from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.robot.model import build_robot_model
 from spejbl_gait_planner.options import gait_options_from_mapping
-from spejbl_gait_planner.ros.recording import bag_path_in, plan_bag_name
+from spejbl_gait_planner.ros.bag_directory import bag_path_in, plan_bag_name
 from spejbl_gait_planner.planning import plan, PlanRequest
 from spejbl_gait_planner.ros.messages import gait_metrics
 from spejbl_gait_planner.ros.parameters import validate_parameter

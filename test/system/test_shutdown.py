@@ -22,7 +22,7 @@ from hardening_helpers import new_domain_id, NodeProcess, record_figures, RosSid
 import pytest
 from ros_helpers import plan_gait_request
 from spejbl_gait_msgs.srv import PlanGait
-from spejbl_gait_planner.ros.node import CANCELLED_MESSAGE
+from spejbl_gait_planner.serving import CANCELLED_MESSAGE
 
 TRIES = 20
 #: A gait config whose solve takes many seconds, so that a signal lands in the middle of it.
