@@ -138,7 +138,7 @@ class NodeProcess:
     """``python -m spejbl_gait_planner.node`` in a child process, output in files."""
 
     def __init__(self, directory: Path, domain_id: int, parameters: dict[str, Any],
-                 console_script: bool = False) -> None:
+                 console_script: bool = False, env: dict[str, str] | None = None) -> None:
         directory.mkdir(parents=True, exist_ok=True)
         self.stdout_path = directory / 'node.stdout'
         self.stderr_path = directory / 'node.stderr'
@@ -151,7 +151,7 @@ class NodeProcess:
             arguments += ['-p', f'{name}:={text}']
         with open(self.stdout_path, 'w') as out, open(self.stderr_path, 'w') as err:
             self.process = subprocess.Popen(arguments, cwd=REPO, stdout=out, stderr=err,
-                                            env=ros_subprocess_env(domain_id))
+                                            env=env or ros_subprocess_env(domain_id))
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 30.0) -> int:
         """Send ``sig`` and wait for the exit code."""
@@ -507,6 +507,37 @@ def test_bad_configuration_stops_the_node_with_a_message(tmp_path: Path) -> None
     assert code == 1
     assert str(missing) in process.stderr and 'cannot be read' in process.stderr
     assert 'Traceback' not in process.stderr
+
+
+#: What scripts/venv-env.sh sets for ROS; a user who runs the console script alone has none.
+ROS_SETUP_VARIABLES = ('AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'LD_LIBRARY_PATH',
+                       '_ROS_WHEELS_BOOTSTRAP_COMPLETE')
+
+
+@pytest.mark.slow
+def test_console_script_without_the_ros_environment_records_its_bags(tmp_path: Path) -> None:
+    """``.venv/bin/gait_planner_node`` started without ``scripts/venv-env.sh`` records.
+
+    The interface definitions the bags carry are found without ``AMENT_PREFIX_PATH``.
+    """
+    env = {name: value for name, value in ros_subprocess_env(DOMAIN_SIGNALS).items()
+           if name not in ROS_SETUP_VARIABLES}
+    process = NodeProcess(tmp_path, DOMAIN_SIGNALS, {'bag_directory': tmp_path / 'bags'},
+                          console_script=True, env=env)
+    side = RosSide(DOMAIN_SIGNALS)
+    try:
+        refused = side.call(plan_gait_request(record=True, step_duration=-1.0), 60.0)
+    finally:
+        side.close()
+        code = process.stop(signal.SIGINT)
+    assert not refused.success and 'step_duration' in refused.message, refused.message
+    assert 'recording failed' not in refused.message, refused.message
+    bag = Path(refused.bag_path)
+    assert bag.parent == tmp_path / 'bags', refused.message
+    messages = read_bag(bag)
+    assert messages['/gait_planner/status'][0][1].data == refused.message
+    assert messages['/gait_planner/plan_gait/request'][0][1].step_duration == -1.0
+    process.assert_clean_exit(code)
 
 
 # -- in-process node (injected planner and recorder) ------------------------------------------
