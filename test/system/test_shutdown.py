@@ -103,3 +103,41 @@ def test_signals_end_the_node_quickly_and_cleanly(tmp_path: Path) -> None:
                    exit_within_s=EXIT_WITHIN,
                    slowest_exit_s={name: round(max(v), 2) for name, v in times.items()},
                    mean_exit_s={name: round(sum(v) / len(v), 2) for name, v in times.items()})
+
+
+@pytest.mark.slow
+def test_sigterm_during_the_simulation_check_cancels_it(tmp_path: Path) -> None:
+    """A request with validate_in_simulation is cancelled mid-simulation: no success, no bag.
+
+    The packaged gait plans in well under a second; the simulation of the verified gait
+    (6 half steps in MuJoCo) then takes about a second, and checks the cancel event at every
+    time step. The time to the exit goes to the figures, not into an assertion.
+    """
+    bags = tmp_path / 'bags'
+    process = NodeProcess(tmp_path, new_domain_id(), {'bag_directory': bags})
+    side = RosSide(process)
+    try:
+        client = side.client()
+        answered = threading.Event()
+        future = client.call_async(plan_gait_request(validate_in_simulation=True, record=True,
+                                                     publish=True))
+        future.add_done_callback(lambda _: answered.set())
+        wait_for(lambda: 'walking the gait in simulation' in process.stderr, 300.0,
+                 'the simulation check')
+        started = time.monotonic()
+        process.process.send_signal(signal.SIGTERM)
+        code = process.process.wait(20.0)
+        took = time.monotonic() - started
+        assert answered.wait(5.0), 'the cancelled request was not answered'
+    finally:
+        side.close()
+        if process.alive():
+            process.kill()
+    process.assert_no_crash(code)
+    response = future.result()
+    assert not response.success and response.message == CANCELLED_MESSAGE, response.message
+    assert 'simulation cancelled' in process.stderr
+    assert response.bag_path == '' and not response.trajectory.points
+    assert not response.metrics.simulated and math.isnan(response.metrics.cost)
+    assert not bags.exists() or not any(bags.iterdir())  # nothing recorded
+    record_figures('shutdown_in_simulation', exit_s=round(took, 2))
