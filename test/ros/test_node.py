@@ -358,6 +358,8 @@ BAD_REQUESTS = {
     'one_step_duration_bound': (dict(step_duration_min=0.3), 'step_duration_max'),
     'crossed_step_duration_bounds': (dict(step_duration_min=0.7, step_duration_max=0.3),
                                      'step_duration_max'),
+    'target_of_a_free_velocity': (dict(constrain_velocity=False, target_velocity=0.5),
+                                  'target_velocity'),
 }
 
 
@@ -371,6 +373,8 @@ def test_bad_request_is_refused_naming_the_field(case: str, ros: RosSide,
     response = ros.call(request, timeout=120.0)
     assert not response.success
     assert name in response.message, response.message
+    if name == 'target_velocity' and not fields.get('constrain_velocity'):
+        assert 'constrain_velocity' in response.message, response.message
     assert time.monotonic() - started < 60.0
     assert len(response.trajectory.points) == 0 and not response.ground_reaction.samples
     assert response.metrics.feasible is False
@@ -569,6 +573,9 @@ def inprocess():
     make.executor = executor
     make.nodes = nodes  # destroyed after the executor stopped
     yield make
+    for created in nodes:
+        if isinstance(created, node_module.GaitPlannerNode):
+            created.stop(timeout=5.0)  # the playback timer first: no tick after destruction
     executor.shutdown(timeout_sec=5.0)
     spinner.join(timeout=5.0)
     for created in nodes:
