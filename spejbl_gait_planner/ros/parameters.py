@@ -94,7 +94,8 @@ def parameter_specs() -> dict[str, ParameterSpec]:
         'playback': spec(False, 'play published walks back on /joint_states and the pelvis '
                                 'pose topic (creates those publishers and ~/replay)',
                          read_only=True),
-        'playback_loop': spec(False, 'repeat the last published walk until the next plan'),
+        'playback_loop': spec(False, 'repeat the last published walk until the next plan '
+                                     '(set true: also restarts a walk that has ended)'),
         'playback_rate': spec(100.0, 'rate of the playback and of the recorded joint states '
                                      '[Hz]', 1.0, 1000.0, read_only=True),
     }
