@@ -12,7 +12,7 @@ import sys
 import time
 from typing import Sequence
 
-from spejbl_gait_planner.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK, GaitPlannerError  # noqa: F401
+from spejbl_gait_planner.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK, GaitPlannerError
 
 
 def _positive_float(text: str) -> float:
@@ -102,7 +102,8 @@ def _parser() -> argparse.ArgumentParser:
 def _add_simulate_parser(commands) -> None:
     """Register ``simulate`` (options and defaults: ``simulation.SimulationSettings``)."""
     simulate = commands.add_parser("simulate", help="walk a plan in MuJoCo (feedforward + PD)")
-    simulate.add_argument("plan_dir", type=Path, help="output directory of 'plan'")
+    simulate.add_argument("plan_dir", type=Path,
+                          help="output directory of 'plan', or a walk directory (walk.csv)")
     simulate.add_argument("--steps", type=int, default=10, help="half steps (default 10)")
     simulate.add_argument("--config", type=Path,
                           help="robot YAML the plan was made with (default: packaged SPEJBL)")
@@ -162,7 +163,8 @@ def _progress_printer(stream):
 
 def _run_plan(args: argparse.Namespace) -> int:
     from spejbl_gait_planner.planning import plan, PlanRequest
-    from spejbl_gait_planner.walk.results import headline_table, write_summary, write_trajectory_csv
+    from spejbl_gait_planner.walk.results import (headline_table, write_summary,
+                                                  write_trajectory_csv)
     from spejbl_gait_planner.robot.urdf_export import write_urdf
 
     config, robot, options = _load(args)
@@ -224,7 +226,8 @@ def _run_plan(args: argparse.Namespace) -> int:
 def _run_sweep(args: argparse.Namespace) -> int:
     from spejbl_gait_planner.walk.figures import plot_sweep
     from spejbl_gait_planner.walk.results import PAPER_REFERENCE
-    from spejbl_gait_planner.studies.sweep import highest_feasible_velocity, run_sweep, write_sweep_csv
+    from spejbl_gait_planner.studies.sweep import (highest_feasible_velocity, run_sweep,
+                                                   write_sweep_csv)
 
     config, _, options = _load(args)
     if args.step_duration_bounds:
