@@ -49,7 +49,13 @@ HARDWARE_CONSTRAINT_OPTIONS = ("max_landing_angular_velocity", "max_landing_spee
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """Optimiser settings: method (SOLVER_METHODS), limits, gradient mode, tolerances."""
+    """Optimiser settings: method (SOLVER_METHODS), limits, gradient mode, tolerances.
+
+    ``tolerance`` 0 switches the convergence test off: the solve spends its whole budget
+    and ends only on ``max_iterations`` or ``max_solve_time`` (our SQP also retries, from a
+    reset Hessian, where it would give up; SLSQP still ends where its line search fails).
+    It is meant for fixed-budget runs, e.g. checking that a limit binds.
+    """
 
     method: str = "sqp"
     max_iterations: int = 400
@@ -210,7 +216,8 @@ def validate_gait_options(options: GaitOptions) -> None:
             or not 1 <= solver.max_iterations <= 100000):
         raise ConfigError("solver.max_iterations", solver.max_iterations,
                           "must be an integer in [1, 100000]")
-    _at_most(_positive(solver.tolerance, "solver.tolerance"), "solver.tolerance", 1.0, "")
+    _at_most(_nonnegative(solver.tolerance, "solver.tolerance"), "solver.tolerance", 1.0,
+             "")
     _at_most(_positive(solver.max_solve_time, "solver.max_solve_time"), "solver.max_solve_time",
              MAX_SOLVE_TIME, " s")
     _at_most(_positive(solver.feasibility_tolerance, "solver.feasibility_tolerance"),

@@ -79,15 +79,18 @@ def test_infeasible_target_lists_the_violated_constraints():
 def test_time_limit_is_honoured():
     import time
 
-    limit = 0.05  # far below a plan's time (0.2-0.5 s for the SQP, 2-4 s for SLSQP)
-    options = load_gait_options().with_solver(max_solve_time=limit)
+    # No convergence test (tolerance 0) and 100000 iterations, each at least one evaluation
+    # of the grid: only the limit can end this solve, on any machine.
+    limit = 0.05
+    options = load_gait_options().with_solver(max_solve_time=limit, tolerance=0.0,
+                                              max_iterations=100000)
     started = time.monotonic()
     solution = solve(spejbl(), options, raise_on_failure=False)
     elapsed = time.monotonic() - started
-    assert solution.solve_time <= limit * 1.1 + 1.0
+    assert solution.solver_message == f"stopped at the time limit of {limit:g} s"
+    assert solution.stopped_at_time_limit and not solution.converged and not solution.success
+    assert limit <= solution.solve_time <= limit * 1.1 + 1.0
     assert elapsed <= limit * 1.1 + 1.0 + 5.0  # + verification on the dense grid
-    assert not solution.converged
-    assert "time limit" in solution.solver_message
 
 
 @pytest.mark.parametrize("field, request_kwargs", [

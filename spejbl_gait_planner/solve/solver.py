@@ -159,22 +159,28 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
 def _solve_once(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None,
                 progress: Callable[[Progress], None] | None, iteration_offset: int,
                 extra_families: Sequence[InequalityFamily] = ()):
-    """Build the problem (its cost scaled at x0) and run the configured optimiser once."""
+    """Build the problem (its cost scaled at x0) and run the configured optimiser once.
+
+    The time limit counts from here: building the problem is part of the solve.
+    """
+    started = time.monotonic()
     x0 = initial_variables(robot, options, x0)
     try:
         problem = build_problem(robot, options, x0, extra_families)
     except GaitPlannerError as error:
         raise PlanningError(f"initial guess is invalid: {error}") from error
     run = _run_slsqp if options.solver.method == "slsqp" else _run_sqp
-    result, iterations, _, message, converged, x = run(problem, x0, progress, iteration_offset)
+    result, iterations, _, message, converged, x = run(problem, x0, progress, iteration_offset,
+                                                       started)
     return problem, result, iterations, message, converged, x
 
 
 def _run_sqp(problem: GaitProblem, x0: np.ndarray,
-             progress: Callable[[Progress], None] | None, iteration_offset: int = 0):
-    """Run our SQP (module ``sqp``) with the time limit of the options."""
+             progress: Callable[[Progress], None] | None, iteration_offset: int = 0,
+             started: float | None = None):
+    """Run our SQP (module ``sqp``) with the time limit of the options (from ``started``)."""
     options = problem.options.solver
-    start = time.monotonic()
+    start = time.monotonic() if started is None else started
     deadline = start + options.max_solve_time
 
     def check_time():
@@ -198,10 +204,14 @@ def _run_sqp(problem: GaitProblem, x0: np.ndarray,
 
 
 def _run_slsqp(problem: GaitProblem, x0: np.ndarray,
-               progress: Callable[[Progress], None] | None, iteration_offset: int = 0):
-    """Run SLSQP on the scaled variables z = x / s, s = half the width of each bound."""
+               progress: Callable[[Progress], None] | None, iteration_offset: int = 0,
+               started: float | None = None):
+    """Run SLSQP on the scaled variables z = x / s, s = half the width of each bound.
+
+    The time limit of the options counts from ``started`` (default: now).
+    """
     options = problem.options.solver
-    start = time.monotonic()
+    start = time.monotonic() if started is None else started
     deadline = start + options.max_solve_time
     scale = np.maximum(0.5 * (problem.upper - problem.lower), 1e-6)
     state = {"iteration": 0, "x": x0.copy()}

@@ -28,6 +28,9 @@ on the variables z = x / s, s the half width of each bound (as SLSQP sees them).
 * **Resets.** When the line search fails (or DAQP fails), H is reset to its start value at
   the current iterate and the iteration is repeated; a second failure in a row ends the
   solve.
+* **No convergence test** (``tolerance`` 0): nothing but ``max_iterations`` accepted steps
+  or the time limit ends the solve; a vanished step is taken (it moves nothing) and a
+  second failure in a row resets H again instead of ending the solve.
 
 Nothing here declares a gait feasible: the caller verifies the result on the dense grid.
 """
@@ -260,13 +263,18 @@ def run_sqp(problem: GaitProblem, x0: np.ndarray, max_iterations: int, tolerance
         problem: the gait problem (its cost is O(1) at x0).
         x0: initial parameters (physical; clipped to the bounds).
         max_iterations: accepted steps at most.
-        tolerance: convergence on the change of the scaled cost (or of z).
+        tolerance: convergence on the change of the scaled cost (or of z); 0: no
+            convergence test, the solve ends on ``max_iterations`` or ``check_time`` alone.
         feasibility_tolerance: largest scaled violation of any row at convergence.
-        check_time: called before every evaluation; raises :class:`SqpTimeout` to stop.
+        check_time: called before every evaluation; raises :class:`SqpTimeout` to stop
+            (required with ``tolerance`` 0).
         on_iteration: called after every accepted step.
         gauss_newton: start and reset the BFGS estimate from the Gauss-Newton Hessian of
             the cost (else from the identity, as SLSQP does).
     """
+    if tolerance <= 0 and check_time is None:
+        raise ValueError(f"{tolerance=} (no convergence test) needs a check_time limit: a "
+                         "stalled solve would never end")
     check = check_time or (lambda: None)
     scale = np.maximum(0.5 * (problem.upper - problem.lower), 1e-6)
     lower, upper = problem.lower / scale, problem.upper / scale
@@ -280,6 +288,7 @@ def run_sqp(problem: GaitProblem, x0: np.ndarray, max_iterations: int, tolerance
     result = SqpResult(x=point.x, iterations=0, converged=False, message="", qp_rows=[],
                        hessian_resets=0, elastic_steps=0)
     just_reset = False
+    may_stop = tolerance > 0  # tolerance 0: only the limits end the solve
     try:
         while result.iterations < max_iterations:
             check()
@@ -288,7 +297,7 @@ def run_sqp(problem: GaitProblem, x0: np.ndarray, max_iterations: int, tolerance
                 result.elastic_steps += 1
                 p, mu, nu, flag = _solve_qp(b, point, lower, upper, active, elastic=True)
             if flag not in _DAQP_OPTIMAL or not np.all(np.isfinite(p)):
-                if just_reset:
+                if just_reset and may_stop:
                     result.message = f"the QP subproblem failed (DAQP exit flag {flag})"
                     break
                 b, just_reset = _initial_hessian(point, n, gauss_newton), True
@@ -303,7 +312,7 @@ def run_sqp(problem: GaitProblem, x0: np.ndarray, max_iterations: int, tolerance
             merit = _merit(point, rho_c, rho_h)
             slope = float(point.g @ p) + _linear_violation_change(point, p, rho_c, rho_h)
             step_norm = float(np.abs(p).max())
-            if step_norm <= 1e-12 and point.violation <= feasibility_tolerance:
+            if may_stop and step_norm <= 1e-12 and point.violation <= feasibility_tolerance:
                 result.converged, result.message = True, "the QP step vanished at a feasible point"
                 break
             alpha, accepted = 1.0, None
@@ -321,7 +330,7 @@ def run_sqp(problem: GaitProblem, x0: np.ndarray, max_iterations: int, tolerance
                           if np.isfinite(trial_merit) and denominator > 0 else 0.1)
                 alpha *= min(max(shrink, 0.1), 0.5)
             if accepted is None:
-                if just_reset:
+                if just_reset and may_stop:
                     result.message = "the line search failed twice, after a Hessian reset"
                     break
                 b, just_reset = _initial_hessian(point, n, gauss_newton), True

@@ -434,7 +434,9 @@ def test_requests_are_queued_and_all_answered(default_plan: DefaultPlan, ros: Ro
         thread.join(PLAN_TIMEOUT)
     assert set(answers) == {'good', 'short'}
     (good_time, good), (short_time, short) = answers['good'], answers['short']
-    assert not short.success and 'Iteration limit' in short.message, short.message
+    # one SQP iteration: no verified gait (why the solve stopped is not asserted: it may stall)
+    assert not short.success and short.message.startswith('no verified feasible gait ('), \
+        short.message
     assert short_time >= good_time  # queued behind the running solve, not run alongside
     assert good.success, good.message
     assert good.bag_path == ''  # record false in the request

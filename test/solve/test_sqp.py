@@ -95,6 +95,43 @@ def test_line_search_failure_resets_the_hessian_then_stops(monkeypatch):
     assert not result.converged and "line search failed" in result.message
 
 
+def _limit_after(calls):
+    """Return a check_time callback that stops the solve at its ``calls``-th call."""
+    count = iter(range(calls, -1, -1))
+
+    def check():
+        if next(count) == 0:
+            raise sqp.SqpTimeout()
+    return check
+
+
+def test_without_convergence_test_a_stall_does_not_end_the_solve(monkeypatch):
+    """Tolerance 0: where the line search fails twice, H is reset again; only a limit stops."""
+    robot = spejbl()
+    options = GaitOptions(grid_intervals=12)
+    problem = build_problem(robot, options)
+    x0 = initial_parameters(robot, options).to_vector()
+    with pytest.raises(ValueError, match="tolerance=0"):
+        sqp.run_sqp(problem, x0, 50, 0.0, 1e-6)  # no limit: a stall would never end
+    merits = iter(range(10**6))
+    monkeypatch.setattr(sqp, "_merit", lambda *args: float(next(merits)))  # always worse
+    result = sqp.run_sqp(problem, x0, 50, 0.0, 1e-6, check_time=_limit_after(200))
+    # each failed iteration: one check before the QP and one per backtracking step
+    assert result.hessian_resets == 200 // (1 + sqp.LINE_SEARCH_STEPS)
+    assert result.iterations == 0 and not result.converged
+    assert result.message == "stopped at the time limit"
+
+
+def test_without_convergence_test_the_solve_uses_its_whole_iteration_limit():
+    robot = spejbl()
+    options = GaitOptions(grid_intervals=12)
+    problem = build_problem(robot, options)
+    x0 = initial_parameters(robot, options).to_vector()
+    result = sqp.run_sqp(problem, x0, 7, 0.0, 1e-6, check_time=_limit_after(10**6))
+    assert result.iterations == 7 and not result.converged
+    assert result.message == "Iteration limit reached (7 iterations)"
+
+
 def test_no_solution_is_feasible_without_the_dense_verification(monkeypatch):
     """The SQP converges, but a failing dense verification makes the solution a failure."""
     options = load_gait_options().with_overrides(grid_intervals=12)

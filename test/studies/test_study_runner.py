@@ -2,7 +2,9 @@
 
 Every cluster is on 127.0.0.1 with two single-threaded worker processes. The studies are tiny
 and end on iteration budgets (their wall-clock safety net is far away), so that their results
-do not depend on the machine's load: two clusters give identical rows.
+do not depend on the machine's load: two clusters give the same verdicts, and the same numbers
+for every converged row. Nothing here depends on where a failing solve stops (its iteration
+count, its message), which differs with the CPU's round-off.
 """
 
 import os
@@ -18,8 +20,8 @@ import pytest
 from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.studies.study import study_from_mapping
 from spejbl_gait_planner.studies.runner import (expected_keys, make_client, read_rows,
-                                              RESULT_FIELDS, RESULTS_NAME, run_serially,
-                                              run_study, TIMING_FIELDS)
+                                                RESULT_FIELDS, RESULTS_NAME, run_serially,
+                                                run_study, TIMING_FIELDS)
 
 #: Every test here starts or uses a Dask cluster and solves converged plans (a few seconds each).
 pytestmark = pytest.mark.slow
@@ -29,24 +31,26 @@ GRID = {'name': 'grid2x2', 'design': 'grid',
                        {'robot': 'segments.pelvis.com[2]', 'values': [0.05, 0.07]}],
         'speeds': [0.3], 'solver': {'max_iterations': 400, 'point_iteration_budget': 400}}
 #: GRID with a speed that has no gait at Ts = 0.58 s: its solves (the warm-started jump,
-#: then the continuation's) use up the point's budget of 200 iterations.
+#: then the continuation's) end where they stall or at the point's budget of 200 iterations.
 GAP = {**GRID, 'name': 'gap2x2', 'speeds': [0.3, 0.5],
        'solver': {'max_iterations': 400, 'point_iteration_budget': 200}}
 
 
-def _same_rows(actual, expected):
+def _key(row):
+    return (row['variant'], row['target_velocity'], row['step_duration_setting'])
+
+
+def _same_rows(actual, expected, tolerance=None):
     """Assert equal keys, verdicts and binding sets, and numbers equal to the solver's tolerance.
 
     SLSQP stops when J changes by less than its tolerance (1e-8 of the scaled J), so the last
     bits of round-off, which differ with a process's history, can change the SQP's path (its
     iteration count) and move J by ~1e-8 and the margins along flat directions by ~1e-5 of
     their value. Timing columns, iteration counts and messages (which quote the solve time)
-    are not compared.
+    are not compared. ``tolerance`` (relative) replaces those for every number when given.
     """
-    def key(row):
-        return (row['variant'], row['target_velocity'], row['step_duration_setting'])
-    actual, expected = sorted(actual, key=key), sorted(expected, key=key)
-    assert [key(r) for r in actual] == [key(r) for r in expected]
+    actual, expected = sorted(actual, key=_key), sorted(expected, key=_key)
+    assert [_key(r) for r in actual] == [_key(r) for r in expected]
     for got, want in zip(actual, expected):
         for name in RESULT_FIELDS:
             if name in TIMING_FIELDS or name in ('message', 'iterations'):
@@ -54,11 +58,18 @@ def _same_rows(actual, expected):
             a, b = str(got[name]), str(want[name])
             if name in ('cost', 'step_length', 'velocity', 'step_duration') \
                     or name.startswith('margin_'):
-                tolerance = 1e-6 if not name.startswith('margin_') else 1e-3
-                assert float(a) == pytest.approx(float(b), rel=tolerance, abs=1e-9,
-                                                 nan_ok=True), (key(got), name)
+                rel = tolerance or (1e-6 if not name.startswith('margin_') else 1e-3)
+                assert float(a) == pytest.approx(float(b), rel=rel, abs=1e-9,
+                                                 nan_ok=True), (_key(got), name)
             else:
-                assert a == b, (key(got), name)
+                assert a == b, (_key(got), name)
+
+
+def _same_verdicts(actual, expected):
+    """Assert the same rows, each with the same status and feasibility."""
+    def verdict(row):
+        return (*_key(row), row['status'], row['feasible'])
+    assert sorted(map(verdict, actual)) == sorted(map(verdict, expected))
 
 
 @pytest.fixture(scope='module')
@@ -173,12 +184,6 @@ def test_a_study_whose_worker_is_killed_mid_task_completes(grid, tmp_path):
     assert str(killed[0]) not in {row['worker_pid'] for row in run.rows}
 
 
-def _exact(rows):
-    """Every row's columns but time and worker, sorted: rows compared bit for bit."""
-    return sorted(tuple((k, v) for k, v in row.items() if k not in TIMING_FIELDS)
-                  for row in rows)
-
-
 def _start(args, log):
     return subprocess.Popen([sys.executable, '-m', 'distributed.cli.' + args[0], *args[1:]],
                             stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
@@ -215,18 +220,20 @@ def test_a_separate_scheduler_and_two_workers_give_identical_rows(client, serial
         log.close()
     assert run.failed == 0
     assert len({r['worker_pid'] for r in run.rows}) == 2
-    # the LocalCluster, whose workers ran other studies before, gives the same rows, bit for
-    # bit in every column but time and worker, prescribed speeds included
-    local = run_study(gap, tmp_path / 'local', client=client, progress=None)
-    assert _exact(run.rows) == _exact(local.rows)
     assert len(run.rows) == 4 * 3 and {r['status'] for r in run.rows} == {'ok'}
-    # the reachable speed converges; 0.5 m/s ends on the point's iteration budget (with the
-    # numbers and violations of its last attempt)
+    # The LocalCluster, whose workers ran other studies before, gives the same verdicts, and
+    # the same numbers for every converged row, prescribed speeds included. An infeasible row
+    # ends where its solves stall or the point's budget runs out, which depends on the CPU's
+    # round-off (one machine stopped at 122 of 200 iterations): none of its details are
+    # compared, only its verdict.
+    local = run_study(gap, tmp_path / 'local', client=client, progress=None)
+    _same_verdicts(run.rows, local.rows)
+    _same_rows([r for r in run.rows if r['feasible'] == 'True'],
+               [r for r in local.rows if r['feasible'] == 'True'], tolerance=1e-9)
+    # the reachable speed converges as in serial plans; 0.5 m/s has no gait at Ts = 0.58 s
     _same_rows([r for r in run.rows if r['target_velocity'] != '0.5'], serial_rows)
     for row in (r for r in run.rows if r['target_velocity'] == '0.5'):
-        assert row['feasible'] == 'False' and row['iterations'] == '200', row['message']
-        assert '(200 iterations in ' in row['message'] and 'budget 200)' in row['message']
-        assert row['violated'] and float(row['cost']) > 0
+        assert row['feasible'] == 'False' and row['violated'], row['message']
 
 
 def test_rows_survive_a_round_trip_through_the_csv(grid, serial_rows, tmp_path):

@@ -189,14 +189,27 @@ def test_gait_fuzz_cases_are_deterministic_cover_and_mostly_fail() -> None:
                    mapping_cases_loaded=MAPPING_CASES - failures)
 
 
-def test_record_robot_config_fuzz_figures() -> None:
-    """Count what test_config_fuzz.py's robot config cases do (for the README figures)."""
-    refused = 0
+def test_robot_config_fuzz_figures_are_what_its_cases_do() -> None:
+    """Classify test_config_fuzz.py's robot config cases; record the README figures.
+
+    Every case is refused naming a key related to what was mutated, or loads into a
+    finite config; most are refused but not all (a fuzz whose cases all load, or all fail,
+    would test nothing).
+    """
+    outcomes = []
     for index in range(robot_fuzz.MAPPING_CASES):
+        case = robot_fuzz._mapping_case(index)
         try:
-            robot_config_from_mapping(copy.deepcopy(robot_fuzz._mapping_case(index).data))
-        except ConfigError:
-            refused += 1
+            config = robot_config_from_mapping(copy.deepcopy(case.data))
+        except ConfigError as error:
+            assert robot_fuzz._key_is_related(error.key, case.paths), (index, error.key,
+                                                                       case.description)
+            outcomes.append(False)
+        else:
+            robot_fuzz._assert_finite_config(config)
+            outcomes.append(True)
+    refused = outcomes.count(False)
+    assert 0.7 * robot_fuzz.MAPPING_CASES < refused < robot_fuzz.MAPPING_CASES
     record_figures('robot_config_fuzz', mapping_cases=robot_fuzz.MAPPING_CASES,
                    text_cases=robot_fuzz.TEXT_CASES_PER_KIND * len(robot_fuzz.TEXT_MUTATIONS),
                    mapping_cases_refused=refused,

@@ -41,7 +41,6 @@ from stub_plan_node import STUB_MESSAGE
 FILE_SIZE_LIMIT = 40_000
 GOOD = plan_gait_request(record=True, publish=True)
 REFUSED = plan_gait_request(record=True, step_duration=-1.0)
-_FIGURES: dict[str, str] = {}
 
 
 def _assert_plan_without_bag(response: PlanGait.Response) -> str:
@@ -51,6 +50,11 @@ def _assert_plan_without_bag(response: PlanGait.Response) -> str:
     assert response.message.startswith(f'{STUB_MESSAGE}; recording failed: '), response.message
     assert response.bag_path == ''
     return response.message.split('recording failed: ', 1)[1]
+
+
+def _record_fault(case: str, outcome: str, tmp_path: Path) -> None:
+    """Record what a fault case did for the README figures (``recording_faults`` section)."""
+    record_figures('recording_faults', **{case: outcome.replace(str(tmp_path), '<tmp>')})
 
 
 def _limit_file_size() -> None:
@@ -108,8 +112,8 @@ def test_unwritable_bag_directory_still_returns_the_plan(tmp_path: Path, serve) 
     assert third.success and Path(third.bag_path).parent == bags
     assert len(assert_bag_directory_sound(bags)) == 3
     node.assert_no_crash(node.stop())
-    _FIGURES['bag directory under a regular file'] = reasons[0].replace(str(tmp_path), '<tmp>')
-    _FIGURES['bag directory is a regular file'] = reasons[1].replace(str(tmp_path), '<tmp>')
+    _record_fault('bag directory under a regular file', reasons[0], tmp_path)
+    _record_fault('bag directory is a regular file', reasons[1], tmp_path)
 
 
 # -- a write that fails midway ----------------------------------------------------------------
@@ -132,7 +136,7 @@ def test_file_size_limit_midway_keeps_earlier_bags(tmp_path: Path, serve) -> Non
     assert again.bag_path and Path(again.bag_path).parent == bags
     assert len(assert_bag_directory_sound(bags)) == 2
     node.assert_no_crash(node.stop())
-    _FIGURES['write fails midway (RLIMIT_FSIZE 40 kB)'] = reason.replace(str(tmp_path), '<tmp>')
+    _record_fault('write fails midway (RLIMIT_FSIZE 40 kB)', reason, tmp_path)
 
 
 # -- SIGKILL in the middle of a recording -----------------------------------------------------
@@ -189,15 +193,9 @@ def test_sigkill_mid_recording_leaves_earlier_bags_readable(tmp_path: Path, serv
     response = third_side.call(client, REFUSED, 30.0)
     assert response.bag_path and bag_digests(bags).items() >= before.items()
     third.assert_no_crash(third.stop())
-    _FIGURES['SIGKILL mid-recording'] = (
-        f'{len(before)} earlier bags intact and readable; the partial directory stayed '
-        'hidden and was removed at the next start-up')
-
-
-def test_record_figures_of_the_fault_cases() -> None:
-    """Runs last in this module: writes the fault cases observed above (if any ran)."""
-    if _FIGURES:
-        record_figures('recording_faults', **_FIGURES)
+    _record_fault('SIGKILL mid-recording', f'{len(before)} earlier bags intact and readable; '
+                  'the partial directory stayed hidden and was removed at the next start-up',
+                  tmp_path)
 
 
 # -- naming and clean-up, directly ------------------------------------------------------------

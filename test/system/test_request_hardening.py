@@ -3,8 +3,9 @@
 The node runs in a child process (see ``hardening_helpers``); the clients live in this
 process. One "fast" node (a coarse gait config, so that a valid request with tiny solver
 limits costs a fraction of a second) serves the request fuzz, the concurrent clients, the
-memory measurement and the path checks, in this order; a node with the packaged (default)
-gait config serves the time-limit and infeasibility checks. Every figure the README's
+memory measurement and the path checks, in this order; a node with the packaged gait config
+but no convergence test serves the time-limit checks, and one with the packaged (default)
+config the infeasibility check. Every figure the README's
 "Reliability" section quotes is recorded in ``build/reliability.json``.
 """
 
@@ -26,9 +27,11 @@ from ros_helpers import assert_same, FAST_GAIT_YAML, plan_gait_request, read_bag
 from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.robot.model import build_robot_model
-from spejbl_gait_planner.options import gait_options_from_mapping
+from spejbl_gait_planner.options import (DEFAULT_GAIT_CONFIG_NAME, gait_options_from_mapping,
+                                         load_gait_options)
 from spejbl_gait_planner.ros.recording import bag_path_in, plan_bag_name
 from spejbl_gait_planner.planning import plan, PlanRequest
+from spejbl_gait_planner.resources import config_file
 from spejbl_gait_planner.ros.messages import gait_metrics
 from spejbl_gait_planner.ros.parameters import validate_parameter
 import yaml
@@ -363,29 +366,60 @@ def default_node(tmp_path_factory: pytest.TempPathFactory):
         process.stop()
 
 
+@pytest.fixture(scope='module')
+def budget_node(tmp_path_factory: pytest.TempPathFactory):
+    """Start a node whose gait config is the packaged one with no convergence test.
+
+    ``solver.tolerance: 0`` (documented in ``SolverOptions``) leaves only the limits to end
+    a solve: with max_iterations 100000 (at least one evaluation of the 40-interval grid
+    each, milliseconds), a solve cannot end before a limit of seconds on any machine.
+    """
+    directory = tmp_path_factory.mktemp('budget_node')
+    data = yaml.safe_load(config_file(DEFAULT_GAIT_CONFIG_NAME).read_text())
+    data['solver']['tolerance'] = 0.0
+    config = directory / 'gait_no_convergence_test.yaml'
+    config.write_text(yaml.safe_dump(data))
+    assert load_gait_options(config).solver.tolerance == 0.0
+    process = NodeProcess(directory, new_domain_id(), {'gait_config': config, 'record': False})
+    side = RosSide(process)
+    yield process, side
+    side.close()
+    if process.alive():
+        process.stop()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize('limit', [0.5, 1.0, 2.0])
-def test_max_solve_time_is_honoured_through_the_node(default_node: tuple, limit: float) -> None:
+def test_max_solve_time_is_honoured_through_the_node(budget_node: tuple, limit: float) -> None:
     """The answer comes within 1.1 x max_solve_time + 1 s (measured as a service round trip).
 
-    A default solve ends in 0.2-0.5 s with the SQP, before these limits; an unreachable
-    target velocity (2.5 m/s) keeps the solver iterating, so the limit is what stops it.
+    The node's solver has no convergence test and the request allows 100000 iterations, so
+    the limit is what stops the solve, on any machine; the answer says so.
     """
-    process, side = default_node
+    process, side = budget_node
     client = side.client()
     started = time.monotonic()
-    response = side.call(client, plan_gait_request(max_solve_time=limit, constrain_velocity=True,
-                                                   target_velocity=2.5), timeout=120.0)
+    response = side.call(client, plan_gait_request(max_solve_time=limit, max_iterations=100000),
+                         timeout=120.0)
     round_trip = time.monotonic() - started
-    stopped = f'time limit of {limit:g} s' in response.message
+    stopped = f'(stopped at the time limit of {limit:g} s)' in response.message
     assert stopped, response.message
-    assert round_trip <= 1.1 * limit + 1.0, f'{round_trip:.2f} s for a {limit} s limit'
-    assert not response.success
-    assert response.metrics.solve_time_s == pytest.approx(limit, abs=0.1 * limit + 1.0)
+    assert round_trip >= limit, f'{round_trip:.2f} s: answered before the {limit} s limit'
+    assert round_trip <= 1.1 * limit + 1.0, (
+        f'{round_trip:.2f} s for a {limit} s limit (solve {response.metrics.solve_time_s:.2f} s)')
+    assert not response.success and not response.trajectory.points
+    assert limit <= response.metrics.solve_time_s <= round_trip
+    assert process.alive()
     record_figures(f'time_limit_{limit:g}s', limit_s=limit, stopped_at_the_limit=stopped,
                    service_round_trip_s=round(round_trip, 3),
                    overshoot_s=round(round_trip - limit, 3),
                    reported_solve_time_s=round(response.metrics.solve_time_s, 3))
+
+
+@pytest.mark.slow
+def test_budget_node_exits_cleanly(budget_node: tuple) -> None:
+    process, _ = budget_node
+    process.assert_no_crash(process.stop())
 
 
 @pytest.mark.slow
