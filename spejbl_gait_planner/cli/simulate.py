@@ -9,7 +9,8 @@ import argparse
 from dataclasses import replace
 import sys
 
-from spejbl_gait_planner.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE as EXIT_FELL, EXIT_OK as EXIT_WALKED
+from spejbl_gait_planner.errors import (EXIT_BAD_INPUT, EXIT_INFEASIBLE as EXIT_FELL,
+                                        EXIT_OK as EXIT_WALKED)
 from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.robot.model import build_robot_model
 from spejbl_gait_planner.simulation.run import SimulationSettings, simulate_plan
@@ -44,6 +45,10 @@ def run_simulate(args: argparse.Namespace) -> int:
         verdict = (f"FELL at t = {m['fell_at_s']:.3f} s (after {m['half_steps_completed']} "
                    "half steps)")
     peak = m["max_impact_peak_body_weights"]
+    offsets = [1000 * t for t in m["touchdown_offsets_s"] if t is not None]
+    touchdowns = (f"  touchdowns {min(offsets):+.2f} .. {max(offsets):+.2f} ms from the "
+                  f"planned impacts ({len(offsets)} of {len(m['touchdown_offsets_s'])})\n"
+                  if offsets else "")
     print(f"MuJoCo: {verdict}\n"
           f"  distance {m['distance_m']:.4f} m (planned {m['planned_distance_m']:.4f} m, "
           f"{100 * (m['distance_error_fraction'] or 0):+.2f} %), lateral drift "
@@ -55,5 +60,5 @@ def run_simulate(args: argparse.Namespace) -> int:
           f"  impact peak {'-' if peak is None else '%.2f' % peak} x body weight, torso roll "
           f"{m['max_torso_roll_deg']:.1f} deg, pitch {m['max_torso_pitch_deg']:.1f} deg, "
           f"foot slip {1000 * m['max_foot_slip_m']:.2f} mm\n"
-          f"files in {out}")
+          f"{touchdowns}files in {out}")
     return EXIT_WALKED if result.walked else EXIT_FELL

@@ -1,4 +1,10 @@
-"""PNG figures of a MuJoCo walk: pelvis path, normal forces, joint tracking error."""
+"""PNG figures of a MuJoCo walk against its plan: path, torso, normal forces, tracking.
+
+Every figure is titled with the plan (Ts, step, speed), the controller (kp, kd) and the contact
+(mu, soft-contact time constant and damping, time step) it was simulated with, and marks the
+planned impacts (k Ts, dotted) and the simulated touchdowns (triangles). Frames: the walk
+frame of :mod:`~spejbl_gait_planner.walk.chain` (REP 103: x forward, y left, z up).
+"""
 
 from __future__ import annotations
 
@@ -7,64 +13,226 @@ from typing import Any
 
 import numpy as np
 
-from spejbl_gait_planner.walk.figures import _pyplot, _save
 from spejbl_gait_planner.robot.model import JOINT_NAMES
+from spejbl_gait_planner.walk.figures import pyplot, save_png
+
+PLAN_STYLE = dict(color="k", ls="--", lw=1.0, zorder=3)
+SIDE_COLOURS = ("tab:blue", "tab:orange")
+SIDE_NAMES = ("right", "left")
+#: The normal-force panels show up to this many body weights; higher impact peaks are
+#: drawn at the top edge and labelled with their value.
+FORCE_AXIS_LIMIT = 2.5
 
 
-def _label(axis, xlabel: str, ylabel: str, title: str = "", **legend) -> None:
-    """Label an axis and draw its legend (keyword arguments go to ``legend``)."""
-    axis.set_xlabel(xlabel)
-    axis.set_ylabel(ylabel)
-    if title:
-        axis.set_title(title)
-    axis.legend(**legend)
+def settings_title(result: Any) -> str:
+    """Return two lines naming the plan, controller and contact settings of a simulation."""
+    m, settings = result.metrics, result.settings
+    contact = settings.contact
+    duration, step = m["step_duration_s"], m["planned_step_length_m"]
+    armature = ("from the robot file" if contact.armature is None
+                else f"{contact.armature:g} kg m^2")
+    return (f"plan: Ts = {duration:.3f} s, step {step:.4f} m, {step / duration:.3f} m/s, "
+            f"{m['steps']} half steps | PD: kp = {settings.kp:g} N m/rad, "
+            f"kd = {settings.kd:g} N m s/rad\n"
+            f"MuJoCo contact: mu = {m['contact_friction']:g}, time constant "
+            f"{1e3 * contact.time_constant:g} ms, damping ratio {contact.damping_ratio:g}, "
+            f"time step {1e3 * contact.timestep:g} ms, armature {armature}")
 
 
-def _write(plt, figure, path: Path) -> Path:
+def _impacts(axis, result: Any, side: int | None = None, y: float | None = None) -> None:
+    """Mark the planned impacts k Ts (dotted lines) and the simulated touchdowns (triangles).
+
+    Args:
+        axis: the axis (time on x).
+        result: the simulation.
+        side: only the touchdowns of this sole (0 right, 1 left); None: both.
+        y: height of the triangles (default: the bottom of the axis).
+    """
+    m = result.metrics
+    duration = m["step_duration_s"]
+    end = result.trace.times[-1]
+    for k in range(1, m["steps"]):
+        if k * duration <= end:
+            axis.axvline(k * duration, color="grey", lw=0.7, ls=":", zorder=0)
+    level = axis.get_ylim()[0] if y is None else y
+    for k, moment in enumerate(m["touchdown_times_s"], start=1):
+        landing = 1 if k % 2 == 1 else 0
+        if moment is not None and side in (None, landing):
+            axis.plot(moment, level, marker="^", color=SIDE_COLOURS[landing], ms=6,
+                      clip_on=False, zorder=5)
+
+
+def _legend(axis, impacts: bool = True, side: int | None = None) -> None:
+    """Draw the legend right of the axis (off the traces), with the impact markers' keys.
+
+    ``side`` keys the touchdowns of that sole only (0 right, 1 left; None: both).
+    """
+    from matplotlib.lines import Line2D
+
+    handles, labels = axis.get_legend_handles_labels()
+    if impacts:
+        handles.append(Line2D([], [], color="grey", lw=0.7, ls=":"))
+        labels.append("planned impact (k Ts)")
+        for foot in (0, 1) if side is None else (side,):
+            handles.append(Line2D([], [], ls="", marker="^", color=SIDE_COLOURS[foot]))
+            labels.append(f"touchdown, {SIDE_NAMES[foot]} sole (MuJoCo)")
+    axis.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+                borderaxespad=0)
+
+
+def _finish(plt, figure, result: Any, path: Path) -> Path:
+    figure.suptitle(settings_title(result), fontsize=8.5)
     figure.tight_layout()
-    _save(figure, path)
+    save_png(figure, path)
     plt.close(figure)
     return path
 
 
+def _torso_angles(poses: np.ndarray) -> np.ndarray:
+    """Return the roll and pitch (M, 2) [deg] of pelvis poses (M, 4, 4), R = Rz Ry Rx."""
+    rotation = poses[:, :3, :3]
+    roll = np.arctan2(rotation[:, 2, 1], rotation[:, 2, 2])
+    pitch = np.arctan2(-rotation[:, 2, 0], np.hypot(rotation[:, 2, 1], rotation[:, 2, 2]))
+    return np.degrees(np.column_stack([roll, pitch]))
+
+
+def _pelvis_figure(plt, result: Any, path: Path) -> Path:
+    """Draw the top view (equal axes) with the stance soles, and the pelvis height."""
+    trace = result.trace
+    figure = plt.figure(figsize=(12, 6.5))
+    grid = figure.add_gridspec(2, 1, height_ratios=[1.0, 1.6])
+    top, side = figure.add_subplot(grid[0]), figure.add_subplot(grid[1])
+    top.plot(trace.pelvis_plan[:, 0, 3], trace.pelvis_plan[:, 1, 3], label="pelvis, plan",
+             **PLAN_STYLE)
+    top.plot(trace.pelvis[:, 0, 3], trace.pelvis[:, 1, 3], color="tab:green",
+             label="pelvis, MuJoCo")
+    duration = result.metrics["step_duration_s"]
+    middle = np.searchsorted(trace.times, (np.arange(result.metrics["steps"]) + 0.5)
+                             * duration)
+    middle = middle[middle < trace.times.size]
+    for foot in (0, 1):
+        stance = middle[trace.stance[middle] == foot]
+        top.plot(trace.stance_sole_plan[stance, 0], trace.stance_sole_plan[stance, 1], "+",
+                 color="k", ms=9, label="stance sole, plan" if foot == 0 else None)
+        top.plot(trace.soles[stance, foot, 0], trace.soles[stance, foot, 1], "x",
+                 color=SIDE_COLOURS[foot], ms=7, mew=1.5,
+                 label=f"{SIDE_NAMES[foot]} sole at mid-stance, MuJoCo")
+    y = np.concatenate([trace.pelvis[:, 1, 3], trace.pelvis_plan[:, 1, 3],
+                        trace.soles[:, :, 1].ravel()])
+    top.set_ylim(y.min() - 0.05, y.max() + 0.05)
+    top.set_aspect("equal", adjustable="box")
+    top.grid(alpha=0.3)
+    top.set_xlabel("x [m] (walk frame)")
+    top.set_ylabel("y [m]")
+    top.set_title("top view (equal axes)", fontsize=10)
+    _legend(top, impacts=False)
+    side.plot(trace.times, trace.pelvis_plan[:, 2, 3], label="plan", **PLAN_STYLE)
+    side.plot(trace.times, trace.pelvis[:, 2, 3], color="tab:green", label="MuJoCo")
+    side.set_xlabel("t [s]")
+    side.set_ylabel("pelvis height z [m]")
+    side.set_title("pelvis height", fontsize=10)
+    _impacts(side, result)
+    _legend(side)
+    return _finish(plt, figure, result, path)
+
+
+def _torso_figure(plt, result: Any, path: Path) -> Path:
+    """Draw the torso (pelvis) roll and pitch, planned and simulated, and their difference."""
+    trace = result.trace
+    plan, simulated = _torso_angles(trace.pelvis_plan), _torso_angles(trace.pelvis)
+    figure, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True,
+                                gridspec_kw={"height_ratios": [1.0, 1.0, 0.6]})
+    for index, (axis, name) in enumerate(zip(axes, ("roll (about x)", "pitch (about y)"))):
+        axis.plot(trace.times, plan[:, index], label="plan", **PLAN_STYLE)
+        axis.plot(trace.times, simulated[:, index], color="tab:purple", label="MuJoCo")
+        axis.axhline(0.0, color="grey", lw=0.6)
+        axis.set_ylabel(f"torso {name} [deg]")
+        worst_plan, worst = np.abs(plan[:, index]).max(), np.abs(simulated[:, index]).max()
+        axis.set_title(f"torso {name.split()[0]}: max |plan| {worst_plan:.1f} deg, "
+                       f"max |MuJoCo| {worst:.1f} deg", fontsize=10)
+        _impacts(axis, result)
+        _legend(axis)
+    deviation = axes[2]
+    for index, name in enumerate(("roll", "pitch")):
+        deviation.plot(trace.times, simulated[:, index] - plan[:, index], lw=0.9,
+                       label=f"{name}, MuJoCo - plan")
+    deviation.axhline(0.0, color="grey", lw=0.6)
+    deviation.set_ylabel("deviation [deg]")
+    _impacts(deviation, result)
+    _legend(deviation)
+    axes[-1].set_xlabel("t [s]")
+    return _finish(plt, figure, result, path)
+
+
+def _force_figure(plt, result: Any, path: Path) -> Path:
+    """Draw the normal force on each sole, planned beside simulated, in body weights."""
+    trace = result.trace
+    weight = result.metrics["body_weight_N"]
+    average = 1e3 * result.settings.force_average
+    figure, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
+    for foot, axis in enumerate(axes):
+        planned = np.where(trace.stance == foot, trace.normal_force_plan, 0.0) / weight
+        simulated = trace.normal_force[:, foot] / weight
+        axis.plot(trace.times, simulated, color=SIDE_COLOURS[foot], lw=0.8,
+                  label=f"MuJoCo ({average:g} ms average)")
+        axis.plot(trace.times, planned, label="plan (stance sole; 0 in swing)",
+                  **{**PLAN_STYLE, "lw": 1.3})
+        axis.axhline(1.0, color="grey", lw=0.6, ls="-.")
+        axis.set_ylim(-0.1, FORCE_AXIS_LIMIT)
+        _label_peaks(axis, result, foot)
+        _impacts(axis, result, side=foot, y=-0.1)
+        axis.set_ylabel(f"{SIDE_NAMES[foot]} sole F_z / weight")
+        _legend(axis, side=foot)
+    axes[0].set_title(f"ground normal force (body weight {weight:.2f} N = 1; impact peaks "
+                      f"above {FORCE_AXIS_LIMIT:g} labelled)", fontsize=10)
+    axes[-1].set_xlabel("t [s]")
+    return _finish(plt, figure, result, path)
+
+
+def _label_peaks(axis, result: Any, foot: int) -> None:
+    """Write the impact peaks of ``foot`` that leave the axis at its top edge."""
+    peaks = result.metrics["impact_peak_body_weights"]
+    duration = result.metrics["step_duration_s"]
+    for k, peak in enumerate(peaks, start=1):
+        landing = 1 if k % 2 == 1 else 0
+        if landing == foot and peak > FORCE_AXIS_LIMIT:
+            axis.annotate(f"peak {peak:.1f}", (k * duration, FORCE_AXIS_LIMIT),
+                          xytext=(4, -9), textcoords="offset points", ha="left",
+                          fontsize=7, color=SIDE_COLOURS[foot])
+
+
+def _tracking_figure(plt, result: Any, path: Path) -> Path:
+    """Draw the tracking error q - q_plan of the four worst joints and the largest |error|."""
+    trace = result.trace
+    error = trace.q - trace.q_plan
+    figure, axis = plt.subplots(figsize=(11, 4.5))
+    for index in np.argsort(-np.abs(error).max(axis=0))[:4]:
+        axis.plot(trace.times, error[:, index], label=JOINT_NAMES[index], lw=0.8)
+    axis.plot(trace.times, np.abs(error).max(axis=1), color="k", lw=1.0, label="max |error|")
+    axis.set_xlabel("t [s]")
+    axis.set_ylabel("q - q_plan [rad]")
+    axis.set_title("joint tracking error (four largest joints)", fontsize=10)
+    _impacts(axis, result)
+    _legend(axis)
+    return _finish(plt, figure, result, path)
+
+
+#: The figures plot_simulation writes, by file stem.
+FIGURES = {"pelvis_path": _pelvis_figure, "torso_attitude": _torso_figure,
+           "normal_forces": _force_figure, "tracking_error": _tracking_figure}
+
+
 def plot_simulation(result: Any, directory: Path) -> list[Path]:
-    """Write ``pelvis_path.png``, ``normal_forces.png`` and ``tracking_error.png``.
+    """Write the PNGs of :data:`FIGURES` (``<stem>.png``) into ``directory`` (created).
 
     Args:
-        result: a ``simulation.SimulationResult`` (its ``trace`` and ``metrics``).
-        directory: where the PNGs go (created).
+        result: a ``simulation.run.SimulationResult`` (its ``trace``, ``metrics`` and
+            ``settings``).
+        directory: where the PNGs go.
 
     Returns:
         The paths written.
     """
-    plt = _pyplot()
-    trace = result.trace
-    times = trace.times
-
-    figure, (top, side) = plt.subplots(2, 1, figsize=(9, 7))
-    top.plot(trace.pelvis_plan[:, 0, 3], trace.pelvis_plan[:, 1, 3], "--", label="plan")
-    top.plot(trace.pelvis[:, 0, 3], trace.pelvis[:, 1, 3], label="MuJoCo")
-    _label(top, "x [m]", "y [m]", "pelvis path (top view)", loc="upper left")
-    side.plot(times, trace.pelvis_plan[:, 2, 3], "--", label="plan")
-    side.plot(times, trace.pelvis[:, 2, 3], label="MuJoCo")
-    _label(side, "t [s]", "pelvis height [m]", loc="lower right")
-    paths = [_write(plt, figure, directory / "pelvis_path.png")]
-
-    weight = result.metrics["body_weight_N"]
-    figure, axis = plt.subplots(figsize=(10, 4))
-    axis.plot(times, trace.normal_force[:, 0] / weight, label="right sole")
-    axis.plot(times, trace.normal_force[:, 1] / weight, label="left sole")
-    axis.axhline(1.0, color="grey", lw=0.8, ls="--")
-    _label(axis, "t [s]", "normal force / body weight", "ground normal forces (1 ms average)",
-           loc="upper right")
-    paths.append(_write(plt, figure, directory / "normal_forces.png"))
-
-    error = trace.q - trace.q_plan
-    figure, axis = plt.subplots(figsize=(10, 4))
-    for index in np.argsort(-np.abs(error).max(axis=0))[:4]:
-        axis.plot(times, error[:, index], label=JOINT_NAMES[index], lw=0.8)
-    axis.plot(times, np.abs(error).max(axis=1), color="k", lw=1.0, label="max |error|")
-    _label(axis, "t [s]", "q - q_plan [rad]", "joint tracking error (four largest joints)",
-           fontsize=8, loc="upper right")
-    paths.append(_write(plt, figure, directory / "tracking_error.png"))
-    return paths
+    plt = pyplot()
+    return [draw(plt, result, Path(directory) / f"{stem}.png")
+            for stem, draw in FIGURES.items()]

@@ -32,8 +32,8 @@ from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.gait.half_step import build_half_step, HalfStep
 from spejbl_gait_planner.robot.model import build_robot_model, RobotModel
-from spejbl_gait_planner.simulation.mujoco_model import (build_mujoco_biped, ContactSettings, foot_normal_forces,
-                           place_on_ground)
+from spejbl_gait_planner.simulation.mujoco_model import (build_mujoco_biped, ContactSettings,
+                                                         foot_normal_forces, place_on_ground)
 from spejbl_gait_planner.gait.parameters import GaitParameters, PARAMETER_COUNT
 from spejbl_gait_planner.solve.solver import GaitSolution
 from spejbl_gait_planner.walk.chain import check_half_steps, walk_at_times
@@ -94,7 +94,9 @@ class SimulationTrace:
         torque: (M, 12) applied (clipped) torques [N m]; saturated: (M,) any joint clipped.
         normal_force: (M, 2) ground normal force on the right and left sole [N], moving
             average over ``force_average`` (see :class:`SimulationSettings`).
+        normal_force_plan: (M,) planned normal force on the planned stance sole [N].
         soles: (M, 2, 3) positions of the right and left sole frames [m].
+        stance_sole_plan: (M, 3) planned position of the stance sole frame [m].
         stance: (M,) 0 when the right foot is the planned stance foot, 1 for the left.
     """
 
@@ -106,7 +108,9 @@ class SimulationTrace:
     torque: np.ndarray
     saturated: np.ndarray
     normal_force: np.ndarray
+    normal_force_plan: np.ndarray
     soles: np.ndarray
+    stance_sole_plan: np.ndarray
     stance: np.ndarray
 
 
@@ -222,10 +226,35 @@ def simulate_half_step(robot: RobotModel, half_step: HalfStep, urdf: str, steps:
     trace = SimulationTrace(
         times=times[keep], pelvis=pelvis[keep], pelvis_plan=plan.pelvis[keep], q=q[keep],
         q_plan=plan.position[keep], torque=torque[keep], saturated=saturated[keep],
-        normal_force=normal[keep], soles=soles[keep], stance=plan.half_step_index[keep] % 2)
+        normal_force=normal[keep], normal_force_plan=plan.normal_force[keep],
+        soles=soles[keep], stance_sole_plan=plan.stance_sole[keep, :3, 3],
+        stance=plan.half_step_index[keep] % 2)
     metrics = walk_metrics(trace, robot, half_step, steps, settings, fell_at)
     return SimulationResult(walked=fell_at is None, metrics=metrics, settings=settings,
                             trace=trace)
+
+
+#: A sole touches down when its normal force first exceeds this fraction of the weight [1].
+TOUCHDOWN_FORCE_FRACTION = 0.01
+
+
+def touchdown_times(trace: SimulationTrace, duration: float, steps: int,
+                    weight: float) -> list[float | None]:
+    """Return the simulated touchdown of the landing sole at each impact k Ts, 0 < k < steps.
+
+    The touchdown is the first sample in [(k - 1/2) Ts, (k + 1/2) Ts] where the landing
+    sole's normal force exceeds TOUCHDOWN_FORCE_FRACTION of the weight [s]; None where the
+    trace ends first or the sole never lands in that window. The forces of the trace are
+    moving averages (``force_average``), which may show a touchdown up to half of that early.
+    """
+    found: list[float | None] = []
+    for k in range(1, steps):
+        window = ((trace.times >= (k - 0.5) * duration) & (trace.times <= (k + 0.5) * duration))
+        landing = 1 if k % 2 == 1 else 0  # the left sole lands after a right-stance half step
+        loaded = np.flatnonzero(window & (trace.normal_force[:, landing]
+                                          > TOUCHDOWN_FORCE_FRACTION * weight))
+        found.append(float(trace.times[loaded[0]]) if loaded.size else None)
+    return found
 
 
 def walk_metrics(trace: SimulationTrace, robot: RobotModel, half_step: HalfStep, steps: int,
@@ -262,6 +291,7 @@ def walk_metrics(trace: SimulationTrace, robot: RobotModel, half_step: HalfStep,
             break
         sole = trace.soles[window, k % 2, :2]
         slips.append(float(np.linalg.norm(sole - sole[0], axis=1).max()))
+    touchdowns = touchdown_times(trace, duration, steps, weight)
     return {
         "steps": steps,
         "fell": fell_at is not None,
@@ -285,6 +315,13 @@ def walk_metrics(trace: SimulationTrace, robot: RobotModel, half_step: HalfStep,
         "planned_max_torso_roll_deg": math.degrees(float(np.abs(plan_angles[:, 0]).max())),
         "planned_max_torso_pitch_deg": math.degrees(float(np.abs(plan_angles[:, 1]).max())),
         "max_foot_slip_m": max(slips) if slips else 0.0,
+        "touchdown_times_s": touchdowns,
+        "touchdown_offsets_s": [None if t is None else t - (k + 1) * duration
+                                for k, t in enumerate(touchdowns)],
+        "step_duration_s": duration,
+        "planned_step_length_m": half_step.step_length,
+        "contact_friction": (settings.contact.friction if settings.contact.friction is not None
+                             else robot.config.friction_coefficient),
         "body_weight_N": weight,
         "armature_kg_m2": (settings.contact.armature if settings.contact.armature is not None
                            else robot.limits.armature.tolist()),
@@ -367,5 +404,4 @@ def write_simulation(result: SimulationResult, out: Path, figures: bool = True) 
 
 __all__ = ["SimulationResult", "SimulationSettings", "SimulationTrace",
            "half_step_from_summary", "simulate_half_step", "simulate_plan",
-           "simulate_solution", "walk_metrics",
-           "write_simulation"]
+           "simulate_solution", "touchdown_times", "walk_metrics", "write_simulation"]

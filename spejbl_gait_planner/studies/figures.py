@@ -13,7 +13,7 @@ import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from spejbl_gait_planner.walk.figures import _pyplot, _save
+from spejbl_gait_planner.walk.figures import pyplot, save_png
 
 FREE = "free"
 
@@ -113,7 +113,7 @@ def plot_tornado(summaries: Sequence[VariantSummary], metric: str, label: str,
     A level without a verified feasible free optimum is marked with a red cross at the
     nominal value.
     """
-    plt = _pyplot()
+    plt = pyplot()
     nominal, groups = tornado_data(summaries, metric)
     height = max(3.0, 0.32 * len(groups) + 1.5)
     figure, axis = plt.subplots(figsize=(10, height))
@@ -142,7 +142,7 @@ def plot_tornado(summaries: Sequence[VariantSummary], metric: str, label: str,
     axis.set_xlabel(label + (f" (nominal {nominal:.4g})" if math.isfinite(nominal) else ""))
     axis.set_title("one at a time: each parameter at its levels (blue: lower, orange: higher)")
     figure.tight_layout()
-    _save(figure, path)
+    save_png(figure, path)
     plt.close(figure)
     return path
 
@@ -150,7 +150,7 @@ def plot_tornado(summaries: Sequence[VariantSummary], metric: str, label: str,
 def plot_curves(summaries: Sequence[VariantSummary], path: Path,
                 columns: int = 4) -> Path:
     """J against prescribed velocity, one panel per parameter (nominal in grey in each)."""
-    plt = _pyplot()
+    plt = pyplot()
     nominal = next((s for s in summaries if s.parameter == "nominal"), None)
     panels: dict[str, list[VariantSummary]] = {}
     for summary in summaries:
@@ -188,7 +188,7 @@ def plot_curves(summaries: Sequence[VariantSummary], path: Path,
         axis.set_ylabel("J [N² m s]")
     figure.suptitle("J(v) per variant (stars: free optimum; missing points: no verified gait)")
     figure.tight_layout(rect=(0, 0, 1, 1 - 0.4 / (3 * rows)))
-    _save(figure, path)
+    save_png(figure, path)
     plt.close(figure)
     return path
 

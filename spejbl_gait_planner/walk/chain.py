@@ -207,6 +207,8 @@ class WalkSamples:
             torques [N m] in q1..q12 order (mirrored by E in left-stance half steps).
         pelvis: (N, 4, 4) pelvis poses in the walk frame.
         stance_sole: (N, 4, 4) pose of the stance sole in the walk frame.
+        normal_force: (N,) planned ground normal force on the stance sole [N] (the swing
+            sole carries none; the impact is an impulse at k Ts, not a force).
     """
 
     times: np.ndarray
@@ -217,6 +219,7 @@ class WalkSamples:
     effort: np.ndarray
     pelvis: np.ndarray
     stance_sole: np.ndarray
+    normal_force: np.ndarray
 
 
 def stance_sole_poses(step: np.ndarray, steps: int) -> np.ndarray:
@@ -272,7 +275,8 @@ def walk_at_times(robot: RobotModel, half_step: HalfStep, steps: int,
     return WalkSamples(times=times, half_step_index=index, local_times=local,
                        position=physical(evaluation.q), velocity=physical(evaluation.dq),
                        effort=physical(evaluation.torque),
-                       pelvis=stance @ pelvis_in_stance, stance_sole=stance)
+                       pelvis=stance @ pelvis_in_stance, stance_sole=stance,
+                       normal_force=evaluation.wrench[inverse, 2])
 
 
 __all__ = ['END_MERGE_TOLERANCE', 'MAX_HALF_STEPS', 'MAX_SAMPLE_RATE', 'Walk',

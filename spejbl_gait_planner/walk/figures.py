@@ -12,7 +12,8 @@ from spejbl_gait_planner.robot.model import JOINT_NAMES
 from spejbl_gait_planner.solve.solver import GaitSolution
 
 
-def _pyplot():
+def pyplot():
+    """Return matplotlib.pyplot on the non-interactive Agg backend."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -21,7 +22,8 @@ def _pyplot():
     return plt
 
 
-def _save(figure, path: Path) -> None:
+def save_png(figure, path: Path) -> None:
+    """Write ``figure`` to ``path`` (PNG, 110 dpi) through a temporary file (atomic)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(f".{path.name}.tmp.png")
     figure.savefig(temporary, dpi=110)
@@ -41,14 +43,14 @@ def _joint_grid(plt, times: np.ndarray, values: np.ndarray, lower: np.ndarray,
         axis.set_xlabel("t [s]")
     figure.suptitle(title)
     figure.tight_layout()
-    _save(figure, path)
+    save_png(figure, path)
     plt.close(figure)
     return path
 
 
 def plot_solution(solution: GaitSolution, directory: Path) -> list[Path]:
     """Write joint positions, normal force, CoP path and torque figures; return the paths."""
-    plt = _pyplot()
+    plt = pyplot()
     ev = solution.report.evaluation
     robot = solution.robot
     directory = Path(directory)
@@ -68,7 +70,7 @@ def plot_solution(solution: GaitSolution, directory: Path) -> list[Path]:
     axis.legend()
     figure.tight_layout()
     written.append(directory / "normal_force.png")
-    _save(figure, written[-1])
+    save_png(figure, written[-1])
     plt.close(figure)
 
     cop = center_of_pressure(ev.wrench[:, :3], ev.wrench[:, 3:])
@@ -86,7 +88,7 @@ def plot_solution(solution: GaitSolution, directory: Path) -> list[Path]:
     axis.legend(fontsize=8)
     figure.tight_layout()
     written.append(directory / "cop.png")
-    _save(figure, written[-1])
+    save_png(figure, written[-1])
     plt.close(figure)
 
     written.append(_joint_grid(plt, ev.times, ev.torque, -robot.limits.torque,
@@ -98,7 +100,7 @@ def plot_solution(solution: GaitSolution, directory: Path) -> list[Path]:
 def plot_sweep(velocities: Sequence[float], costs: Sequence[float], feasible: Sequence[bool],
                path: Path) -> Path:
     """J against average velocity (paper fig. 6); infeasible points are marked."""
-    plt = _pyplot()
+    plt = pyplot()
     velocities = np.asarray(velocities, dtype=float)
     costs = np.asarray(costs, dtype=float)
     ok = np.asarray(feasible, dtype=bool)
@@ -115,6 +117,6 @@ def plot_sweep(velocities: Sequence[float], costs: Sequence[float], feasible: Se
     axis.set_title("Criterion against walking speed (paper fig. 6)")
     axis.legend()
     figure.tight_layout()
-    _save(figure, Path(path))
+    save_png(figure, Path(path))
     plt.close(figure)
     return Path(path)

@@ -13,8 +13,10 @@ from spejbl_gait_planner.options import load_gait_options
 from spejbl_gait_planner.planning import (plan, PlanRequest, VALIDATION_HALF_STEPS,
                                           validate_in_simulation)
 from spejbl_gait_planner.walk.results import write_summary
+from spejbl_gait_planner.simulation.figures import settings_title
 from spejbl_gait_planner.simulation.run import (half_step_from_summary, simulate_half_step,
-                                            SimulationSettings)
+                                                SimulationSettings, SimulationTrace,
+                                                touchdown_times)
 from spejbl_gait_planner.solve.solver import solve
 from spejbl_gait_planner.robot.urdf_export import robot_to_urdf, write_urdf
 
@@ -56,8 +58,44 @@ def test_two_half_steps_walk(solution):
     single = (trace.times > 0.1) & (trace.times < 0.5)
     assert trace.normal_force[single, 0].mean() == pytest.approx(robot.weight, rel=0.2)
     assert trace.normal_force[single, 1].max() == 0.0
+    # ... and so does the plan: the planned stance force agrees with MuJoCo's on average
+    assert trace.normal_force_plan[single].mean() == pytest.approx(
+        trace.normal_force[single, 0].mean(), rel=0.05)
+    assert np.all(trace.stance[trace.times < solution.half_step.duration] == 0)
+    # the left sole touches down at the planned impact (to the force average's resolution)
+    (touchdown,) = m["touchdown_times_s"]
+    assert touchdown == pytest.approx(solution.half_step.duration, abs=0.005)
+    assert m["touchdown_offsets_s"] == [pytest.approx(touchdown - 0.58, abs=1e-12)]
     # the simulated torso follows the planned one
     assert m["max_torso_roll_deg"] == pytest.approx(m["planned_max_torso_roll_deg"], abs=3.0)
+    # the figures name the settings they were made with
+    title = settings_title(result)
+    for text in ("Ts = 0.580 s", f"step {solution.half_step.step_length:.4f} m", "kp = 20",
+                 "kd = 0.4", "mu = 0.7", "time step 0.25 ms", "2 half steps"):
+        assert text in title, (text, title)
+
+
+def _trace(times, normal_force):
+    """Return a SimulationTrace of only times and normal forces (what touchdown_times reads)."""
+    empty = np.zeros((times.size, 0))
+    return SimulationTrace(times=times, pelvis=empty, pelvis_plan=empty, q=empty,
+                           q_plan=empty, torque=empty, saturated=empty,
+                           normal_force=normal_force, normal_force_plan=empty, soles=empty,
+                           stance_sole_plan=empty, stance=empty)
+
+
+def test_touchdowns_are_the_first_loaded_sample_of_the_landing_sole():
+    times = np.arange(0.0, 1.5, 0.001)
+    force = np.zeros((times.size, 2))
+    force[times >= 0.52, 1] = 10.0    # the left sole lands early, at 0.52 s (k = 1)
+    force[times < 0.6, 0] = 20.0      # the right sole carries until it lifts off
+    force[times >= 1.25, 0] = 0.1     # k = 2: a load below 1 % of 20 N is no touchdown...
+    force[times >= 1.3, 0] = 5.0      # ... until 1.3 s
+    assert touchdown_times(_trace(times, force), 0.6, 3, 20.0) == [
+        pytest.approx(0.52), pytest.approx(1.3)]
+    force[:, 1] = 0.0  # a sole that never lands, and a trace that ends (a fall)
+    assert touchdown_times(_trace(times[:1000], force[:1000]), 0.6, 4, 20.0) == [
+        None, None, None]
 
 
 @pytest.mark.slow
@@ -79,7 +117,7 @@ def test_cli_simulate_writes_files_and_exit_codes(plan_dir, tmp_path, capsys):
     data = json.loads((out / "simulation.json").read_text())
     assert data["walked"] and data["steps"] == 2
     assert data["settings"]["kp"] == 20.0 and data["settings"]["contact"]["timestep"] == 0.00025
-    for name in ("pelvis_path", "normal_forces", "tracking_error"):
+    for name in ("pelvis_path", "torso_attitude", "normal_forces", "tracking_error"):
         assert (out / "figures" / f"{name}.png").stat().st_size > 1000
     assert "walked all 2 half steps" in capsys.readouterr().out
     fell = tmp_path / "fell"

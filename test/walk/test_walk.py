@@ -14,8 +14,9 @@ from spejbl_gait_planner.robot.frames import invert
 from spejbl_gait_planner.robot.kinematics import frame_placements
 from spejbl_gait_planner.robot.model import build_robot_model
 from spejbl_gait_planner.robot.frames import mirror_transform
+from spejbl_gait_planner.nlp.evaluation import GridEvaluator
 from spejbl_gait_planner.walk.chain import (sample_half_step, sample_times, stance_sole_poses,
-                                      walk_at_times, walk_samples)
+                                            walk_at_times, walk_samples)
 
 
 @pytest.fixture(scope='module')
@@ -184,6 +185,22 @@ def test_walk_is_continuous_and_mirrored(half_step):
     assert walk.stance_sole[2] == pytest.approx(landed, abs=1e-12)
     with pytest.raises(ValueError, match="times"):
         walk_at_times(robot, half_step, 2, np.array([2.5 * duration]))
+
+
+def test_walk_carries_the_planned_stance_normal_force(half_step):
+    """The planned normal force is the half step's stance F_z, the same in every half step."""
+    robot = spejbl()
+    duration = half_step.duration
+    local = np.array([0.05, 0.2, 0.4])
+    walk = walk_at_times(robot, half_step, 3, np.concatenate([local, duration + local,
+                                                             2 * duration + local]))
+    direct = GridEvaluator(robot, duration, local).evaluate(half_step).wrench[:, 2]
+    assert walk.normal_force == pytest.approx(np.tile(direct, 3), rel=1e-12)
+    # over a half step the stance sole carries about the weight (the impact impulse, which
+    # is not a force, supplies the rest of the momentum change)
+    dense = walk_at_times(robot, half_step, 1, np.linspace(0.0, duration, 581))
+    assert np.all(dense.normal_force > 0.0)
+    assert dense.normal_force.mean() == pytest.approx(robot.weight, rel=0.2)
 
 
 def test_walk_at_times_agrees_with_the_sampled_walk(solution, half_step):
