@@ -74,8 +74,8 @@ from spejbl_gait_planner.ros.recording import (bag_path_in, plan_bag_name, remov
 NODE_NAME = 'gait_planner'
 #: Longest wait for a running solve to stop when the node shuts down [s].
 SHUTDOWN_TIMEOUT = 1.2
-#: Pause after a service callback that the shutdown cancelled returned, so that its response
-#: is sent and delivered before the node is destroyed [s].
+#: Pause after the response of a service callback that the shutdown cancelled was handed to
+#: the middleware, so that it is delivered before the node is destroyed [s].
 RESPONSE_GRACE = 0.3
 #: Hidden partial bag directories older than this are removed at start-up [s].
 STALE_PARTIAL_AGE = 600.0
@@ -155,6 +155,13 @@ class GaitPlannerNode(Node):
         self._service = self.create_service(PlanGait, '~/plan_gait', self._on_plan_gait,
                                             qos_profile=SERVICE_QOS,
                                             callback_group=self._service_group)
+        self._answered = threading.Event()  # the last plan_gait answer went to the middleware
+        send_response = self._service.send_response
+
+        def send_and_flag(response: PlanGait.Response, header: object) -> None:
+            send_response(response, header)
+            self._answered.set()
+        self._service.send_response = send_and_flag  # the executor sends after the callback
         service_name = self.resolve_service_name(self._service.srv_name)
         self.get_logger().info(
             f'ready: service {service_name}; robot {self._robot.config.name} '
@@ -215,6 +222,7 @@ class GaitPlannerNode(Node):
 
     def _on_plan_gait(self, request: PlanGait.Request, response: PlanGait.Response
                       ) -> PlanGait.Response:
+        self._answered.clear()
         self._idle.clear()
         try:
             return self._serve(request.request, response)
@@ -394,8 +402,9 @@ class GaitPlannerNode(Node):
             self._playback_timer.cancel()
         busy = not self._idle.is_set()
         idle = self._idle.wait(timeout)
-        if idle and busy:  # the executor sends the cancelled request's answer meanwhile
-            time.sleep(RESPONSE_GRACE)
+        if idle and busy:  # the executor sends the cancelled request's answer after the
+            self._answered.wait(timeout)  # callback (late on a busy machine); then DDS
+            time.sleep(RESPONSE_GRACE)    # delivers it
         return idle
 
 

@@ -432,7 +432,9 @@ def test_infeasible_request_lists_the_violated_constraints(default_node: tuple) 
     response = side.call(side.client(), request, timeout=120.0)
     round_trip = time.monotonic() - started
     assert not response.success and not response.metrics.feasible
-    assert round_trip <= 1.1 * 3.0 + 1.0
+    # the limit bounds the solve; recording the failed plan for review comes after it
+    assert response.metrics.solve_time_s <= 1.1 * 3.0 + 1.0, (
+        f'solve {response.metrics.solve_time_s:.2f} s, round trip {round_trip:.2f} s')
     listed = re.findall(r'(\w+) by (-?\d+(?:\.\d+)?(?:e[-+]?\d+)?)',
                         response.message.split('most violated constraints')[-1])
     assert 'most violated constraints' in response.message, response.message
