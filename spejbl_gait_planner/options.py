@@ -49,7 +49,13 @@ HARDWARE_CONSTRAINT_OPTIONS = ("max_landing_angular_velocity", "max_landing_spee
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """Optimiser settings: method (SOLVER_METHODS), limits, gradient mode, tolerances."""
+    """Optimiser settings: method (SOLVER_METHODS), limits, gradient mode, tolerances.
+
+    ``tolerance`` 0 switches the convergence test off: the solve spends its whole budget
+    and ends only on ``max_iterations`` or ``max_solve_time`` (our SQP also retries, from a
+    reset Hessian, where it would give up; SLSQP still ends where its line search fails).
+    It is meant for fixed-budget runs, e.g. checking that a limit binds.
+    """
 
     method: str = "sqp"
     max_iterations: int = 400
@@ -159,7 +165,7 @@ def validate_gait_options(options: GaitOptions) -> None:
     solver = options.solver
     if solver.method not in SOLVER_METHODS:
         raise ConfigError("solver.method", solver.method, f"must be one of {SOLVER_METHODS}")
-    for name, quantity in (("max_iterations", "max_iterations"), ("tolerance", "tolerance"),
+    for name, quantity in (("max_iterations", "max_iterations"), ("tolerance", "convergence_tolerance"),
                            ("max_solve_time", "max_solve_time"),
                            ("feasibility_tolerance", "tolerance")):
         check_number(getattr(solver, name), f"solver.{name}", quantity)

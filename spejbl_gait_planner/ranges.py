@@ -86,6 +86,7 @@ RANGES: dict[str, Range] = {
     "guess_shape": Range(-_INF, _INF),                          # initial guess [m, rad]
     "max_iterations": Range(1, 100000, integer=True),
     "tolerance": Range(0.0, 1.0, open_low=True),
+    "convergence_tolerance": Range(0.0, 1.0),                   # 0: no convergence test
     "max_solve_time": Range(0.0, 86400.0, "s", open_low=True),
     "request_solve_time": Range(0.05, 3600.0, "s"),
     "half_steps": Range(1, 100, integer=True),

@@ -1,11 +1,10 @@
 """ROS 2 node ``gait_planner``: plans optimal cyclic half steps on request.
 
 ``~/plan_gait`` (``spejbl_gait_msgs/srv/PlanGait``; own callback group, requests served in
-arrival order) takes one snapshot of the parameters, calls the ROS-free
-:func:`~spejbl_gait_planner.serving.serve`, builds the plan's messages once, answers with
-them, latches them (``~/joint_trajectory``, ``~/ground_reaction``, ``~/gait_metrics``) and
-records them to a new bag ``<bag_directory>/plan_<YYYYmmdd_HHMMSS>_<seq>``. ``playback``
-streams published walks (:mod:`~spejbl_gait_planner.ros.playback`).
+arrival order) takes one snapshot of the parameters, calls the ROS-free ``serving.serve``,
+builds the plan's messages once, answers with them, latches them (``~/joint_trajectory``,
+``~/ground_reaction``, ``~/gait_metrics``) and records them to a new bag
+``<bag_directory>/plan_<YYYYmmdd_HHMMSS>_<seq>``; ``playback`` streams published walks.
 """
 
 from __future__ import annotations
@@ -38,7 +37,7 @@ from spejbl_gait_planner.ros.parameters import (descriptor, parameter_specs, Set
 from spejbl_gait_planner.ros.playback import NodePlayback
 from spejbl_gait_planner.ros.recording import (bag_metadata, Recorder, tf_message,
                                                write_plan_bag)
-from spejbl_gait_planner.ros.spin import spin_until_signal
+from spejbl_gait_planner.ros.spin import flag_answers, spin_until_signal
 from spejbl_gait_planner.serving import Planner, serve
 
 NODE_NAME = 'gait_planner'
@@ -50,10 +49,8 @@ STALE_PARTIAL_AGE = 600.0  #: partial bag directories older than this are remove
 class GaitPlannerNode(Node):
     """The ``gait_planner`` node (see the module docstring).
 
-    Args:
-        planner: solves one request (default :func:`~spejbl_gait_planner.planning.plan`).
-        recorder: writes a plan's records to a new bag (default: ``write_plan_bag``).
-        **kwargs: passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``).
+    ``planner`` solves one request (default ``plan``), ``recorder`` writes a plan's records to
+    a new bag (``write_plan_bag``); ``**kwargs`` go to :class:`rclpy.node.Node`.
 
     Raises:
         GaitPlannerError: a configuration file is invalid (ParameterException: a parameter).
@@ -95,6 +92,7 @@ class GaitPlannerNode(Node):
         service = self.create_service(PlanGait, '~/plan_gait', self._on_plan_gait,
                                       qos_profile=SERVICE_QOS,
                                       callback_group=MutuallyExclusiveCallbackGroup())
+        self._answered = flag_answers(service)  # set when an answer went to the middleware
         self.get_logger().info(
             f'ready: service {self.resolve_service_name(service.srv_name)}; robot '
             f'{self._robot.config.name} ({self._robot.total_mass:.4f} kg); gait config '
@@ -119,6 +117,7 @@ class GaitPlannerNode(Node):
 
     def _on_plan_gait(self, request: PlanGait.Request, response: PlanGait.Response
                       ) -> PlanGait.Response:
+        self._answered.clear()
         self._idle.clear()
         try:
             return self._answer(request, response)
@@ -170,8 +169,8 @@ class GaitPlannerNode(Node):
             f'; recorded {response.bag_path}' if response.bag_path else '')
         if outcome.success:
             logger.info(summary)
-        else:  # rclpy fixes the severity of each logging call site: two calls
-            logger.warning(summary)
+        else:
+            logger.warning(summary)  # rclpy fixes each call site's severity: two calls
         return response
 
     def stop(self, timeout: float = SHUTDOWN_TIMEOUT) -> bool:
@@ -181,7 +180,8 @@ class GaitPlannerNode(Node):
             self._playback.stop()
         busy = not self._idle.is_set()
         idle = self._idle.wait(timeout)
-        if idle and busy:  # the executor sends the cancelled request's answer meanwhile
+        if idle and busy:  # the answer goes out after the callback, then DDS delivers it
+            self._answered.wait(timeout)
             time.sleep(RESPONSE_GRACE)
         return idle
 

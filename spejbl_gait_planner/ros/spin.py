@@ -75,3 +75,19 @@ def spin_until_signal(make_node: Callable[[], Any], name: str,
         sys.stderr.flush()
         os._exit(code)
     return code
+
+
+def flag_answers(service: Any) -> threading.Event:
+    """Return an event set each time ``service`` hands an answer to the middleware.
+
+    The executor sends a service's response after its callback returned (late on a busy
+    machine), so a node that stops waits for this event before it lets the answer travel.
+    """
+    answered = threading.Event()
+    send_response = service.send_response
+
+    def send_and_flag(response: Any, header: Any) -> None:
+        send_response(response, header)
+        answered.set()
+    service.send_response = send_and_flag
+    return answered
