@@ -127,7 +127,7 @@ def test_the_check_finds_what_does_not_exist(tmp_path: Path) -> None:
             '`spejbl_gait_planner.planning.no_such_name`, [x](absent.md), [y](here.md#other), '
             '(design.md section 2), '
             'but `spejbl_gait_planner/planning.py`, `config/*.yaml`, `test_layout.py`, '
-            '`spejbl_gait_planner.planning.REQUEST_RANGES`, [z](here.md#a-heading), '
+            '`spejbl_gait_planner.ranges.RANGES`, [z](here.md#a-heading), '
             '`out/plan/figures/` and [w](https://example.org/x) are fine')
     problems = missing(text, tmp_path / 'doc.md')
     assert problems == [
