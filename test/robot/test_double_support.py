@@ -16,7 +16,7 @@ from spejbl_gait_planner.robot.double_support import (closed_chain_state, closur
                                                       double_support_dynamics,
                                                       DoubleSupportError, wrench_cone_rows)
 from spejbl_gait_planner.robot.dynamics import inverse_dynamics
-from spejbl_gait_planner.robot.frames import homogeneous, rot_x, rot_y, rot_z
+from spejbl_gait_planner.robot.frames import homogeneous
 from spejbl_gait_planner.robot.model import build_robot_model, JOINT_NAMES
 from spejbl_gait_planner.robot.standing import standing_pose
 
@@ -35,8 +35,9 @@ def random_samples(count: int, seed: int, scale: float = 1.0):
     base = standing().pose.pelvis_pose()
     samples = []
     for _ in range(count):
-        rotation = rot_z(rng.uniform(-0.05, 0.05)) @ rot_y(rng.uniform(-0.1, 0.1)) @ rot_x(
-            rng.uniform(-0.05, 0.05))
+        yaw, pitch, roll = rng.uniform(-0.05, 0.05), rng.uniform(-0.1, 0.1), rng.uniform(
+            -0.05, 0.05)
+        rotation = pin.rpy.rpyToMatrix(roll, pitch, yaw)  # Rz(yaw) Ry(pitch) Rx(roll)
         pelvis = homogeneous(base[:3, :3] @ rotation,
                              base[:3, 3] + rng.uniform([-0.02, -0.03, -0.02], [0.02, 0.03, 0.0]))
         twist = scale * rng.uniform(-1, 1, 6) * [0.2, 0.2, 0.1, 0.5, 0.5, 0.5]
@@ -160,7 +161,7 @@ def test_closed_chain_velocities_and_accelerations_match_finite_differences() ->
         dp = np.array([0.02 + 0.2 * t, -0.06 * t, 0.03 * t ** 2])
         ddp = np.array([0.2, -0.06, 0.06 * t])
         angle, rate, rate_dot = 0.15 + 0.3 * t ** 2, 0.6 * t, 0.6
-        rotation = rot_y(angle)
+        rotation = pin.rpy.rpyToMatrix(0.0, angle, 0.0)
         omega = np.array([0.0, rate, 0.0])  # about the fixed y axis: body = world rate
         v_local = rotation.T @ dp
         a_local = rotation.T @ ddp - np.cross(omega, v_local)
