@@ -165,7 +165,8 @@ def validate_gait_options(options: GaitOptions) -> None:
     solver = options.solver
     if solver.method not in SOLVER_METHODS:
         raise ConfigError("solver.method", solver.method, f"must be one of {SOLVER_METHODS}")
-    for name, quantity in (("max_iterations", "max_iterations"), ("tolerance", "convergence_tolerance"),
+    for name, quantity in (("max_iterations", "max_iterations"),
+                           ("tolerance", "convergence_tolerance"),
                            ("max_solve_time", "max_solve_time"),
                            ("feasibility_tolerance", "tolerance")):
         check_number(getattr(solver, name), f"solver.{name}", quantity)

@@ -97,7 +97,7 @@ def build_mujoco_biped(urdf: str, robot: RobotModel, settings: ContactSettings) 
     """Compile the URDF text with a free joint, a ground plane and the contact settings.
 
     Args:
-        urdf: URDF document of the biped (:func:`~spejbl_gait_planner.robot.urdf_export.robot_to_urdf`).
+        urdf: URDF document of the biped (``robot.urdf_export.robot_to_urdf``).
         robot: the internal model (limits, armature, friction, gravity).
         settings: contact and integration settings.
 

@@ -8,9 +8,10 @@ from helpers import spejbl
 import numpy as np
 import pinocchio as pin
 import pytest
-from spejbl_gait_planner.robot.config import JOINT_KINDS, load_robot_config, robot_config_from_mapping
+from spejbl_gait_planner.robot.config import (JOINT_KINDS, load_robot_config,
+                                              robot_config_from_mapping)
 from spejbl_gait_planner.robot.dynamics import (impact, inverse_dynamics, mass_matrix_newton_euler,
-                                          nonlinear_terms_newton_euler)
+                                                nonlinear_terms_newton_euler)
 from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.robot.model import build_robot_model
 import yaml

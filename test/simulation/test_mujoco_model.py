@@ -11,7 +11,7 @@ import pytest
 from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.robot.kinematics import frame_placements
 from spejbl_gait_planner.simulation.mujoco_model import (build_mujoco_biped, ContactSettings,
-                                              foot_normal_forces, place_on_ground)
+                                                         foot_normal_forces, place_on_ground)
 from spejbl_gait_planner.robot.urdf_export import link_frames_zero_pose, robot_to_urdf
 
 
