@@ -1,18 +1,25 @@
-"""Optimal cyclic walking gaits for the SPEJBL 3D biped (Newton-Euler dynamics, SQP).
+"""Optimal walking gaits for the SPEJBL 3D biped (Newton-Euler dynamics, SQP).
 
 The core (model, kinematics, dynamics, splines, gait, constraints, optimiser) imports no
-rclpy; the ROS node and the recorder are thin adapters over it.
+rclpy; the ROS node and the recorder are thin adapters over it (docs/architecture.md).
 
 The planner's matrices are small (at most a few thousand rows by 44 columns), where
 OpenBLAS threads only add synchronisation: on a loaded 2-core machine one 564 x 43
-product took 5 ms threaded and 0.05 ms on one thread. So, unless the caller chose
-otherwise (or imported numpy first), BLAS runs on one thread.
+product took 5 ms threaded and 0.05 ms on one thread. One thread also makes results
+bit-identical between processes. So, unless the caller chose a thread count
+(``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS`` or ``MKL_NUM_THREADS`` set), importing the
+package limits BLAS to one thread through threadpoolctl, whether numpy was imported first
+or not.
 """
 
 import os as _os
-import sys as _sys
 
-if "numpy" not in _sys.modules:
-    _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+if not any(_os.environ.get(name) for name in BLAS_THREAD_VARIABLES):
+    import numpy as _numpy  # noqa: F401  (loads the BLAS that threadpoolctl limits)
+    from threadpoolctl import threadpool_limits as _threadpool_limits
+
+    _threadpool_limits(limits=1, user_api="blas")
 
 __version__ = "0.1.0"
