@@ -25,274 +25,163 @@ so every derivative is assembled from a few local Jacobians:
 * Points on the chain move with dp/dq_k = z_k x (p - o_k) for the revolute ancestors k of
   their link (z_k, o_k from the evaluation's joint placements), vectorised over the grid.
 * The step (pose of the new stance sole) and its length follow from the left-sole frame
-  Jacobian at q_f; the hip-ankle distances (eq. 19) are differentiated analytically.
+  Jacobian at q_f.
 
-Everything per candidate is computed once (:class:`DerivativeEvaluator`, with preallocated
-work arrays) and shared by the cost gradient and all the families' Jacobians (the problem
-assembles them; this module knows neither the terms nor the problem).
+Per candidate, :class:`DerivativeEvaluator` returns a :class:`CandidateDerivatives` whose
+quantities are computed when a term first asks for them (in preallocated work arrays) and
+shared by every later asker: the cost gradient and the families' Jacobians take what they
+need, nothing else is computed (this module knows neither the terms nor the problem).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-import math
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
 
 from spejbl_gait_planner.nlp.evaluation import GridEvaluation, GridEvaluator, TRACKED_POINTS
-from spejbl_gait_planner.robot.dynamics import impact, ImpactResult
+from spejbl_gait_planner.nlp.local_jacobians import (ik_jacobian, impact_jacobians,
+                                                     ImpactJacobians, step_jacobian,
+                                                     step_length_gradient)
 from spejbl_gait_planner.robot.frames import R_REP_FROM_PAPER
-from spejbl_gait_planner.robot.kinematics import (_leg_constants, double_support_configuration, DoubleSupportPose,
-                         hip_ankle_vectors)
 from spejbl_gait_planner.robot.model import RobotModel
 from spejbl_gait_planner.gait.parameters import DURATION_INDEX, LAYOUT, PARAMETER_COUNT
 from spejbl_gait_planner.gait.spline import duration_derivative, spline_basis
-
-#: Central-difference step of the IK fallback w.r.t. the pose [m, rad].
-IK_STEP = 1e-6
-#: Largest IK target residual [m] for which the implicit-function Jacobian is used.
-IK_RESIDUAL_TOLERANCE = 1e-9
 
 _POSE = LAYOUT["pose"]
 _DQ_MINUS = LAYOUT["dq_minus"]
 
 
-@dataclass
-class ImpactJacobians:
-    """Derivatives of the impact map at (q_f, dq^-), joint columns only.
-
-    Attributes:
-        dq_after: (12, 12) d dq^+ / d q_f and (12, 12) d dq^+ / d dq^- [1/s], [1].
-        impulse: (6, 12) d impulse / d q_f and (6, 12) d impulse / d dq^- (l_sole axes).
-        stance_foot_velocity_after: (6, 12) and (6, 12), r_sole axes.
-        sole_jacobian: (6, 12) LOCAL_WORLD_ALIGNED Jacobian of l_sole at q_f (the step).
-    """
-
-    dq_after: tuple[np.ndarray, np.ndarray]
-    impulse: tuple[np.ndarray, np.ndarray]
-    stance_foot_velocity_after: tuple[np.ndarray, np.ndarray]
-    sole_jacobian: np.ndarray
-
-
-@dataclass
 class CandidateDerivatives:
-    """Derivatives of one candidate's samples w.r.t. the 43 parameters (the last axis).
+    """Derivatives of one candidate's samples w.r.t. the n variables, computed on request.
 
-    The arrays may be work arrays of the :class:`DerivativeEvaluator`: they are valid until
-    its next ``evaluate`` call.
+    Each attribute below is computed when it is first asked for (a term asks for what its
+    rows need) and then kept; the arrays live in work arrays of the
+    :class:`DerivativeEvaluator`, valid until its next ``evaluate`` (asking a stale record
+    for a quantity not yet computed raises RuntimeError).
 
     Attributes:
-        q_initial: (12, 43) d q_i / dx [rad per unit of x].
-        knots: (6, 12, 43) d K / dx.
-        q, dq, ddq: (N, 12, 43) derivatives of the joint samples.
-        torque: (N, 12, 43) [N m per unit of x].
-        wrench: (N, 6, 43) stance wrench (force, moment at the r_sole origin, r_sole axes).
-        points: by TRACKED_POINTS name, (N, 3, 43) [m per unit of x].
-        swing_corners: (N, 4, 3, 43).
-        dq_after: (12, 43) q_dot^+.
-        impulse: (6, 43) impact impulse (l_sole axes).
-        stance_foot_velocity_after: (6, 43) spatial velocity of the old stance foot.
-        step: (3, 43) x, y [m] and yaw [rad] of the new stance sole in r_sole.
-        step_length: (43,) half-step length d [m per unit of x].
-        hip_ankle_distances: (2, 43) eq. (19) distances.
-        duration: (43,) d Ts / dx when Ts is a variable, else None (Ts fixed).
+        variables: n, the number of optimisation variables (the arrays' last axis).
+        duration: (n,) d Ts / dx when Ts is a variable, else None (Ts fixed).
+        q_initial: (12, n) d q_i / dx [rad per unit of x].
+        knots: (6, 12, n) d K / dx.
+        q, dq, ddq: (N, 12, n) derivatives of the joint samples.
+        torque: (N, 12, n) [N m per unit of x].
+        wrench: (N, 6, n) stance wrench (force, moment at the r_sole origin, r_sole axes).
+        points: by TRACKED_POINTS name, (N, 3, n) [m per unit of x].
+        swing_corners: (N, 4, 3, n).
+        dq_after: (12, n) q_dot^+.
+        impulse: (6, n) impact impulse (l_sole axes).
+        stance_foot_velocity_after: (6, n) spatial velocity of the old stance foot.
+        step: (3, n) x, y [m] and yaw [rad] of the new stance sole in r_sole.
+        step_length: (n,) half-step length d [m per unit of x].
     """
 
-    q_initial: np.ndarray
-    knots: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray
-    ddq: np.ndarray
-    torque: np.ndarray
-    wrench: np.ndarray
-    points: dict[str, np.ndarray]
-    swing_corners: np.ndarray
-    dq_after: np.ndarray
-    impulse: np.ndarray
-    stance_foot_velocity_after: np.ndarray
-    step: np.ndarray
-    step_length: np.ndarray
-    hip_ankle_distances: np.ndarray
-    duration: np.ndarray | None = None
+    def __init__(self, evaluator: DerivativeEvaluator, ev: GridEvaluation,
+                 generation: int) -> None:
+        self._evaluator = evaluator
+        self._ev = ev
+        self._generation = generation
+        self.variables: int = evaluator.variables
+        self.duration: np.ndarray | None = evaluator.duration_unit
 
+    def _fresh(self) -> DerivativeEvaluator:
+        """Return the evaluator, refusing when it has moved on to another candidate."""
+        if self._generation != self._evaluator.generation:
+            raise RuntimeError("these derivatives belong to an earlier candidate: the "
+                               "derivative pass has evaluated another one since")
+        return self._evaluator
 
-# -- local Jacobians -------------------------------------------------------------------------
-_IK_TARGETS = np.zeros((12, 7))
-# pelvis origin follows pelvis_x, _y, _z; its rotation rot_y(pitch) turns about world y.
-_IK_TARGETS[0, 3] = _IK_TARGETS[1, 4] = _IK_TARGETS[2, 5] = _IK_TARGETS[4, 6] = 1.0
-# left sole origin follows swing_foot_x, _y; its rotation rot_z(yaw) turns about world z.
-_IK_TARGETS[6, 0] = _IK_TARGETS[7, 1] = _IK_TARGETS[11, 2] = 1.0
+    def pose_columns(self, jacobian: np.ndarray) -> np.ndarray:
+        """Return a (rows, 7) derivative w.r.t. the pose as (rows, n): zero elsewhere."""
+        result = np.zeros((jacobian.shape[0], self.variables))
+        result[:, _POSE] = jacobian
+        return result
 
+    @cached_property
+    def _local(self) -> tuple[np.ndarray, np.ndarray, ImpactJacobians]:
+        """Return d q_i / d pose, d q_f / d pose (12, 7) and the impact's Jacobians."""
+        return self._fresh().local_jacobians(self._ev)
 
-def ik_jacobian(robot: RobotModel, pose: DoubleSupportPose, q_initial: np.ndarray,
-                data: pin.Data | None = None) -> np.ndarray:
-    """Return d q_i / d pose (12, 7) of the double-support IK at ``q_initial``.
+    def _chain(self, blocks: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """Return the (r, n) derivative of an impact output from its (q_f, dq^-) blocks."""
+        result = np.zeros((blocks[0].shape[0], self.variables))
+        result[:, _POSE] = blocks[0] @ self._local[1]
+        result[:, _DQ_MINUS] = blocks[1]
+        return result
 
-    Uses the implicit function theorem on the IK targets when q_initial reaches them
-    (residual <= IK_RESIDUAL_TOLERANCE and a regular target Jacobian), otherwise (a
-    clamped, out-of-reach leg) central differences of the clamped IK itself.
+    @cached_property
+    def dq_after(self) -> np.ndarray:  # noqa: D102 - see the class docstring
+        return self._chain(self._local[2].dq_after)
 
-    Args:
-        robot: the biped.
-        pose: the double-support pose.
-        q_initial: its IK solution (12,) [rad].
-        data: Pinocchio data to work in (default: a new one).
-    """
-    model = robot.model
-    data = data if data is not None else model.createData()
-    pin.computeJointJacobians(model, data, robot.pin_configuration(q_initial))
-    targets = np.empty((12, 12))
-    residual = 0.0
-    for rows, name, goal in ((slice(0, 6), "pelvis", pose.pelvis_pose()),
-                             (slice(6, 12), "l_sole", pose.swing_foot_pose())):
-        frame_id = robot.frame_ids[name]
-        targets[rows] = pin.getFrameJacobian(model, data, frame_id,
-                                             pin.LOCAL_WORLD_ALIGNED)[:, 6:]
-        residual = max(residual, float(np.abs(data.oMf[frame_id].homogeneous - goal).max()))
-    if residual <= IK_RESIDUAL_TOLERANCE:
-        try:
-            return np.linalg.solve(targets, _IK_TARGETS)
-        except np.linalg.LinAlgError:  # a stretched leg: singular target Jacobian
-            pass
-    return _ik_jacobian_by_differences(robot, pose)
+    @cached_property
+    def impulse(self) -> np.ndarray:  # noqa: D102
+        return self._chain(self._local[2].impulse)
 
+    @cached_property
+    def stance_foot_velocity_after(self) -> np.ndarray:  # noqa: D102
+        return self._chain(self._local[2].stance_foot_velocity_after)
 
-def _ik_jacobian_by_differences(robot: RobotModel, pose: DoubleSupportPose) -> np.ndarray:
-    """Central differences (12, 7) of the clamped double-support IK (14 IK solutions)."""
-    values = pose.as_array()
-    jacobian = np.empty((12, 7))
-    for k in range(7):
-        shifted = values.copy()
-        shifted[k] += IK_STEP
-        plus = double_support_configuration(robot, DoubleSupportPose.from_array(shifted),
-                                            check=False, clamp=True)
-        shifted[k] -= 2.0 * IK_STEP
-        minus = double_support_configuration(robot, DoubleSupportPose.from_array(shifted),
-                                             check=False, clamp=True)
-        jacobian[:, k] = (plus - minus) / (2.0 * IK_STEP)
-    return jacobian
+    @cached_property
+    def q_initial(self) -> np.ndarray:  # noqa: D102
+        return self.pose_columns(self._local[0])
 
+    @cached_property
+    def knots(self) -> np.ndarray:  # noqa: D102
+        return self._fresh().knot_derivatives(self._local, self.dq_after)
 
-def impact_jacobians(robot: RobotModel, q_final: np.ndarray, dq_minus: np.ndarray,
-                     data: pin.Data | None = None,
-                     result: ImpactResult | None = None) -> ImpactJacobians:
-    """Return the derivatives of the impact map w.r.t. q_f and dq^- (joint columns).
+    @cached_property
+    def _samples(self) -> np.ndarray:
+        return self._fresh().sample_derivatives(self._ev, self.knots)
 
-    The impact (``dynamics.impact``, restitution 0) solves the KKT system
-    M (v+ - v-) = J^T lambda, J v+ = 0 with M(q), J(q) the inertia and the LOCAL left-sole
-    Jacobian; differentiating it gives [[M, -J^T], [J, 0]] d(v+, lambda) = -dF with
-    dF/dq = [d(M a - J^T lambda)/dq at a = v+ - v- ; d(J v+)/dq] (RNEA derivatives with the
-    impulse as external force and without gravity, frame velocity derivatives) and
-    dF/dv- = [-M ; 0]. One 24 x 24 solve gives both, exactly.
+    @cached_property
+    def q(self) -> np.ndarray:  # noqa: D102
+        return self._samples[:, :12]
 
-    Args:
-        robot: the biped.
-        q_final: configuration at impact (12,) [rad].
-        dq_minus: joint velocities before impact (12,) [rad/s].
-        data: Pinocchio data to work in (default: a new one).
-        result: the impact at (q_final, dq_minus) (``dynamics.impact``), whose velocities,
-            impulse and inertia are reused; solved here when None.
-    """
-    model = robot.model
-    data = data if data is not None else model.createData()
-    frame_id = robot.frame_ids["l_sole"]
-    frame = model.frames[frame_id]
-    configuration = robot.pin_configuration(q_final)
-    pin.computeJointJacobians(model, data, configuration)
-    contact = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL)
-    sole_jacobian = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)[:, 6:]
-    if result is None:
-        result = impact(robot, q_final, dq_minus, data)
-    before, after, impulse = result.velocity_before, result.velocity_after, result.impulse
-    mass = result.symmetric_mass_matrix
-    forces = pin.StdVec_Force()
-    forces.extend([pin.Force.Zero()] * model.njoints)
-    forces[frame.parentJoint] = frame.placement.act(pin.Force(impulse))
-    balance_dq = pin.computeRNEADerivatives(model, data, configuration, np.zeros(model.nv),
-                                            after - before, forces)[0].copy()
-    balance_dq -= pin.computeGeneralizedGravityDerivatives(model, data, configuration)
-    pin.computeForwardKinematicsDerivatives(model, data, configuration, after,
-                                            np.zeros(model.nv))
-    sole_velocity_dq = pin.getFrameVelocityDerivatives(model, data, frame_id, pin.LOCAL)[0]
-    kkt = np.zeros((24, 24))
-    kkt[:18, :18] = mass
-    kkt[:18, 18:] = -contact.T
-    kkt[18:, :18] = contact
-    rhs = np.zeros((24, 24))
-    rhs[:18, :12] = -balance_dq[:, 6:]
-    rhs[18:, :12] = -sole_velocity_dq[:, 6:]
-    rhs[:18, 12:] = mass[:, 6:]
-    solution = np.linalg.solve(kkt, rhs)   # rows: v+ (18), lambda (6); columns: q_f, dq^-
-    after_d, impulse_d = solution[:18], solution[18:]
-    foot = np.concatenate((R_REP_FROM_PAPER @ after_d[:3], R_REP_FROM_PAPER @ after_d[3:6]))
-    return ImpactJacobians(dq_after=(after_d[6:, :12], after_d[6:, 12:]),
-                           impulse=(impulse_d[:, :12], impulse_d[:, 12:]),
-                           stance_foot_velocity_after=(foot[:, :12], foot[:, 12:]),
-                           sole_jacobian=sole_jacobian)
+    @cached_property
+    def dq(self) -> np.ndarray:  # noqa: D102
+        return self._samples[:, 12:24]
 
+    @cached_property
+    def ddq(self) -> np.ndarray:  # noqa: D102
+        return self._samples[:, 24:]
 
-def hip_ankle_jacobian(robot: RobotModel, pose: DoubleSupportPose) -> np.ndarray:
-    """Return d(hip-ankle distances)/d pose (2, 7) of ``kinematics.hip_ankle_distances``.
+    @cached_property
+    def _dynamics(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._fresh().dynamics_derivatives(self._ev, self._samples)
 
-    Each distance is |v| with v = hip - ankle, so its derivative is u . dv (u = v / |v|):
-    the pelvis position moves the hips one to one, the pitch turns them about y, and the
-    swing-foot position and yaw move the left ankle.
-    """
-    (right_hip, left_hip), (_, left_ankle) = _leg_constants(robot).leg_points
-    c, s = math.cos(pose.pelvis_pitch), math.sin(pose.pelvis_pitch)
-    cz, sz = math.cos(pose.swing_foot_yaw), math.sin(pose.swing_foot_yaw)
-    rows = [[0.0] * 7 for _ in range(2)]
-    for row, (hip, vector) in enumerate(zip((right_hip, left_hip),
-                                            hip_ankle_vectors(robot, pose))):
-        length = math.sqrt(vector[0] ** 2 + vector[1] ** 2 + vector[2] ** 2)
-        ux, uy, uz = vector[0] / length, vector[1] / length, vector[2] / length
-        values = rows[row]
-        values[3:6] = ux, uy, uz                                       # pelvis x, y, z
-        # d hip / d pitch = (-s h0 + c h2, 0, -c h0 - s h2)
-        values[6] = ux * (-s * hip[0] + c * hip[2]) + uz * (-c * hip[0] - s * hip[2])
-        if row == 1:
-            values[0:2] = -ux, -uy                                     # swing foot x, y
-            # d ankle / d yaw = (-sz a0 - cz a1, cz a0 - sz a1, 0)
-            values[2] = -(ux * (-sz * left_ankle[0] - cz * left_ankle[1])
-                          + uy * (cz * left_ankle[0] - sz * left_ankle[1]))  # foot yaw
-    return np.array(rows)
+    @cached_property
+    def torque(self) -> np.ndarray:  # noqa: D102
+        return self._dynamics[0][:, 6:]
 
+    @cached_property
+    def wrench(self) -> np.ndarray:  # noqa: D102
+        return self._dynamics[1]
 
-def step_jacobian(step: np.ndarray, sole_jacobian: np.ndarray) -> np.ndarray:
-    """Return d(x, y, yaw)/dq_f (3, 12) of the new stance sole pose ``step`` (4x4).
+    @cached_property
+    def _all_points(self) -> np.ndarray:
+        return self._fresh().point_derivatives(self._ev, self._samples)
 
-    Args:
-        step: pose of l_sole in r_sole at q_f.
-        sole_jacobian: (6, 12) LOCAL_WORLD_ALIGNED Jacobian of l_sole at q_f.
-    """
-    rotation = step[:3, :3]
-    linear, angular = sole_jacobian[:3], sole_jacobian[3:]
-    # yaw = atan2(R10, R00), dR = [w]x R
-    d_r10 = angular[2] * rotation[0, 0] - angular[0] * rotation[2, 0]
-    d_r00 = angular[1] * rotation[2, 0] - angular[2] * rotation[1, 0]
-    norm = rotation[0, 0]**2 + rotation[1, 0]**2
-    d_yaw = (rotation[0, 0] * d_r10 - rotation[1, 0] * d_r00) / norm
-    return np.vstack([linear[0], linear[1], d_yaw])
+    @cached_property
+    def points(self) -> dict[str, np.ndarray]:  # noqa: D102
+        points = self._all_points
+        return {name: points[:, k] for k, name in enumerate(TRACKED_POINTS)}
 
+    @cached_property
+    def swing_corners(self) -> np.ndarray:  # noqa: D102
+        return self._all_points[:, len(TRACKED_POINTS):]
 
-def step_length_gradient(step: np.ndarray, d_step: np.ndarray) -> np.ndarray:
-    """Return the derivative of the half-step length (``gait.cycle_displacement``).
+    @cached_property
+    def step(self) -> np.ndarray:  # noqa: D102
+        d_step = np.zeros((3, self.variables))
+        d_step[:, _POSE] = step_jacobian(self._ev.half_step.step,
+                                         self._local[2].sole_jacobian) @ self._local[1]
+        return d_step
 
-    Args:
-        step: pose (4x4) of the new stance sole.
-        d_step: (3, n) derivatives of its x, y, yaw.
-    """
-    x, y = step[0, 3], step[1, 3]
-    yaw = np.arctan2(step[1, 0], step[0, 0])
-    c, s = np.cos(yaw), np.sin(yaw)
-    displacement = np.array([x + c * x + s * y, y + s * x - c * y])
-    d_displacement = np.array([[1.0 + c, s, -s * x + c * y],
-                               [s, 1.0 - c, c * x + s * y]]) @ d_step
-    norm = np.linalg.norm(displacement)
-    if norm == 0.0:
-        return np.zeros(d_step.shape[1])
-    return 0.5 * (displacement @ d_displacement) / norm
+    @cached_property
+    def step_length(self) -> np.ndarray:  # noqa: D102
+        return step_length_gradient(self._ev.half_step.step, self.step)
 
 
 # -- the per-candidate pass ------------------------------------------------------------------
@@ -333,10 +222,11 @@ class DerivativeEvaluator:
         self._knots[1, :, LAYOUT["q_int1"]] = eye
         self._knots[2, :, LAYOUT["q_int2"]] = eye
         self._knots[5, :, _DQ_MINUS] = eye
-        self._duration_unit = None
+        self.duration_unit: np.ndarray | None = None
         if free_duration:
-            self._duration_unit = np.zeros(n)
-            self._duration_unit[DURATION_INDEX] = 1.0
+            self.duration_unit = np.zeros(n)
+            self.duration_unit[DURATION_INDEX] = 1.0
+        self.generation = 0
         self._samples = np.empty((3 * count, 12 * n))
         self._dynamics = np.empty((count, 18, 36))
         self._rnea_derivatives = np.empty((count, 3, 18, 18))
@@ -364,45 +254,56 @@ class DerivativeEvaluator:
         self._basis_duration = duration
 
     def evaluate(self, ev: GridEvaluation) -> CandidateDerivatives:
-        """Differentiate the evaluation ``ev`` (of this evaluator's grid) w.r.t. x."""
+        """Return the derivatives of the evaluation ``ev`` (of this evaluator's grid).
+
+        Nothing is computed yet: each quantity is computed when a term asks for it.
+        Earlier records become stale.
+        """
         if ev.times.size != self.count or ev.joint_placements is None:
             raise ValueError(f"{ev.times.size=} samples (with joint placements expected) "
                              f"but the derivative pass has {self.count}")
-        robot, model, data = self.robot, self.robot.model, self._data
-        n = self.variables
         self._update_basis(ev.half_step.duration, ev.times)
+        self.generation += 1
+        return CandidateDerivatives(self, ev, self.generation)
+
+    def local_jacobians(self, ev: GridEvaluation
+                        ) -> tuple[np.ndarray, np.ndarray, ImpactJacobians]:
+        """Return d q_i / d pose, d q_f / d pose (12, 7) and the impact's Jacobians."""
         step = ev.half_step
-        parameters = step.parameters
-        exchange = robot.exchange
-        count = self.count
-        # knots
-        q_initial_pose = ik_jacobian(robot, parameters.pose, step.q_initial, self._impact_data)
-        impact = impact_jacobians(robot, step.q_final, parameters.dq_minus, self._impact_data,
-                                  step.impact)
-        q_final_pose = exchange @ q_initial_pose
+        q_initial_pose = ik_jacobian(self.robot, step.parameters.pose, step.q_initial,
+                                     self._impact_data)
+        impact = impact_jacobians(self.robot, step.q_final, step.parameters.dq_minus,
+                                  self._impact_data, step.impact)
+        return q_initial_pose, self.robot.exchange @ q_initial_pose, impact
 
-        def chain(blocks: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-            result = np.zeros((blocks[0].shape[0], n))
-            result[:, _POSE] = blocks[0] @ q_final_pose
-            result[:, _DQ_MINUS] = blocks[1]
-            return result
-
-        dq_after = chain(impact.dq_after)
-        impulse = chain(impact.impulse)
-        foot_velocity = chain(impact.stance_foot_velocity_after)
+    def knot_derivatives(self, local: tuple[np.ndarray, np.ndarray, ImpactJacobians],
+                         dq_after: np.ndarray) -> np.ndarray:
+        """Return d K / dx (6, 12, n) (a work array) from the local Jacobians and d dq^+/dx."""
         knots = self._knots
-        knots[0, :, _POSE] = q_initial_pose
-        knots[3, :, _POSE] = q_final_pose
-        np.matmul(exchange, dq_after, out=knots[4])
-        q_initial = np.zeros((12, n))
-        q_initial[:, _POSE] = q_initial_pose
-        # samples: (N, 36, 43) = [dq/dx; d(dq)/dx; d(ddq)/dx] per sample
+        knots[0, :, _POSE] = local[0]
+        knots[3, :, _POSE] = local[1]
+        np.matmul(self.robot.exchange, dq_after, out=knots[4])
+        return knots
+
+    def sample_derivatives(self, ev: GridEvaluation, knots: np.ndarray) -> np.ndarray:
+        """Return (N, 36, n) = [dq/dx; d(dq)/dx; d(ddq)/dx] per sample (a work array)."""
+        count, n = self.count, self.variables
         np.matmul(self._interleaved, knots.reshape(6, -1), out=self._samples)
         samples = self._samples.reshape(count, 36, n)
         if self.free_duration:
-            samples[:, :, DURATION_INDEX] = (self._interleaved_duration @ step.knots).reshape(
-                count, 36)
-        # per-sample RNEA derivatives (joint columns)
+            samples[:, :, DURATION_INDEX] = (self._interleaved_duration
+                                             @ ev.half_step.knots).reshape(count, 36)
+        return samples
+
+    def dynamics_derivatives(self, ev: GridEvaluation, samples: np.ndarray
+                             ) -> tuple[np.ndarray, np.ndarray]:
+        """Return the derivatives of the generalized forces (N, 18, n) and of the wrench.
+
+        Per sample, ``pin.computeRNEADerivatives`` (joint columns: the free-flyer stance
+        foot stays fixed) times the samples' derivatives; the wrench (N, 6, n) is rotated
+        from the free flyer's paper axes to r_sole axes.
+        """
+        model, data, count = self.robot.model, self._data, self.count
         configuration, velocity, acceleration = (self._configuration, self._velocity,
                                                  self._acceleration)
         configuration[:, 7:] = ev.q
@@ -418,7 +319,14 @@ class DerivativeEvaluator:
         wrench = self._wrench
         np.matmul(R_REP_FROM_PAPER, generalized[:, :3], out=wrench[:, :3])
         np.matmul(R_REP_FROM_PAPER, generalized[:, 3:6], out=wrench[:, 3:])
-        # points: dp/dq_k = z_k x (p - o_k) for the ancestors k
+        return generalized, wrench
+
+    def point_derivatives(self, ev: GridEvaluation, samples: np.ndarray) -> np.ndarray:
+        """Return (N, P, 3, n) derivatives of the tracked points then the sole corners.
+
+        dp/dq_k = z_k x (p - o_k) for the ancestors k (from the evaluation's placements).
+        """
+        count = self.count
         placements = ev.joint_placements
         axes = placements[:, None, :, :, 2]                       # (N, 1, 12, 3)
         arms = ev.all_points[:, :, None, :] - placements[:, None, :, :, 3]   # (N, P, 12, 3)
@@ -432,18 +340,5 @@ class DerivativeEvaluator:
                     out=jac[:, :, 2])
         points = self._points
         np.matmul(jac.reshape(count, -1, 12), samples[:, :12],
-                  out=points.reshape(count, -1, n))
-        tracked = len(TRACKED_POINTS)
-        # step, its length, eq. (19)
-        d_step = np.zeros((3, n))
-        d_step[:, _POSE] = step_jacobian(step.step, impact.sole_jacobian) @ q_final_pose
-        hip_ankle = np.zeros((2, n))
-        hip_ankle[:, _POSE] = hip_ankle_jacobian(robot, parameters.pose)
-        return CandidateDerivatives(
-            q_initial=q_initial, knots=knots, q=samples[:, :12], dq=samples[:, 12:24],
-            ddq=samples[:, 24:], torque=generalized[:, 6:], wrench=wrench,
-            points={name: points[:, k] for k, name in enumerate(TRACKED_POINTS)},
-            swing_corners=points[:, tracked:], dq_after=dq_after, impulse=impulse,
-            stance_foot_velocity_after=foot_velocity, step=d_step,
-            step_length=step_length_gradient(step.step, d_step),
-            hip_ankle_distances=hip_ankle, duration=self._duration_unit)
+                  out=points.reshape(count, -1, self.variables))
+        return points

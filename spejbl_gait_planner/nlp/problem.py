@@ -12,7 +12,7 @@ reuses that evaluation, and Jacobian rows can be asked for a subset of rows only
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -24,25 +24,18 @@ from spejbl_gait_planner.nlp.derivatives import CandidateDerivatives, Derivative
 from spejbl_gait_planner.nlp.evaluation import GridEvaluation, GridEvaluator, uniform_grid
 from spejbl_gait_planner.gait.half_step import build_half_step, HalfStep
 from spejbl_gait_planner.robot.model import RobotModel
-from spejbl_gait_planner.options import ConstraintOptions, GaitOptions
-from spejbl_gait_planner.gait.parameters import DURATION_INDEX, GaitParameters, LAYOUT, PARAMETER_COUNT, POSE_NAMES
-from spejbl_gait_planner.nlp.terms import ConstraintContext, Cost, EqualityFamily, InequalityFamily, RowFamily
-#: Tightening applied inside the optimiser so that the dense verification holds between
-#: samples of the coarser optimisation grid.
+from spejbl_gait_planner.options import GaitOptions
+from spejbl_gait_planner.gait.parameters import (DURATION_INDEX, GaitParameters, LAYOUT,
+                                                 PARAMETER_COUNT, POSE_NAMES)
+from spejbl_gait_planner.nlp.terms import (ConstraintContext, Cost, EqualityFamily,
+                                           InequalityFamily, RowFamily, violated_families)
+
+#: Factor on the torque, speed and joint limits inside the optimiser, so that the dense
+#: verification holds between samples of the coarser optimisation grid (each family
+#: tightens its own margins likewise, ``RowFamily.tightenings``).
 LIMIT_SAFETY = 0.99
 #: Extra samples inside the first and last grid interval (lift-off and touch-down).
 END_REFINEMENT = 3
-
-
-def tightened(options: ConstraintOptions) -> ConstraintOptions:
-    """Constraint options made slightly stricter for the optimiser's grid."""
-    return replace(
-        options, cop_margin=options.cop_margin + 0.001,
-        clearance_height=options.clearance_height * 1.1 + 0.0005,
-        double_support_foot_gap=options.double_support_foot_gap + 0.0005,
-        swing_foot_gap=options.swing_foot_gap + 0.001, leg_gap=options.leg_gap + 0.001,
-        max_hip_ankle_distance=options.max_hip_ankle_distance - 0.0005,
-        min_normal_force=options.min_normal_force + 0.2)
 
 
 @dataclass
@@ -323,20 +316,13 @@ class GaitProblem:
     def violations(self, x: np.ndarray, tolerance: float = 0.0) -> list[tuple[str, float]]:
         """(family, largest scaled violation) for every violated family, worst first."""
         candidate = self._candidate(x)
-        values = candidate.inequalities
-        found = []
-        for name, part in self.family_slices().items():
-            worst = -float(values[part].min()) if values[part].size else 0.0
-            if worst > tolerance:
-                found.append((name, worst))
+        blocks = [(family, candidate.inequalities[part])
+                  for family, part in zip(self.families, self.family_slices().values())]
         start = 0
         for family, size in zip(self.equality_families, self._equality_sizes(candidate)):
-            part = candidate.equalities[start:start + size]
+            blocks.append((family, candidate.equalities[start:start + size]))
             start += size
-            residual = float(np.abs(part).max()) if part.size else 0.0
-            if residual > tolerance:
-                found.append((family.name, residual))
-        return sorted(found, key=lambda item: -item[1])
+        return violated_families(blocks, lambda family: tolerance)
 
 
 def problem_friction(robot: RobotModel, options: GaitOptions) -> float:
@@ -348,12 +334,12 @@ def problem_friction(robot: RobotModel, options: GaitOptions) -> float:
 def optimiser_context(robot: RobotModel, options: GaitOptions) -> ConstraintContext:
     """Return the constraint context the optimiser holds its families to.
 
-    Its margins are ``tightened(options.constraints)``, its torque and speed limits scaled
-    by ``LIMIT_SAFETY``, mu from :func:`problem_friction`; the dense verification uses the
-    configured values instead.
+    Each family tightens the bounds it reads (``tighten``), the torque and speed limits are
+    scaled by ``LIMIT_SAFETY``, mu comes from :func:`problem_friction`; the dense
+    verification uses the configured values instead.
     """
-    return ConstraintContext(robot, tightened(options.constraints),
-                             problem_friction(robot, options), limit_scale=LIMIT_SAFETY)
+    return ConstraintContext(robot, options.constraints, problem_friction(robot, options),
+                             limit_scale=LIMIT_SAFETY, tighten=True)
 
 
 def optimiser_grid(options: GaitOptions) -> np.ndarray:
@@ -444,9 +430,8 @@ def build_problem(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None
         options: the gait options.
         x0: the initial parameters the cost is scaled at (clipped to the bounds).
         extra_families: inequality families added to the defaults, e.g. hardware limits
-            (``InequalityFamily`` / ``ConstraintFamily`` subclasses with ``values(ev, ctx)``,
-            ``margin(ev, ctx)`` and ``jacobian(ev, ctx, d, out=None)``); the dense
-            verification checks them too.
+            (``InequalityFamily`` subclasses with ``values(ev, ctx)``, ``margin(ev, ctx)``
+            and ``jacobian(ev, ctx, d, out=None)``); the dense verification checks them too.
 
     Raises:
         GaitPlannerError: when the half step of x0 cannot be built (e.g. out of reach).

@@ -7,19 +7,21 @@ A :class:`~spejbl_gait_planner.nlp.problem.GaitProblem` is built from a list of 
 * :class:`InequalityFamily` terms: scaled rows that are >= 0 when the constraint holds;
 * :class:`EqualityFamily` terms: scaled rows that are 0 when the constraint holds.
 
-Every term maps a :class:`~spejbl_gait_planner.nlp.evaluation.GridEvaluation` (the candidate's
-samples) and a :class:`ConstraintContext` (limits, margins, mu) to its values, and, given the
-candidate's :class:`~spejbl_gait_planner.nlp.derivatives.CandidateDerivatives` ``d`` (whose last
-axis is the optimisation variables), to the Jacobian of those values, optionally for a subset
-of its rows. The row scale is declared once per family (``scale``). Terms never import the
-problem that holds them.
+A family owns its rows end to end: their values, their scale (``scale``), the bounds it
+reads from the options and how the optimiser tightens them (``tightenings``, applied by
+``bound`` when the context says ``tighten``), its worst violation (``worst_violation``) and
+the tolerance the dense verification grants it (``tolerance``), and the Jacobian of its
+rows, optionally for a subset of them. For the Jacobian it asks the candidate's
+:class:`~spejbl_gait_planner.nlp.derivatives.CandidateDerivatives` ``d`` for the derivatives
+it needs (computed on first request; their last axis is the optimisation variables). Terms
+never import the problem that holds them.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import Callable, Iterable, TYPE_CHECKING
 
 import numpy as np
 
@@ -33,6 +35,11 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 
 #: One centimetre [m]: the default row scale of the distance families.
 CENTIMETRE = 0.01
+#: Worst scaled violation of an inequality row that the dense verification accepts
+#: (round-off): 1e-7 of a row unit, i.e. 1e-7 x the family's row scale in physical units.
+INEQUALITY_TOLERANCE = 1e-7
+#: Worst absolute scaled residual of an equality row that the dense verification accepts.
+EQUALITY_TOLERANCE = 1e-4
 
 
 @dataclass(frozen=True)
@@ -46,12 +53,15 @@ class ConstraintContext:
         limit_scale: factor (<= 1) applied to torque, velocity and joint limits (the
             optimiser uses slightly tightened limits so that the dense verification holds
             between its samples).
+        tighten: apply each family's own ``tightenings`` to the bounds it reads from
+            ``options`` (True inside the optimiser, False for the dense verification).
     """
 
     robot: RobotModel
     options: ConstraintOptions
     friction: float
     limit_scale: float = 1.0
+    tighten: bool = False
 
     @cached_property
     def weight(self) -> float:
@@ -82,11 +92,6 @@ class ConstraintContext:
         return centre - half, centre + half
 
 
-def variable_count(d: CandidateDerivatives) -> int:
-    """Return the number of optimisation variables of ``d`` (its arrays' last axis)."""
-    return int(d.step_length.shape[-1])
-
-
 def output_array(out: np.ndarray | None, rows: int, columns: int) -> np.ndarray:
     """Return ``out`` (shape-checked) or a new (rows, columns) array."""
     if out is None:
@@ -97,10 +102,22 @@ def output_array(out: np.ndarray | None, rows: int, columns: int) -> np.ndarray:
 
 
 class RowFamily:
-    """Shared interface of the inequality and equality families: named, scaled rows."""
+    """Shared interface of the inequality and equality families: named, scaled rows.
+
+    Attributes:
+        name, unit: the family's name and the unit of its physical margin.
+        tolerance: worst scaled violation (``worst_violation``) the dense verification
+            accepts.
+        tightenings: option name -> (factor, offset): inside the optimiser (``ctx.tighten``)
+            the bound ``options.<name>`` becomes ``bound * factor + offset``.
+        enabled_by: options that switch the family on when they are not None (() = always).
+    """
 
     name: str = "rows"
     unit: str = ""
+    tolerance: float = INEQUALITY_TOLERANCE
+    tightenings: dict[str, tuple[float, float]] = {}
+    enabled_by: tuple[str, ...] = ()
 
     def values(self, ev: GridEvaluation, ctx: ConstraintContext) -> np.ndarray:
         """Return the scaled rows, flattened."""
@@ -109,6 +126,26 @@ class RowFamily:
     def scale(self, ctx: ConstraintContext) -> float | np.ndarray:
         """Return the divisor (physical unit per row unit) that makes the rows O(1)."""
         return 1.0
+
+    def bound(self, ctx: ConstraintContext, option: str) -> float:
+        """Return ``ctx.options.<option>``, tightened as declared when ``ctx.tighten``."""
+        value = getattr(ctx.options, option)
+        if ctx.tighten and option in self.tightenings:
+            factor, offset = self.tightenings[option]
+            value = value * factor + offset
+        return value
+
+    def worst_violation(self, values: np.ndarray) -> float:
+        """Return the largest scaled violation of the rows ``values`` (<= 0 when met)."""
+        raise NotImplementedError
+
+    def margin(self, ev: GridEvaluation, ctx: ConstraintContext) -> float:
+        """Return the smallest margin in physical units (``unit``); negative when violated."""
+        raise NotImplementedError
+
+    def physical_tolerance(self, ctx: ConstraintContext) -> float:
+        """Return ``tolerance`` in physical units: tolerance x the largest row scale."""
+        return float(self.tolerance * np.max(self.scale(ctx)))
 
     def jacobian(self, ev: GridEvaluation, ctx: ConstraintContext, d: CandidateDerivatives,
                  out: np.ndarray | None = None) -> np.ndarray:
@@ -129,7 +166,7 @@ class RowFamily:
         The default computes the whole Jacobian and selects; families with many rows
         override it to compute only the selected rows.
         """
-        out = np.empty((self.values(ev, ctx).size, variable_count(d)))
+        out = np.empty((self.values(ev, ctx).size, d.variables))
         return self.jacobian(ev, ctx, d, out=out)[rows]
 
 
@@ -138,20 +175,28 @@ class InequalityFamily(RowFamily):
 
     name = "constraint"
 
-    def margin(self, ev: GridEvaluation, ctx: ConstraintContext) -> float:
-        """Return the smallest margin in physical units (``unit``); negative when violated."""
-        raise NotImplementedError
+    def worst_violation(self, values: np.ndarray) -> float:
+        """Return -min(values) (0 without rows): > 0 when a row is violated."""
+        return -float(values.min()) if values.size else 0.0
 
 
 class EqualityFamily(RowFamily):
-    """A named group of equality rows h(x) = 0.
-
-    Attributes:
-        tolerance: largest absolute scaled residual the dense verification accepts.
-    """
+    """A named group of equality rows h(x) = 0 (the verification accepts |h| <= tolerance)."""
 
     name = "equality"
-    tolerance: float = 1e-4
+    tolerance: float = EQUALITY_TOLERANCE
+
+    def worst_violation(self, values: np.ndarray) -> float:
+        """Return max |values| (0 without rows)."""
+        return float(np.abs(values).max()) if values.size else 0.0
+
+    def margin(self, ev: GridEvaluation, ctx: ConstraintContext) -> float:
+        """Return minus the largest scaled residual (in ``unit``; 0 when met exactly)."""
+        return -self.worst_violation(self.values(ev, ctx))
+
+    def physical_tolerance(self, ctx: ConstraintContext) -> float:
+        """Return ``tolerance``: the margin of an equality family is its scaled residual."""
+        return float(self.tolerance)
 
 
 class Cost:
@@ -208,3 +253,24 @@ def family_output(out: np.ndarray | None, rows: int) -> np.ndarray:
     if out is None:
         return np.empty((rows, PARAMETER_COUNT))
     return output_array(out, rows, out.shape[1] if out.ndim == 2 else PARAMETER_COUNT)
+
+
+def violated_families(blocks: Iterable[tuple[RowFamily, np.ndarray]],
+                      tolerance: Callable[[RowFamily], float]
+                      ) -> list[tuple[str, float]]:
+    """Return (name, worst scaled violation) of the violated families, worst first.
+
+    A family is violated when its ``worst_violation`` of its rows is above
+    ``tolerance(family)`` or not finite. The one place that judges rows (the problem and
+    the dense verification both call it).
+
+    Args:
+        blocks: (family, its scaled rows) pairs.
+        tolerance: the accepted worst violation of each family.
+    """
+    found = []
+    for family, values in blocks:
+        worst = family.worst_violation(values)
+        if not np.isfinite(worst) or worst > tolerance(family):
+            found.append((family.name, worst))
+    return sorted(found, key=lambda item: -item[1])

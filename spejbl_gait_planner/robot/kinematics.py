@@ -100,7 +100,7 @@ def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray,
         InverseKinematicsError: when the hip is out of the leg's reach.
     """
     config = robot.config
-    constants = _leg_constants(robot)
+    constants = leg_constants(robot)
     # pose of link 6 in frame 0 (paper axes, same origin as r_sole)
     (r00, r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z), _ = (
         constants.paper_from_rep @ pelvis_in_sole @ constants.link6_from_pelvis).tolist()
@@ -135,7 +135,7 @@ def _right_leg_angles(robot: RobotModel, pelvis_in_sole: np.ndarray,
 
 
 @dataclass(frozen=True)
-class _LegConstants:
+class LegConstants:
     """Constant transforms and points of the leg IK and of eq. (19), once per robot model."""
 
     link6_from_pelvis: np.ndarray
@@ -145,11 +145,11 @@ class _LegConstants:
     leg_points: tuple[tuple[tuple[float, float, float], ...], ...]
 
 
-_LEG_CONSTANTS: dict[int, tuple[weakref.ref, _LegConstants]] = {}
+_LEG_CONSTANTS: dict[int, tuple[weakref.ref, LegConstants]] = {}
 
 
-def _leg_constants(robot: RobotModel) -> _LegConstants:
-    """Return the cached :class:`_LegConstants` of ``robot`` (built on first use)."""
+def leg_constants(robot: RobotModel) -> LegConstants:
+    """Return the cached :class:`LegConstants` of ``robot`` (built on first use)."""
     key = id(robot)
     entry = _LEG_CONSTANTS.get(key)
     if entry is not None and entry[0]() is robot:
@@ -158,7 +158,7 @@ def _leg_constants(robot: RobotModel) -> _LegConstants:
     pelvis_in_link6 = invert(zero["mdh_frame_6"]) @ zero["pelvis"]
     hips_in_pelvis = tuple(invert(zero["pelvis"]) @ zero[name] for name in ("r_hip", "l_hip"))
     ankles_in_sole = (zero["r_ankle"], invert(zero["l_sole"]) @ zero["l_ankle"])
-    constants = _LegConstants(
+    constants = LegConstants(
         link6_from_pelvis=invert(pelvis_in_link6),
         paper_from_rep=homogeneous(R_REP_FROM_PAPER.T, np.zeros(3)),
         ankle_values=(float(config.d1), 0.0, float(config.l1)),
@@ -273,7 +273,7 @@ def hip_ankle_vectors(robot: RobotModel, pose: DoubleSupportPose
     the pose is out of reach: hip = p + R_y(pitch) h (pelvis frame), right ankle fixed in
     r_sole, left ankle = (x, y, 0) + R_z(yaw) a (left sole frame).
     """
-    (right_hip, left_hip), (right_ankle, left_ankle) = _leg_constants(robot).leg_points
+    (right_hip, left_hip), (right_ankle, left_ankle) = leg_constants(robot).leg_points
     c, s = math.cos(pose.pelvis_pitch), math.sin(pose.pelvis_pitch)
     cz, sz = math.cos(pose.swing_foot_yaw), math.sin(pose.swing_foot_yaw)
     l_ankle = (pose.swing_foot_x + cz * left_ankle[0] - sz * left_ankle[1],
@@ -286,11 +286,3 @@ def hip_ankle_vectors(robot: RobotModel, pose: DoubleSupportPose
                 pose.pelvis_z - s * offset[0] + c * offset[2] - ankle[2])
 
     return vector(right_hip, right_ankle), vector(left_hip, l_ankle)
-
-
-def hip_ankle_distances(robot: RobotModel, pose: DoubleSupportPose) -> np.ndarray:
-    """Target distances [m] hip centre to ankle centre of the right and left leg (eq. 19).
-
-    The lengths of :func:`hip_ankle_vectors`.
-    """
-    return np.array([math.hypot(*vector) for vector in hip_ankle_vectors(robot, pose)])

@@ -22,6 +22,7 @@ from spejbl_gait_planner.options import GaitOptions
 from spejbl_gait_planner.nlp.problem import build_problem, GaitProblem, initial_variables
 from spejbl_gait_planner.solve.sqp import run_sqp, SqpIteration, SqpTimeout
 from spejbl_gait_planner.nlp.terms import InequalityFamily
+from spejbl_gait_planner.solve.status import SolveStatus, TIME_LIMIT_MESSAGE
 from spejbl_gait_planner.solve.verification import verify, VerificationReport
 
 
@@ -56,9 +57,8 @@ class GaitSolution:
         solve_time: wall-clock time of the optimisation [s].
         converged: the SQP reported success.
         solver_message: the SQP's own message.
-        stopped_at_time_limit: the solve ended on ``max_solve_time`` (the optimiser was
-            stopped, or a grid refinement was not started), so the result depends on the
-            machine's speed and load; otherwise it ended on iterations or convergence alone.
+        status: why the solve ended; ``SolveStatus.TIME_LIMIT`` when ``max_solve_time``
+            stopped the optimiser or kept a grid refinement from starting.
     """
 
     robot: RobotModel
@@ -71,12 +71,53 @@ class GaitSolution:
     solve_time: float
     converged: bool
     solver_message: str
-    stopped_at_time_limit: bool = False
+    status: SolveStatus = SolveStatus.FAILED
+
+    @property
+    def stopped_at_time_limit(self) -> bool:
+        """Tell whether the solve ended on ``max_solve_time``.
+
+        Then the result depends on the machine's speed and load; otherwise it ended on
+        iterations or convergence alone.
+        """
+        return self.status is SolveStatus.TIME_LIMIT
 
     @property
     def success(self) -> bool:
         """Converged and verified feasible on the dense grid."""
         return self.converged and self.report.feasible
+
+
+@dataclass
+class OptimiserRun:
+    """What one run of an optimiser returned.
+
+    Attributes:
+        x: the last iterate, clipped to the bounds (physical variables).
+        iterations: the optimiser's iterations.
+        elapsed: wall-clock time of the run [s].
+        message: the optimiser's message (the time limit's value included).
+        converged: the optimiser reported success (and, for SLSQP, its iterate is feasible).
+        status: why it stopped.
+        result: the optimiser's own result (``SqpResult``, scipy's ``OptimizeResult``, or
+            None when SLSQP was stopped at the time limit).
+    """
+
+    x: np.ndarray
+    iterations: int
+    elapsed: float
+    message: str
+    converged: bool
+    status: SolveStatus
+    result: object | None = None
+
+
+@dataclass
+class Attempt:
+    """One optimisation on one grid: the problem that was built and the run on it."""
+
+    problem: GaitProblem
+    run: OptimiserRun
 
 
 class _Timeout(Exception):
@@ -85,8 +126,8 @@ class _Timeout(Exception):
 
 #: Grid refinements tried when the dense verification finds a violation between samples.
 MAX_GRID_REFINEMENTS = 2
-#: How the optimisers' messages begin when ``max_solve_time`` stopped them.
-TIME_LIMIT_MESSAGE = "stopped at the time limit"
+#: scipy's SLSQP exit mode for "Iteration limit reached".
+_SLSQP_ITERATION_LIMIT = 9
 
 
 def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
@@ -120,27 +161,28 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
     for refinement in range(MAX_GRID_REFINEMENTS + 1):
         remaining = options.solver.max_solve_time - (time.monotonic() - started)
         if refinement and remaining <= 0:
-            solution.stopped_at_time_limit = True
+            solution.status = SolveStatus.TIME_LIMIT
             solution.solver_message += (f"; grid refinement not started: {TIME_LIMIT_MESSAGE} "
                                         f"of {options.solver.max_solve_time:g} s")
             break
         attempt_options = attempt_options.with_solver(
             max_solve_time=max(remaining, 1e-3) if refinement else options.solver.max_solve_time)
-        problem, result, iterations, message, converged, x = _solve_once(
-            robot, attempt_options, x0, progress, total_iterations, extra_families)
-        total_iterations += iterations
-        half_step = problem.half_step(x)
+        attempt = _solve_once(robot, attempt_options, x0, progress, total_iterations,
+                              extra_families)
+        problem, run = attempt.problem, attempt.run
+        total_iterations += run.iterations
+        half_step = problem.half_step(run.x)
         report = verify(robot, half_step, options, problem.friction,
                         problem.families + problem.equality_families)
-        solution = GaitSolution(robot=robot, options=options, friction=problem.friction, x=x,
-                                half_step=half_step, report=report,
+        solution = GaitSolution(robot=robot, options=options, friction=problem.friction,
+                                x=run.x, half_step=half_step, report=report,
                                 iterations=total_iterations,
-                                solve_time=time.monotonic() - started, converged=converged,
-                                solver_message=message,
-                                stopped_at_time_limit=message.startswith(TIME_LIMIT_MESSAGE))
-        if solution.success or not converged:
+                                solve_time=time.monotonic() - started,
+                                converged=run.converged, solver_message=run.message,
+                                status=run.status)
+        if solution.success or not run.converged:
             break
-        x0 = x  # converged on the coarse grid but violated in between: refine and go on
+        x0 = run.x  # converged on the coarse grid but violated in between: refine and go on
         attempt_options = attempt_options.with_overrides(
             grid_intervals=min(2 * attempt_options.grid_intervals, 2000))
     assert solution is not None
@@ -152,26 +194,26 @@ def solve(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
             + (f"; violated (scaled): {details}" if details else "")
             + (f"; cyclic residual {solution.report.cyclic_residual:.2e}"
                if solution.report.cyclic_residual > 1e-8 else ""),
-            result=result, violations=violations)
+            result=run.result, violations=violations)
     return solution
 
 
 def _solve_once(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None,
                 progress: Callable[[Progress], None] | None, iteration_offset: int,
-                extra_families: Sequence[InequalityFamily] = ()):
+                extra_families: Sequence[InequalityFamily] = ()) -> Attempt:
     """Build the problem (its cost scaled at x0) and run the configured optimiser once."""
     x0 = initial_variables(robot, options, x0)
     try:
         problem = build_problem(robot, options, x0, extra_families)
     except GaitPlannerError as error:
         raise PlanningError(f"initial guess is invalid: {error}") from error
-    run = _run_slsqp if options.solver.method == "slsqp" else _run_sqp
-    result, iterations, _, message, converged, x = run(problem, x0, progress, iteration_offset)
-    return problem, result, iterations, message, converged, x
+    optimiser = _run_slsqp if options.solver.method == "slsqp" else _run_sqp
+    return Attempt(problem, optimiser(problem, x0, progress, iteration_offset))
 
 
 def _run_sqp(problem: GaitProblem, x0: np.ndarray,
-             progress: Callable[[Progress], None] | None, iteration_offset: int = 0):
+             progress: Callable[[Progress], None] | None,
+             iteration_offset: int = 0) -> OptimiserRun:
     """Run our SQP (module ``sqp``) with the time limit of the options."""
     options = problem.options.solver
     start = time.monotonic()
@@ -191,14 +233,17 @@ def _run_sqp(problem: GaitProblem, x0: np.ndarray,
                      options.feasibility_tolerance, check_time, on_iteration,
                      gauss_newton=options.hessian == "gauss-newton")
     message = result.message
-    if "time limit" in message:
+    if result.status is SolveStatus.TIME_LIMIT:
         message = f"{TIME_LIMIT_MESSAGE} of {options.max_solve_time:g} s"
-    x = np.clip(result.x, problem.lower, problem.upper)
-    return result, result.iterations, time.monotonic() - start, message, result.converged, x
+    return OptimiserRun(x=np.clip(result.x, problem.lower, problem.upper),
+                        iterations=result.iterations, elapsed=time.monotonic() - start,
+                        message=message, converged=result.converged, status=result.status,
+                        result=result)
 
 
 def _run_slsqp(problem: GaitProblem, x0: np.ndarray,
-               progress: Callable[[Progress], None] | None, iteration_offset: int = 0):
+               progress: Callable[[Progress], None] | None,
+               iteration_offset: int = 0) -> OptimiserRun:
     """Run SLSQP on the scaled variables z = x / s, s = half the width of each bound."""
     options = problem.options.solver
     start = time.monotonic()
@@ -246,15 +291,19 @@ def _run_slsqp(problem: GaitProblem, x0: np.ndarray,
         message = str(result.message)
         converged = bool(result.success)
         iterations = int(result.nit)
+        status = SolveStatus.CONVERGED if converged else (
+            SolveStatus.ITERATION_LIMIT if result.status == _SLSQP_ITERATION_LIMIT
+            else SolveStatus.FAILED)
     except _Timeout:
         x = state["x"]
         iterations = state["iteration"]
         message = f"{TIME_LIMIT_MESSAGE} of {options.max_solve_time:g} s"
-        converged = False
+        converged, status = False, SolveStatus.TIME_LIMIT
     elapsed = time.monotonic() - start
     if converged:
         violations = problem.violations(x, options.feasibility_tolerance)
         if violations:
-            converged = False
+            converged, status = False, SolveStatus.FAILED
             message += f"; but the solver's iterate violates {violations[0][0]}"
-    return result, iterations, elapsed, message, converged, x
+    return OptimiserRun(x=x, iterations=iterations, elapsed=elapsed, message=message,
+                        converged=converged, status=status, result=result)

@@ -41,6 +41,7 @@ import daqp
 import numpy as np
 
 from spejbl_gait_planner.nlp.problem import GaitProblem
+from spejbl_gait_planner.solve.status import SolveStatus, TIME_LIMIT_MESSAGE
 
 #: Inequality rows with a scaled value below this enter the QP (plus the previous active
 #: set); rows are O(1) by construction, so 0.3 is 30 % of a limit or 3 mm of a distance.
@@ -94,10 +95,11 @@ class SqpResult:
         x: the last iterate (physical variables, inside the bounds).
         iterations: accepted steps.
         converged: the convergence test passed at x (small change and feasible rows).
-        message: why the solve ended.
+        message: why the solve ended, in words.
         qp_rows: inequality rows given to each QP.
         hessian_resets: how often B was reset.
         elastic_steps: QPs solved in elastic mode.
+        status: why the solve ended (:class:`~spejbl_gait_planner.solve.status.SolveStatus`).
     """
 
     x: np.ndarray
@@ -107,6 +109,7 @@ class SqpResult:
     qp_rows: list[int]
     hessian_resets: int
     elastic_steps: int
+    status: SolveStatus = SolveStatus.FAILED
 
 
 class SqpTimeout(Exception):
@@ -305,6 +308,7 @@ def run_sqp(problem: GaitProblem, x0: np.ndarray, max_iterations: int, tolerance
             step_norm = float(np.abs(p).max())
             if step_norm <= 1e-12 and point.violation <= feasibility_tolerance:
                 result.converged, result.message = True, "the QP step vanished at a feasible point"
+                result.status = SolveStatus.CONVERGED
                 break
             alpha, accepted = 1.0, None
             for _ in range(LINE_SEARCH_STEPS):
@@ -344,13 +348,14 @@ def run_sqp(problem: GaitProblem, x0: np.ndarray, max_iterations: int, tolerance
                                           point.violation, int(result.qp_rows[-1]), alpha))
             if point.violation <= feasibility_tolerance and (
                     change < tolerance or float(np.abs(s).max()) < tolerance):
-                result.converged = True
+                result.converged, result.status = True, SolveStatus.CONVERGED
                 result.message = "converged: feasible, and the cost changed by less than " \
                     f"{tolerance:g}"
                 break
         else:
             result.message = f"Iteration limit reached ({max_iterations} iterations)"
+            result.status = SolveStatus.ITERATION_LIMIT
     except SqpTimeout:
-        result.message = "stopped at the time limit"
+        result.message, result.status = TIME_LIMIT_MESSAGE, SolveStatus.TIME_LIMIT
     result.x = point.x
     return result

@@ -1,8 +1,15 @@
-"""Independent dense re-verification of a half step (>= 1 kHz grid, untightened limits)."""
+"""Independent dense re-verification of a half step (>= 1 kHz grid, untightened limits).
+
+The verdict has a stated tolerance: a family passes when its worst scaled row is within its
+``tolerance`` (inequalities: -1e-7 of a row unit, ``terms.INEQUALITY_TOLERANCE``; equalities:
+|h| <= 1e-4, ``terms.EQUALITY_TOLERANCE``), which is round-off of the optimiser's solution.
+In physical units a verified family's smallest margin is thus >= -(its margin tolerance,
+``VerificationReport.tolerances``): e.g. -1e-7 x the weight (about -2.1e-6 N) for friction.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -16,10 +23,8 @@ from spejbl_gait_planner.gait.half_step import HalfStep
 from spejbl_gait_planner.robot.kinematics import frame_placements
 from spejbl_gait_planner.robot.model import RobotModel
 from spejbl_gait_planner.options import GaitOptions
-from spejbl_gait_planner.nlp.terms import ConstraintContext, EqualityFamily, InequalityFamily
-
-#: Scaled violation below which a constraint counts as satisfied (round-off).
-VERIFICATION_TOLERANCE = 1e-7
+from spejbl_gait_planner.nlp.terms import (ConstraintContext, EqualityFamily, InequalityFamily,
+                                           violated_families)
 
 
 @dataclass
@@ -34,6 +39,9 @@ class VerificationReport:
         cyclic_residual: largest mismatch of the cyclic conditions [rad, rad/s, m].
         evaluation: the dense samples.
         cost: J on the dense grid [N^2 m s].
+        tolerances: per family, the most negative margin (its unit) the verdict accepts
+            (``RowFamily.physical_tolerance``: the scaled tolerance times the row scale).
+        rate: the verification grid's rate [Hz].
     """
 
     feasible: bool
@@ -43,6 +51,32 @@ class VerificationReport:
     cyclic_residual: float
     evaluation: GridEvaluation
     cost: float
+    tolerances: dict[str, float] = field(default_factory=dict)
+    rate: float = 0.0
+
+    def within_tolerance(self) -> dict[str, float]:
+        """Return the families whose margin is negative but accepted: name -> margin."""
+        return {name: margin for name, margin in self.margins.items()
+                if margin < 0.0 and name not in dict(self.violations)}
+
+    def verdict(self) -> str:
+        """Return the verdict in words, stating the tolerance that a pass relies on."""
+        if not self.feasible:
+            worst = ", ".join(f"{name} by {amount:.3g}" for name, amount in self.violations[:3])
+            return ("VIOLATED" + (f" (scaled): {worst}" if worst else "")
+                    + (f"; cyclic residual {self.cyclic_residual:.1e}"
+                       if self.cyclic_residual > CYCLIC_TOLERANCE else ""))
+        accepted = self.within_tolerance()
+        if not accepted:
+            return "feasible (every margin >= 0)"
+        details = ", ".join(f"{name} {margin:.3g} {self.units.get(name, '')} >= "
+                            f"-{self.tolerances.get(name, 0.0):.2g}"
+                            for name, margin in accepted.items())
+        return f"feasible within the verification tolerance ({details})"
+
+
+#: Largest mismatch of the cyclic conditions the verification accepts [rad, rad/s, m].
+CYCLIC_TOLERANCE = 1e-8
 
 
 def cyclic_residual(robot: RobotModel, half_step: HalfStep) -> float:
@@ -107,23 +141,13 @@ def verify(robot: RobotModel, half_step: HalfStep, options: GaitOptions, frictio
     evaluation = GridEvaluator(robot, half_step.duration, times).evaluate(half_step)
     context = ConstraintContext(robot, options.constraints, friction, limit_scale=1.0)
     terms = constraint_terms(options) if terms is None else terms
-    margins, units, violations = {}, {}, []
-    for term in terms:
-        values = term.values(evaluation, context)
-        units[term.name] = term.unit
-        if isinstance(term, EqualityFamily):
-            worst = float(np.abs(values).max()) if values.size else 0.0
-            margins[term.name] = -worst
-            tolerance = term.tolerance
-        else:
-            margins[term.name] = term.margin(evaluation, context)
-            worst = -float(values.min()) if values.size else 0.0
-            tolerance = VERIFICATION_TOLERANCE
-        if not np.isfinite(worst) or worst > tolerance:
-            violations.append((term.name, worst))
+    violations = violated_families([(term, term.values(evaluation, context)) for term in terms],
+                                   lambda term: term.tolerance)
     residual = cyclic_residual(robot, half_step)
-    violations.sort(key=lambda item: -item[1])
-    feasible = not violations and residual <= 1e-8
-    return VerificationReport(feasible=feasible, margins=margins, units=units,
-                              violations=violations, cyclic_residual=residual,
-                              evaluation=evaluation, cost=criterion(evaluation))
+    feasible = not violations and residual <= CYCLIC_TOLERANCE
+    return VerificationReport(
+        feasible=feasible, margins={term.name: term.margin(evaluation, context) for term in terms},
+        units={term.name: term.unit for term in terms}, violations=violations,
+        cyclic_residual=residual, evaluation=evaluation, cost=criterion(evaluation),
+        tolerances={term.name: term.physical_tolerance(context) for term in terms},
+        rate=float(options.verification_rate))

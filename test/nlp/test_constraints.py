@@ -5,7 +5,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from spejbl_gait_planner.nlp.constraints import paper as c
+from spejbl_gait_planner.nlp.constraints.contact import CenterOfPressure, StanceFriction, StanceUnilateral
+from spejbl_gait_planner.nlp.constraints.geometry import DoubleSupportFootGap, ForwardProgress, LegCollision, SwingClearance
+from spejbl_gait_planner.nlp.constraints.hip_ankle import HipAnkleDistance
+from spejbl_gait_planner.nlp.constraints.impact import ImpactFriction, ImpactUnilateral, LiftOff
+from spejbl_gait_planner.nlp.constraints.limits import JointPositionLimits, TorqueLimits, VelocityLimits
+from spejbl_gait_planner.nlp.terms import ConstraintContext
 from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.nlp.costs.criterion import criterion, torque_integral
 from spejbl_gait_planner.robot.dynamics import center_of_pressure
@@ -32,7 +37,7 @@ def evaluation():
 
 
 def _context(robot=None, friction=0.7, **changes):
-    return c.ConstraintContext(robot or spejbl(), replace(LOOSE, **changes), friction)
+    return ConstraintContext(robot or spejbl(), replace(LOOSE, **changes), friction)
 
 
 def _violated(family, ev, ctx):
@@ -51,7 +56,7 @@ def _robot_with(**joint_changes):
 
 
 def test_torque_limits(evaluation):
-    family = c.TorqueLimits()
+    family = TorqueLimits()
     big = _robot_with(torque_limit=1e3)
     assert _satisfied(family, evaluation, _context(big))
     assert _violated(family, evaluation, _context(_robot_with(torque_limit=1e-3)))
@@ -61,7 +66,7 @@ def test_torque_limits(evaluation):
 
 
 def test_velocity_limits_include_the_post_impact_velocity(evaluation):
-    family = c.VelocityLimits()
+    family = VelocityLimits()
     assert _satisfied(family, evaluation, _context(_robot_with(velocity_limit=1e3)))
     peak = max(np.abs(evaluation.dq).max(), np.abs(evaluation.half_step.impact.dq_after).max())
     just_below = _robot_with(velocity_limit=0.999 * peak)
@@ -69,24 +74,24 @@ def test_velocity_limits_include_the_post_impact_velocity(evaluation):
 
 
 def test_joint_position_limits(evaluation):
-    family = c.JointPositionLimits()
+    family = JointPositionLimits()
     assert _satisfied(family, evaluation, _context(_robot_with(lower=-3.0, upper=3.0)))
     narrow = _robot_with(lower=-0.01, upper=0.01)
     assert _violated(family, evaluation, _context(narrow))
 
 
 @pytest.mark.parametrize("family, satisfied, violated", [
-    (c.HipAnkleDistance(), {"max_hip_ankle_distance": 0.24},
+    (HipAnkleDistance(), {"max_hip_ankle_distance": 0.24},
      {"max_hip_ankle_distance": 0.15}),
-    (c.DoubleSupportFootGap(), {"double_support_foot_gap": 0.06},
+    (DoubleSupportFootGap(), {"double_support_foot_gap": 0.06},
      {"double_support_foot_gap": 0.2}),
-    (c.LegCollision(), {"swing_foot_gap": 0.0, "leg_gap": 0.0},
+    (LegCollision(), {"swing_foot_gap": 0.0, "leg_gap": 0.0},
      {"swing_foot_gap": 0.0, "leg_gap": 0.3}),
-    (c.SwingClearance(), {"clearance_height": 0.0}, {"clearance_height": 0.5}),
-    (c.StanceUnilateral(), {"min_normal_force": 0.0}, {"min_normal_force": 1e3}),
-    (c.ImpactUnilateral(), {"min_normal_impulse": -1.0}, {"min_normal_impulse": 1e3}),
-    (c.LiftOff(), {"lift_off_velocity": -1e3}, {"lift_off_velocity": 1e3}),
-    (c.ForwardProgress(), {"min_forward_step": 0.0}, {"min_forward_step": 1.0}),
+    (SwingClearance(), {"clearance_height": 0.0}, {"clearance_height": 0.5}),
+    (StanceUnilateral(), {"min_normal_force": 0.0}, {"min_normal_force": 1e3}),
+    (ImpactUnilateral(), {"min_normal_impulse": -1.0}, {"min_normal_impulse": 1e3}),
+    (LiftOff(), {"lift_off_velocity": -1e3}, {"lift_off_velocity": 1e3}),
+    (ForwardProgress(), {"min_forward_step": 0.0}, {"min_forward_step": 1.0}),
 ])
 def test_geometric_and_contact_families(evaluation, family, satisfied, violated):
     assert _satisfied(family, evaluation, _context(**satisfied)), family.name
@@ -94,7 +99,7 @@ def test_geometric_and_contact_families(evaluation, family, satisfied, violated)
 
 
 def test_friction_cone_rows_match_the_cone(evaluation):
-    family = c.StanceFriction()
+    family = StanceFriction()
     force = evaluation.wrench[:, :3]
     ratio = np.hypot(force[:, 0], force[:, 1]) / force[:, 2]
     values = family.values(evaluation, _context(friction=float(np.median(ratio))))
@@ -103,7 +108,7 @@ def test_friction_cone_rows_match_the_cone(evaluation):
 
 
 def test_impact_friction_uses_the_impulse_cone(evaluation):
-    family = c.ImpactFriction()
+    family = ImpactFriction()
     impulse = evaluation.half_step.impact.impulse
     ratio = np.hypot(impulse[0], impulse[1]) / impulse[2]
     assert _satisfied(family, evaluation, _context(friction=1.01 * ratio))
@@ -112,7 +117,7 @@ def test_impact_friction_uses_the_impulse_cone(evaluation):
 
 def test_cop_rows_agree_with_the_cop_position(evaluation):
     """Rows >= 0 exactly when the CoP lies in the sole shrunk by the margin."""
-    family = c.CenterOfPressure()
+    family = CenterOfPressure()
     robot = spejbl()
     rng = np.random.default_rng(50)
     ev = evaluation

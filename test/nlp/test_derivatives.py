@@ -10,15 +10,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from spejbl_gait_planner.nlp import derivatives
+from spejbl_gait_planner.nlp import derivatives, local_jacobians
+from spejbl_gait_planner.nlp.constraints.hip_ankle import hip_ankle_distances, hip_ankle_jacobian
 from spejbl_gait_planner.nlp.constraints.paper import default_families
 from spejbl_gait_planner.nlp.costs.criterion import criterion
 from spejbl_gait_planner.robot.dynamics import impact
 from spejbl_gait_planner.nlp.evaluation import GridEvaluator, trapezoid_weights, uniform_grid
 from spejbl_gait_planner.gait.half_step import build_half_step
 from spejbl_gait_planner.gait.guess import initial_parameters
-from spejbl_gait_planner.robot.kinematics import (double_support_configuration, DoubleSupportPose,
-                                            hip_ankle_distances)
+from spejbl_gait_planner.robot.kinematics import double_support_configuration, DoubleSupportPose
 from spejbl_gait_planner.options import GaitOptions
 from spejbl_gait_planner.gait.parameters import GaitParameters, LAYOUT, PARAMETER_COUNT
 from spejbl_gait_planner.nlp.problem import build_problem
@@ -179,8 +179,8 @@ def test_ik_jacobian_is_the_implicit_function_derivative():
     robot = spejbl()
     for pose in random_double_support_poses(5, seed=21):
         q = double_support_configuration(robot, pose)
-        exact = derivatives.ik_jacobian(robot, pose, q)
-        reference = derivatives._ik_jacobian_by_differences(robot, pose)
+        exact = local_jacobians.ik_jacobian(robot, pose, q)
+        reference = local_jacobians._ik_jacobian_by_differences(robot, pose)
         assert _relative(exact, reference) <= 1e-8
 
 
@@ -194,8 +194,8 @@ def test_ik_jacobian_holds_with_a_lateral_knee_offset():
     robot = build_robot_model(replace(load_robot_config(), l4=0.015))
     for pose in random_double_support_poses(3, seed=22):
         q = double_support_configuration(robot, pose)
-        exact = derivatives.ik_jacobian(robot, pose, q)
-        reference = derivatives._ik_jacobian_by_differences(robot, pose)
+        exact = local_jacobians.ik_jacobian(robot, pose, q)
+        reference = local_jacobians._ik_jacobian_by_differences(robot, pose)
         assert _relative(exact, reference) <= 1e-7
 
 
@@ -205,10 +205,10 @@ def test_ik_jacobian_falls_back_to_differences_for_a_clamped_leg(monkeypatch):
                              pelvis_x=-0.17, pelvis_y=0.07, pelvis_z=0.30, pelvis_pitch=0.0)
     q = double_support_configuration(robot, pose, check=False, clamp=True)
     calls = []
-    fallback = derivatives._ik_jacobian_by_differences
-    monkeypatch.setattr(derivatives, "_ik_jacobian_by_differences",
+    fallback = local_jacobians._ik_jacobian_by_differences
+    monkeypatch.setattr(local_jacobians, "_ik_jacobian_by_differences",
                         lambda *args: calls.append(args) or fallback(*args))
-    jacobian = derivatives.ik_jacobian(robot, pose, q)
+    jacobian = local_jacobians.ik_jacobian(robot, pose, q)
     assert calls and np.all(np.isfinite(jacobian))
 
 
@@ -218,7 +218,7 @@ def test_impact_jacobians_match_a_fourth_order_reference():
     parameters = initial_parameters(robot, options)
     q_final = build_half_step(robot, parameters, options.step_duration).q_final
     dq_minus = parameters.dq_minus
-    jac = derivatives.impact_jacobians(robot, q_final, dq_minus)
+    jac = local_jacobians.impact_jacobians(robot, q_final, dq_minus)
 
     def stacked(q, dq):
         result = impact(robot, q, dq)
@@ -254,7 +254,7 @@ def test_hip_ankle_and_step_jacobians():
         reference[:, k] = (hip_ankle_distances(robot, DoubleSupportPose.from_array(plus))
                            - hip_ankle_distances(robot, DoubleSupportPose.from_array(minus))
                            ) / (2 * STEP)
-    assert _relative(derivatives.hip_ankle_jacobian(robot, pose), reference) <= 1e-8
+    assert _relative(hip_ankle_jacobian(robot, pose), reference) <= 1e-8
 
 
 def test_point_jacobians_equal_pinocchio_frame_jacobians():

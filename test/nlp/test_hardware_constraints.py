@@ -7,7 +7,7 @@ from dataclasses import replace
 from helpers import spejbl
 import numpy as np
 import pytest
-from spejbl_gait_planner.nlp.constraints.paper import ConstraintContext
+from spejbl_gait_planner.nlp.terms import ConstraintContext
 from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.nlp.evaluation import GridEvaluator, uniform_grid
 from spejbl_gait_planner.gait.half_step import build_half_step

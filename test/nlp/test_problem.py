@@ -6,14 +6,14 @@ import sys
 import numpy as np
 import pytest
 
-from spejbl_gait_planner.nlp.constraints.paper import ConstraintFamily, default_families, MarginFamily
+from spejbl_gait_planner.nlp.constraints.paper import default_families
 from spejbl_gait_planner.nlp.costs.criterion import criterion, TorqueCriterion
 from spejbl_gait_planner.gait.half_step import build_half_step
 from spejbl_gait_planner.gait.guess import initial_parameters
 from spejbl_gait_planner.options import GaitOptions
 from spejbl_gait_planner.gait.parameters import GaitParameters
 from spejbl_gait_planner.nlp.problem import build_problem, GaitProblem
-from spejbl_gait_planner.nlp.terms import EqualityFamily, InequalityFamily
+from spejbl_gait_planner.nlp.terms import EqualityFamily, MarginFamily
 from spejbl_gait_planner.solve.verification import verify
 
 from helpers import spejbl
@@ -54,7 +54,6 @@ def test_problem_is_built_from_its_terms():
     assert [f.name for f in problem.families] == [f.name for f in default_families()]
     assert [f.name for f in problem.equality_families] == ["target_velocity"]
     assert all(isinstance(f, EqualityFamily) for f in problem.equality_families)
-    assert ConstraintFamily is InequalityFamily
     with pytest.raises(ValueError, match="exactly one Cost"):
         GaitProblem(spejbl(), options, default_families())
 

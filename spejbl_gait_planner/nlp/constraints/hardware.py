@@ -16,12 +16,14 @@ needs, each enabled by its option in ``constraints`` of the gait file (None = of
   joint (the joint-speed limit of the paper already applies to q_dot^+; this bounds it
   separately, typically lower, because the impact reverses joints abruptly).
 
-Each family follows the contract of :mod:`~spejbl_gait_planner.nlp.constraints.paper`: scaled rows
->= 0 when satisfied, a margin in physical units, and the exact Jacobian (rows, 43) from the
-candidate's :class:`~spejbl_gait_planner.nlp.derivatives.CandidateDerivatives`. Like the paper's
-torque and speed limits, every bound is multiplied by ``ctx.limit_scale`` (< 1 inside the
-optimiser, so that the dense verification with the configured bounds holds between the
-optimiser's samples). Families that need Pinocchio own their ``pin.Data``.
+Each family follows the term contract (:mod:`~spejbl_gait_planner.nlp.terms`): scaled rows
+>= 0 when satisfied, a margin in physical units, and the exact Jacobian (rows, n) from the
+derivatives it asks the candidate's
+:class:`~spejbl_gait_planner.nlp.derivatives.CandidateDerivatives` for (the knots). Like the
+paper's torque and speed limits, every bound is multiplied by ``ctx.limit_scale`` (< 1 inside
+the optimiser, so that the dense verification with the configured bounds holds between the
+optimiser's samples). Each family names the options that switch it on (``enabled_by``).
+Families that need Pinocchio own their ``pin.Data``.
 """
 
 from __future__ import annotations
@@ -34,8 +36,7 @@ import pinocchio as pin
 from spejbl_gait_planner.nlp.evaluation import GridEvaluation
 from spejbl_gait_planner.robot.model import CORNER_NAMES, RobotModel
 from spejbl_gait_planner.options import ConstraintOptions
-from spejbl_gait_planner.nlp.terms import (InequalityFamily as ConstraintFamily, MarginFamily, output_array,
-                    variable_count)
+from spejbl_gait_planner.nlp.terms import InequalityFamily, MarginFamily, output_array
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from spejbl_gait_planner.nlp.derivatives import CandidateDerivatives
@@ -87,7 +88,7 @@ class _LandingFamily(MarginFamily):
                                                 np.zeros(model.nv))
         pin.computeJointJacobians(model, data, configuration)
         pin.updateFramePlacements(model, data)
-        result = np.empty((len(self._frames(robot)), 6, variable_count(d)))
+        result = np.empty((len(self._frames(robot)), 6, d.variables))
         for row, frame in enumerate(self._frames(robot)):
             d_q, d_v = pin.getFrameVelocityDerivatives(model, data, frame, pin.LOCAL)
             rotation = data.oMf[frame].rotation
@@ -108,6 +109,7 @@ class LandingAngularVelocity(_LandingFamily):
     """|omega_i| <= max_landing_angular_velocity for the swing sole just before impact."""
 
     name, unit = "landing_angular_velocity", "rad/s"
+    enabled_by = ("max_landing_angular_velocity",)
 
     def _frames(self, robot):
         return [robot.frame_ids["l_sole"]]
@@ -121,7 +123,7 @@ class LandingAngularVelocity(_LandingFamily):
         return ctx.options.max_landing_angular_velocity * ctx.limit_scale
 
     def jacobian(self, ev, ctx, d, out=None):
-        out = output_array(out, 6, variable_count(d))
+        out = output_array(out, 6, d.variables)
         d_omega = self._velocity_jacobians(ev, ctx.robot, d)[0, 3:]
         np.multiply(d_omega, -1.0 / self.scale(ctx), out=out[:3])
         np.negative(out[:3], out=out[3:])
@@ -132,6 +134,7 @@ class LandingVerticalSpeed(_LandingFamily):
     """Each swing-sole corner descends at most max_landing_speed just before impact."""
 
     name, unit = "landing_vertical_speed", "m/s"
+    enabled_by = ("max_landing_speed",)
 
     def _frames(self, robot):
         return [robot.frame_ids[f"l_sole_{corner}"] for corner in CORNER_NAMES]
@@ -144,7 +147,7 @@ class LandingVerticalSpeed(_LandingFamily):
         return ctx.options.max_landing_speed * ctx.limit_scale
 
     def jacobian(self, ev, ctx, d, out=None):
-        out = output_array(out, len(CORNER_NAMES), variable_count(d))
+        out = output_array(out, len(CORNER_NAMES), d.variables)
         np.multiply(self._velocity_jacobians(ev, ctx.robot, d)[:, 2], 1.0 / self.scale(ctx),
                     out=out)
         return out
@@ -157,7 +160,7 @@ def _pelvis_frame(robot: RobotModel) -> tuple[int, np.ndarray]:
     return model.joints[frame.parentJoint].idx_v - 6, frame.placement.rotation.copy()
 
 
-class TorsoAttitude(ConstraintFamily):
+class TorsoAttitude(MarginFamily):
     """|roll| <= max_torso_roll and |pitch| <= max_torso_pitch of the pelvis on the grid.
 
     Angles: R = Rz(yaw) Ry(pitch) Rx(roll) is the pelvis rotation in r_sole (z vertical, the
@@ -166,6 +169,7 @@ class TorsoAttitude(ConstraintFamily):
     """
 
     name, unit = "torso_attitude", "rad"
+    enabled_by = ("max_torso_roll", "max_torso_pitch")
 
     @staticmethod
     def _rotations(ev: GridEvaluation, robot: RobotModel) -> np.ndarray:
@@ -184,15 +188,12 @@ class TorsoAttitude(ConstraintFamily):
         return np.concatenate([roll_limit - roll, roll_limit + roll,
                                pitch_limit - pitch, pitch_limit + pitch])
 
-    def values(self, ev, ctx):
-        return self._margins(ev, ctx) / ATTITUDE_SCALE
-
-    def margin(self, ev, ctx):
-        return float(self._margins(ev, ctx).min())
+    def scale(self, ctx):
+        return ATTITUDE_SCALE
 
     def jacobian(self, ev, ctx, d, out=None):
         count = ev.times.size
-        out = output_array(out, 4 * count, variable_count(d))
+        out = output_array(out, 4 * count, d.variables)
         rotations = self._rotations(ev, ctx.robot)
         joint, _ = _pelvis_frame(ctx.robot)
         axes = ev.joint_placements[:, :joint + 1, :, 2]           # (N, K, 3) world z_k
@@ -207,9 +208,9 @@ class TorsoAttitude(ConstraintFamily):
         d_hyp = (a[:, None] * da + b[:, None] * db) / hyp[:, None]
         d_pitch = (-hyp[:, None] * dc + c[:, None] * d_hyp) / (c ** 2 + hyp ** 2)[:, None]
         blocks = out.reshape(4, count, out.shape[1])
-        np.multiply(d_roll, -1.0 / ATTITUDE_SCALE, out=blocks[0])
+        np.multiply(d_roll, -1.0 / self.scale(ctx), out=blocks[0])
         np.negative(blocks[0], out=blocks[1])
-        np.multiply(d_pitch, -1.0 / ATTITUDE_SCALE, out=blocks[2])
+        np.multiply(d_pitch, -1.0 / self.scale(ctx), out=blocks[2])
         np.negative(blocks[2], out=blocks[3])
         return out
 
@@ -218,6 +219,7 @@ class PostImpactJointSpeed(MarginFamily):
     """|q_dot^+_i| <= max_post_impact_joint_speed right after the impact."""
 
     name, unit = "post_impact_joint_speed", "rad/s"
+    enabled_by = ("max_post_impact_joint_speed",)
 
     def _margins(self, ev, ctx):
         limit = self.scale(ctx)
@@ -228,26 +230,22 @@ class PostImpactJointSpeed(MarginFamily):
         return ctx.options.max_post_impact_joint_speed * ctx.limit_scale
 
     def jacobian(self, ev, ctx, d, out=None):
-        out = output_array(out, 24, variable_count(d))
+        out = output_array(out, 24, d.variables)
         np.multiply(d.dq_after, -1.0 / self.scale(ctx), out=out[:12])
         np.negative(out[:12], out=out[12:])
         return out
 
 
-#: Option that enables each family (a family is on when its options are not None).
-_FAMILY_OPTIONS: tuple[tuple[type[ConstraintFamily], tuple[str, ...]], ...] = (
-    (LandingAngularVelocity, ("max_landing_angular_velocity",)),
-    (LandingVerticalSpeed, ("max_landing_speed",)),
-    (TorsoAttitude, ("max_torso_roll", "max_torso_pitch")),
-    (PostImpactJointSpeed, ("max_post_impact_joint_speed",)),
-)
+#: The hardware families in reporting order; each is on when its ``enabled_by`` options are set.
+HARDWARE_FAMILIES: tuple[type[InequalityFamily], ...] = (
+    LandingAngularVelocity, LandingVerticalSpeed, TorsoAttitude, PostImpactJointSpeed)
 
 
-def hardware_families(options: ConstraintOptions) -> list[ConstraintFamily]:
+def hardware_families(options: ConstraintOptions) -> list[InequalityFamily]:
     """Return new instances of the hardware families enabled in ``options``, in order."""
-    return [family() for family, names in _FAMILY_OPTIONS
-            if all(getattr(options, name) is not None for name in names)]
+    return [family() for family in HARDWARE_FAMILIES
+            if all(getattr(options, name) is not None for name in family.enabled_by)]
 
 
-__all__ = ["LandingAngularVelocity", "LandingVerticalSpeed",
+__all__ = ["HARDWARE_FAMILIES", "LandingAngularVelocity", "LandingVerticalSpeed",
            "PostImpactJointSpeed", "TorsoAttitude", "hardware_families"]

@@ -58,7 +58,7 @@ class TorqueCriterion(Cost):
         """Return dJ/dx (n,) [N^2 m s per unit of x]; zero where J is undefined (d <= 0)."""
         length = ev.half_step.step_length
         if length <= 0.0:
-            return np.zeros(d.step_length.shape[-1])
+            return np.zeros(d.variables)
         weighted = ev.torque * trapezoid_weights(ev.times)[:, None]
         integral = float(np.einsum("nj,nj->", weighted, ev.torque))
         gradient = (2.0 / length) * np.einsum("nj,njx->x", weighted, d.torque)
