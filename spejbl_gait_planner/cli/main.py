@@ -211,7 +211,7 @@ def _run_plan(args: argparse.Namespace) -> int:
             print(f"bag not written: {error}", file=sys.stderr)
     print(headline_table(data))
     print(f"verified on a {options.verification_rate:g} Hz grid: "
-          f"{'feasible' if solution.report.feasible else 'VIOLATED'}; "
+          f"{solution.report.verdict()}; "
           f"cyclic residual {solution.report.cyclic_residual:.1e}; "
           f"min margins: torque {data['min_torque_margin']:.3g} N m, "
           f"velocity {data['min_velocity_margin']:.3g} rad/s, CoP {data['min_cop_margin']:.3g} m,"

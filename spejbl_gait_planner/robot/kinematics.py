@@ -29,7 +29,8 @@ import numpy as np
 import pinocchio as pin
 
 from spejbl_gait_planner.errors import InverseKinematicsError
-from spejbl_gait_planner.robot.frames import homogeneous, invert, mirror_transform, R_REP_FROM_PAPER
+from spejbl_gait_planner.robot.frames import (homogeneous, invert, mirror_transform,
+                                              R_REP_FROM_PAPER)
 from spejbl_gait_planner.robot.model import EXCHANGE_SIGNS, RobotModel
 
 

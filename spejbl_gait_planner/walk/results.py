@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from spejbl_gait_planner.nlp.terms import EQUALITY_TOLERANCE, INEQUALITY_TOLERANCE
 from spejbl_gait_planner.robot.dynamics import center_of_pressure
 from spejbl_gait_planner.robot.model import JOINT_NAMES
 from spejbl_gait_planner.solve.solver import GaitSolution
@@ -75,6 +76,12 @@ def summary(solution: GaitSolution) -> dict[str, Any]:
         "solve_time_s": solution.solve_time,
         "margins": dict(margins),
         "margin_units": dict(report.units),
+        "verification": {
+            "rate_hz": report.rate,
+            "verdict": report.verdict(),
+            "row_tolerance": {"inequality": INEQUALITY_TOLERANCE, "equality": EQUALITY_TOLERANCE},
+            "margin_tolerances": dict(report.tolerances),
+            "negative_margins_within_tolerance": report.within_tolerance()},
         "violations": [{"constraint": name, "scaled_amount": amount}
                        for name, amount in report.violations],
         "impact": {

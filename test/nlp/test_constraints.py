@@ -5,11 +5,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from spejbl_gait_planner.nlp.constraints.contact import CenterOfPressure, StanceFriction, StanceUnilateral
-from spejbl_gait_planner.nlp.constraints.geometry import DoubleSupportFootGap, ForwardProgress, LegCollision, SwingClearance
+from spejbl_gait_planner.nlp.constraints.contact import (CenterOfPressure, StanceFriction,
+                                                         StanceUnilateral)
+from spejbl_gait_planner.nlp.constraints.geometry import (DoubleSupportFootGap, ForwardProgress,
+                                                          LegCollision, SwingClearance)
 from spejbl_gait_planner.nlp.constraints.hip_ankle import HipAnkleDistance
 from spejbl_gait_planner.nlp.constraints.impact import ImpactFriction, ImpactUnilateral, LiftOff
-from spejbl_gait_planner.nlp.constraints.limits import JointPositionLimits, TorqueLimits, VelocityLimits
+from spejbl_gait_planner.nlp.constraints.limits import (JointPositionLimits, TorqueLimits,
+                                                        VelocityLimits)
 from spejbl_gait_planner.nlp.terms import ConstraintContext
 from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.nlp.costs.criterion import criterion, torque_integral

@@ -8,8 +8,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from spejbl_gait_planner.nlp.evaluation import (GridEvaluator, TRACKED_POINTS, trapezoid_weights,
-                                            uniform_grid)
+from spejbl_gait_planner.nlp.evaluation import (GridEvaluator, TRACKED_POINTS,
+                                                trapezoid_weights, uniform_grid)
 from spejbl_gait_planner.robot.frames import R_REP_FROM_PAPER
 from spejbl_gait_planner.gait.half_step import build_half_step
 from spejbl_gait_planner.gait.guess import initial_parameters

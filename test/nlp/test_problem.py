@@ -39,7 +39,8 @@ class _KneeAbove(MarginFamily):
 
 
 def test_terms_never_import_the_problem():
-    code = ("import sys; import spejbl_gait_planner.nlp.constraints.paper, spejbl_gait_planner.nlp.costs.criterion,"
+    code = ("import sys; import spejbl_gait_planner.nlp.constraints.paper,"
+            " spejbl_gait_planner.nlp.costs.criterion,"
             " spejbl_gait_planner.nlp.derivatives, spejbl_gait_planner.nlp.terms;"
             " print('spejbl_gait_planner.nlp.problem' in sys.modules)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
