@@ -169,3 +169,50 @@ def test_profiles():
     hardware_free = replace(robot.constraints, clearance_height=paper.constraints.clearance_height,
                             **{name: None for name in HARDWARE})
     assert replace(robot, constraints=hardware_free) == paper
+
+
+def test_local_world_aligned_velocity_derivatives_of_pinocchio():
+    """Why the landing families differentiate LOCAL velocities and rotate them (pin 4.1).
+
+    ``getFrameVelocityDerivatives(..., LOCAL_WORLD_ALIGNED)`` is not the derivative of
+    ``getFrameVelocity(..., LOCAL_WORLD_ALIGNED)`` in its linear part: it leaves out the
+    turning of the frame, w_k x v_world. R d v_local / dq_k + w_k x v_world (the families'
+    formula) is that derivative. Should this test fail on the linear part, Pinocchio's LWA
+    derivatives have become usable and the workaround in ``_velocity_jacobians`` can go.
+    """
+    import pinocchio as pin
+
+    robot = spejbl()
+    model, data = robot.model, robot.model.createData()
+    frame = robot.frame_ids["l_sole"]
+    rng = np.random.default_rng(1)
+    configuration = robot.pin_configuration(rng.normal(scale=0.3, size=12))
+    velocity = np.concatenate([np.zeros(6), rng.normal(size=12)])
+
+    def world_velocity(q):
+        pin.forwardKinematics(model, data, q, velocity)
+        pin.updateFramePlacements(model, data)
+        return pin.getFrameVelocity(model, data, frame, pin.LOCAL_WORLD_ALIGNED).vector.copy()
+
+    reference = np.empty((6, 12))
+    for k in range(12):
+        shift = np.zeros(model.nv)
+        shift[6 + k] = STEP
+        reference[:, k] = (world_velocity(pin.integrate(model, configuration, shift))
+                           - world_velocity(pin.integrate(model, configuration, -shift))
+                           ) / (2 * STEP)
+    world = world_velocity(configuration)
+    pin.computeForwardKinematicsDerivatives(model, data, configuration, velocity,
+                                            np.zeros(model.nv))
+    pin.computeJointJacobians(model, data, configuration)
+    pin.updateFramePlacements(model, data)
+    aligned = pin.getFrameVelocityDerivatives(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[0]
+    local = pin.getFrameVelocityDerivatives(model, data, frame, pin.LOCAL)[0][:, 6:]
+    rotation = data.oMf[frame].rotation
+    omega = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[3:, 6:]
+    ours = np.vstack([rotation @ local[:3] + np.cross(omega.T, world[:3]).T,
+                      rotation @ local[3:] + np.cross(omega.T, world[3:]).T])
+    scale = np.abs(reference).max()
+    assert np.abs(ours - reference).max() < 1e-7 * scale
+    assert np.abs(aligned[3:, 6:] - reference[3:]).max() < 1e-7 * scale   # angular: fine
+    assert np.abs(aligned[:3, 6:] - reference[:3]).max() > 1e-2 * scale   # linear: not

@@ -42,6 +42,8 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
     from spejbl_gait_planner.nlp.derivatives import CandidateDerivatives
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: Axes of an angular velocity for ``pin.rpy.computeRpyJacobianInverse``: the world's.
+_WORLD_AXES = pin.ReferenceFrame.WORLD
 #: Row scale of the attitude rows [rad] (0.1 rad ~ 6 degrees per unit).
 ATTITUDE_SCALE = 0.1
 
@@ -80,7 +82,8 @@ class _LandingFamily(MarginFamily):
 
         From the LOCAL derivatives: v_world = R v_local, so d v_world / dq_k =
         R d v_local / dq_k + w_k x v_world with w_k the angular Jacobian column (world axes).
-        (Pinocchio's LOCAL_WORLD_ALIGNED velocity derivatives leave out that last term.)
+        (Pinocchio 4.1's LOCAL_WORLD_ALIGNED velocity derivatives leave that last term out of
+        the linear part; test_local_world_aligned_velocity_derivatives_of_pinocchio shows it.)
         """
         model, data = robot.model, self._data_for(robot)
         configuration, velocity = self._state(ev, robot)
@@ -163,8 +166,10 @@ def _pelvis_frame(robot: RobotModel) -> tuple[int, np.ndarray]:
 class TorsoAttitude(MarginFamily):
     """|roll| <= max_torso_roll and |pitch| <= max_torso_pitch of the pelvis on the grid.
 
-    Angles: R = Rz(yaw) Ry(pitch) Rx(roll) is the pelvis rotation in r_sole (z vertical, the
-    stance sole is flat), so roll = atan2(R21, R22), pitch = atan2(-R20, hypot(R21, R22)).
+    Angles: ``pin.rpy.matrixToRpy`` of the pelvis rotation R = Rz(yaw) Ry(pitch) Rx(roll)
+    in r_sole (z vertical, the stance sole is flat). Their derivatives: d rpy =
+    ``pin.rpy.computeRpyJacobianInverse(rpy, WORLD)`` omega, with the pelvis' angular
+    velocity omega = sum_k z_k dq_k over the joints below it (world axes z_k).
     Rows: (limit - angle) and (limit + angle) per sample, roll then pitch, / ATTITUDE_SCALE.
     """
 
@@ -172,17 +177,15 @@ class TorsoAttitude(MarginFamily):
     enabled_by = ("max_torso_roll", "max_torso_pitch")
 
     @staticmethod
-    def _rotations(ev: GridEvaluation, robot: RobotModel) -> np.ndarray:
+    def _angles(ev: GridEvaluation, robot: RobotModel) -> np.ndarray:
+        """Return roll, pitch, yaw (N, 3) [rad] of the pelvis on the grid."""
         joint, local = _pelvis_frame(robot)
-        return ev.joint_placements[:, joint, :, :3] @ local
-
-    @staticmethod
-    def _angles(rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        a, b, c = rotations[:, 2, 1], rotations[:, 2, 2], rotations[:, 2, 0]
-        return np.arctan2(a, b), np.arctan2(-c, np.hypot(a, b))
+        rotations = ev.joint_placements[:, joint, :, :3] @ local
+        return np.array([pin.rpy.matrixToRpy(rotation) for rotation in rotations])
 
     def _margins(self, ev, ctx):
-        roll, pitch = self._angles(self._rotations(ev, ctx.robot))
+        angles = self._angles(ev, ctx.robot)
+        roll, pitch = angles[:, 0], angles[:, 1]
         roll_limit = ctx.options.max_torso_roll * ctx.limit_scale
         pitch_limit = ctx.options.max_torso_pitch * ctx.limit_scale
         return np.concatenate([roll_limit - roll, roll_limit + roll,
@@ -194,23 +197,16 @@ class TorsoAttitude(MarginFamily):
     def jacobian(self, ev, ctx, d, out=None):
         count = ev.times.size
         out = output_array(out, 4 * count, d.variables)
-        rotations = self._rotations(ev, ctx.robot)
         joint, _ = _pelvis_frame(ctx.robot)
-        axes = ev.joint_placements[:, :joint + 1, :, 2]           # (N, K, 3) world z_k
-        # d R[2, j] / dq_k = (z_k x R[:, j])_z = z_kx R[1, j] - z_ky R[0, j]
-        d_row = (axes[:, :, 0, None] * rotations[:, None, 1, :]
-                 - axes[:, :, 1, None] * rotations[:, None, 0, :])  # (N, K, 3)
-        d_row = np.einsum("nkj,nkx->njx", d_row, d.q[:, :joint + 1])  # (N, 3, 43)
-        a, b, c = rotations[:, 2, 1], rotations[:, 2, 2], rotations[:, 2, 0]
-        da, db, dc = d_row[:, 1], d_row[:, 2], d_row[:, 0]
-        hyp = np.hypot(a, b)
-        d_roll = (b[:, None] * da - a[:, None] * db) / (hyp ** 2)[:, None]
-        d_hyp = (a[:, None] * da + b[:, None] * db) / hyp[:, None]
-        d_pitch = (-hyp[:, None] * dc + c[:, None] * d_hyp) / (c ** 2 + hyp ** 2)[:, None]
+        inverse = np.array([pin.rpy.computeRpyJacobianInverse(angles, _WORLD_AXES)[:2]
+                            for angles in self._angles(ev, ctx.robot)])   # (N, 2, 3)
+        axes = ev.joint_placements[:, :joint + 1, :, 2]                # (N, K, 3) world z_k
+        omega = np.einsum("nkc,nkx->ncx", axes, d.q[:, :joint + 1])    # (N, 3, n)
+        d_angles = np.einsum("nac,ncx->anx", inverse, omega)           # (2, N, n)
         blocks = out.reshape(4, count, out.shape[1])
-        np.multiply(d_roll, -1.0 / self.scale(ctx), out=blocks[0])
+        np.multiply(d_angles[0], -1.0 / self.scale(ctx), out=blocks[0])
         np.negative(blocks[0], out=blocks[1])
-        np.multiply(d_pitch, -1.0 / self.scale(ctx), out=blocks[2])
+        np.multiply(d_angles[1], -1.0 / self.scale(ctx), out=blocks[2])
         np.negative(blocks[2], out=blocks[3])
         return out
 
