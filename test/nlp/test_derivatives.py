@@ -327,3 +327,23 @@ def test_exact_and_finite_difference_solves_find_the_same_gait():
     assert exact.report.cost == pytest.approx(forward.report.cost, rel=1e-3)
     assert exact.half_step.step_length == pytest.approx(forward.half_step.step_length,
                                                         rel=1e-2)
+
+
+def test_derivatives_are_computed_when_a_term_asks_for_them():
+    """A family that needs the impulse alone gets it without the grid's RNEA derivatives."""
+    robot = spejbl()
+    x = _candidate(SEEDS[5])
+    step = build_half_step(robot, GaitParameters.from_vector(x), 0.58)
+    evaluator = GridEvaluator(robot, 0.58, uniform_grid(0.58, 10))
+    pass_ = derivatives.DerivativeEvaluator(robot, evaluator)
+    d = pass_.evaluate(evaluator.evaluate(step))
+    impulse = d.impulse
+    assert impulse.shape == (6, PARAMETER_COUNT)
+    assert "_dynamics" not in vars(d) and "_all_points" not in vars(d)   # not asked for
+    torque = d.torque.copy()
+    assert "_dynamics" in vars(d)
+    assert d.torque is d.torque   # computed once, then shared
+    fresh = pass_.evaluate(evaluator.evaluate(step))
+    assert np.array_equal(fresh.torque, torque) and np.array_equal(fresh.impulse, impulse)
+    with pytest.raises(RuntimeError, match="earlier candidate"):
+        d.points  # the pass has moved on: the old record's work arrays are reused

@@ -108,3 +108,33 @@ def test_solve_optimises_and_verifies_extra_families():
     assert solution.success, solution.solver_message
     assert solution.report.margins["knee_height"] >= 0.0
     assert solution.report.evaluation.points["l_knee"][:, 2].min() >= height - 1e-9
+
+
+def test_each_family_tightens_its_own_bounds_inside_the_optimiser_only():
+    """The optimiser's context applies each family's declared tightening; verification not."""
+    from dataclasses import fields
+
+    from spejbl_gait_planner.nlp.constraints.hardware import HARDWARE_FAMILIES
+    from spejbl_gait_planner.nlp.problem import optimiser_context
+    from spejbl_gait_planner.nlp.terms import ConstraintContext
+    from spejbl_gait_planner.options import ConstraintOptions
+
+    robot, options = spejbl(), GaitOptions()
+    inside = optimiser_context(robot, options)
+    outside = ConstraintContext(robot, options.constraints, inside.friction)
+    known = {field.name for field in fields(ConstraintOptions)}
+    families = default_families() + [family() for family in HARDWARE_FAMILIES]
+    tightened = {}
+    for family in families:
+        assert set(family.tightenings) <= known, family.name
+        assert set(family.enabled_by) <= known, family.name
+        for option, (factor, offset) in family.tightenings.items():
+            configured = getattr(options.constraints, option)
+            assert family.bound(outside, option) == configured
+            assert family.bound(inside, option) == configured * factor + offset
+            tightened[option] = family.bound(inside, option)
+    c = options.constraints
+    assert tightened["max_hip_ankle_distance"] < c.max_hip_ankle_distance   # shorter legs
+    assert tightened["cop_margin"] > c.cop_margin                           # smaller sole
+    assert tightened["clearance_height"] > c.clearance_height
+    assert tightened["min_normal_force"] > c.min_normal_force
