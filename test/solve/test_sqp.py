@@ -109,3 +109,23 @@ def test_no_solution_is_feasible_without_the_dense_verification(monkeypatch):
     monkeypatch.setattr(solver_module, "verify", failing)
     solution = solve(spejbl(), options, raise_on_failure=False)
     assert solution.converged and not solution.success
+
+
+def test_the_time_limit_is_a_status_not_a_message():
+    """A ``check_time`` that stops at once ends the SQP with SolveStatus.TIME_LIMIT."""
+    from spejbl_gait_planner.solve.status import SolveStatus
+
+    robot, options = spejbl(), GaitOptions(grid_intervals=12)
+    problem = build_problem(robot, options)
+    x0 = np.clip(initial_parameters(robot, options).to_vector(), problem.lower, problem.upper)
+
+    def stop_now():
+        raise sqp.SqpTimeout()
+
+    result = sqp.run_sqp(problem, x0, 10, 1e-8, 1e-6, check_time=stop_now)
+    assert result.status is SolveStatus.TIME_LIMIT and not result.converged
+    assert np.allclose(result.x, x0, rtol=1e-14, atol=1e-15)   # before the first step
+    finished = sqp.run_sqp(problem, x0, 1, 1e-8, 1e-6)
+    assert finished.status in (SolveStatus.CONVERGED, SolveStatus.ITERATION_LIMIT,
+                               SolveStatus.FAILED)
+    assert finished.status is not SolveStatus.TIME_LIMIT
