@@ -6,14 +6,14 @@ import sys
 import numpy as np
 import pytest
 
-from spejbl_gait_planner.nlp.constraints.paper import ConstraintFamily, default_families, MarginFamily
+from spejbl_gait_planner.nlp.constraints.paper import default_families
 from spejbl_gait_planner.nlp.costs.criterion import criterion, TorqueCriterion
 from spejbl_gait_planner.gait.half_step import build_half_step
 from spejbl_gait_planner.gait.guess import initial_parameters
 from spejbl_gait_planner.options import GaitOptions
 from spejbl_gait_planner.gait.parameters import GaitParameters
 from spejbl_gait_planner.nlp.problem import build_problem, GaitProblem
-from spejbl_gait_planner.nlp.terms import EqualityFamily, InequalityFamily
+from spejbl_gait_planner.nlp.terms import EqualityFamily, MarginFamily
 from spejbl_gait_planner.solve.verification import verify
 
 from helpers import spejbl
@@ -39,7 +39,8 @@ class _KneeAbove(MarginFamily):
 
 
 def test_terms_never_import_the_problem():
-    code = ("import sys; import spejbl_gait_planner.nlp.constraints.paper, spejbl_gait_planner.nlp.costs.criterion,"
+    code = ("import sys; import spejbl_gait_planner.nlp.constraints.paper,"
+            " spejbl_gait_planner.nlp.costs.criterion,"
             " spejbl_gait_planner.nlp.derivatives, spejbl_gait_planner.nlp.terms;"
             " print('spejbl_gait_planner.nlp.problem' in sys.modules)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -54,7 +55,6 @@ def test_problem_is_built_from_its_terms():
     assert [f.name for f in problem.families] == [f.name for f in default_families()]
     assert [f.name for f in problem.equality_families] == ["target_velocity"]
     assert all(isinstance(f, EqualityFamily) for f in problem.equality_families)
-    assert ConstraintFamily is InequalityFamily
     with pytest.raises(ValueError, match="exactly one Cost"):
         GaitProblem(spejbl(), options, default_families())
 
@@ -108,3 +108,33 @@ def test_solve_optimises_and_verifies_extra_families():
     assert solution.success, solution.solver_message
     assert solution.report.margins["knee_height"] >= 0.0
     assert solution.report.evaluation.points["l_knee"][:, 2].min() >= height - 1e-9
+
+
+def test_each_family_tightens_its_own_bounds_inside_the_optimiser_only():
+    """The optimiser's context applies each family's declared tightening; verification not."""
+    from dataclasses import fields
+
+    from spejbl_gait_planner.nlp.constraints.hardware import HARDWARE_FAMILIES
+    from spejbl_gait_planner.nlp.problem import optimiser_context
+    from spejbl_gait_planner.nlp.terms import ConstraintContext
+    from spejbl_gait_planner.options import ConstraintOptions
+
+    robot, options = spejbl(), GaitOptions()
+    inside = optimiser_context(robot, options)
+    outside = ConstraintContext(robot, options.constraints, inside.friction)
+    known = {field.name for field in fields(ConstraintOptions)}
+    families = default_families() + [family() for family in HARDWARE_FAMILIES]
+    tightened = {}
+    for family in families:
+        assert set(family.tightenings) <= known, family.name
+        assert set(family.enabled_by) <= known, family.name
+        for option, (factor, offset) in family.tightenings.items():
+            configured = getattr(options.constraints, option)
+            assert family.bound(outside, option) == configured
+            assert family.bound(inside, option) == configured * factor + offset
+            tightened[option] = family.bound(inside, option)
+    c = options.constraints
+    assert tightened["max_hip_ankle_distance"] < c.max_hip_ankle_distance   # shorter legs
+    assert tightened["cop_margin"] > c.cop_margin                           # smaller sole
+    assert tightened["clearance_height"] > c.clearance_height
+    assert tightened["min_normal_force"] > c.min_normal_force

@@ -16,12 +16,14 @@ needs, each enabled by its option in ``constraints`` of the gait file (None = of
   joint (the joint-speed limit of the paper already applies to q_dot^+; this bounds it
   separately, typically lower, because the impact reverses joints abruptly).
 
-Each family follows the contract of :mod:`~spejbl_gait_planner.nlp.constraints.paper`: scaled rows
->= 0 when satisfied, a margin in physical units, and the exact Jacobian (rows, 43) from the
-candidate's :class:`~spejbl_gait_planner.nlp.derivatives.CandidateDerivatives`. Like the paper's
-torque and speed limits, every bound is multiplied by ``ctx.limit_scale`` (< 1 inside the
-optimiser, so that the dense verification with the configured bounds holds between the
-optimiser's samples). Families that need Pinocchio own their ``pin.Data``.
+Each family follows the term contract (:mod:`~spejbl_gait_planner.nlp.terms`): scaled rows
+>= 0 when satisfied, a margin in physical units, and the exact Jacobian (rows, n) from the
+derivatives it asks the candidate's
+:class:`~spejbl_gait_planner.nlp.derivatives.CandidateDerivatives` for (the knots). Like the
+paper's torque and speed limits, every bound is multiplied by ``ctx.limit_scale`` (< 1 inside
+the optimiser, so that the dense verification with the configured bounds holds between the
+optimiser's samples). Each family names the options that switch it on (``enabled_by``).
+Families that need Pinocchio own their ``pin.Data``.
 """
 
 from __future__ import annotations
@@ -34,13 +36,14 @@ import pinocchio as pin
 from spejbl_gait_planner.nlp.evaluation import GridEvaluation
 from spejbl_gait_planner.robot.model import CORNER_NAMES, RobotModel
 from spejbl_gait_planner.options import ConstraintOptions
-from spejbl_gait_planner.nlp.terms import (InequalityFamily as ConstraintFamily, MarginFamily, output_array,
-                    variable_count)
+from spejbl_gait_planner.nlp.terms import InequalityFamily, MarginFamily, output_array
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from spejbl_gait_planner.nlp.derivatives import CandidateDerivatives
 
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: Axes of an angular velocity for ``pin.rpy.computeRpyJacobianInverse``: the world's.
+_WORLD_AXES = pin.ReferenceFrame.WORLD
 #: Row scale of the attitude rows [rad] (0.1 rad ~ 6 degrees per unit).
 ATTITUDE_SCALE = 0.1
 
@@ -79,7 +82,8 @@ class _LandingFamily(MarginFamily):
 
         From the LOCAL derivatives: v_world = R v_local, so d v_world / dq_k =
         R d v_local / dq_k + w_k x v_world with w_k the angular Jacobian column (world axes).
-        (Pinocchio's LOCAL_WORLD_ALIGNED velocity derivatives leave out that last term.)
+        (Pinocchio 4.1's LOCAL_WORLD_ALIGNED velocity derivatives leave that last term out of
+        the linear part; test_local_world_aligned_velocity_derivatives_of_pinocchio shows it.)
         """
         model, data = robot.model, self._data_for(robot)
         configuration, velocity = self._state(ev, robot)
@@ -87,7 +91,7 @@ class _LandingFamily(MarginFamily):
                                                 np.zeros(model.nv))
         pin.computeJointJacobians(model, data, configuration)
         pin.updateFramePlacements(model, data)
-        result = np.empty((len(self._frames(robot)), 6, variable_count(d)))
+        result = np.empty((len(self._frames(robot)), 6, d.variables))
         for row, frame in enumerate(self._frames(robot)):
             d_q, d_v = pin.getFrameVelocityDerivatives(model, data, frame, pin.LOCAL)
             rotation = data.oMf[frame].rotation
@@ -108,6 +112,7 @@ class LandingAngularVelocity(_LandingFamily):
     """|omega_i| <= max_landing_angular_velocity for the swing sole just before impact."""
 
     name, unit = "landing_angular_velocity", "rad/s"
+    enabled_by = ("max_landing_angular_velocity",)
 
     def _frames(self, robot):
         return [robot.frame_ids["l_sole"]]
@@ -121,7 +126,7 @@ class LandingAngularVelocity(_LandingFamily):
         return ctx.options.max_landing_angular_velocity * ctx.limit_scale
 
     def jacobian(self, ev, ctx, d, out=None):
-        out = output_array(out, 6, variable_count(d))
+        out = output_array(out, 6, d.variables)
         d_omega = self._velocity_jacobians(ev, ctx.robot, d)[0, 3:]
         np.multiply(d_omega, -1.0 / self.scale(ctx), out=out[:3])
         np.negative(out[:3], out=out[3:])
@@ -132,6 +137,7 @@ class LandingVerticalSpeed(_LandingFamily):
     """Each swing-sole corner descends at most max_landing_speed just before impact."""
 
     name, unit = "landing_vertical_speed", "m/s"
+    enabled_by = ("max_landing_speed",)
 
     def _frames(self, robot):
         return [robot.frame_ids[f"l_sole_{corner}"] for corner in CORNER_NAMES]
@@ -144,7 +150,7 @@ class LandingVerticalSpeed(_LandingFamily):
         return ctx.options.max_landing_speed * ctx.limit_scale
 
     def jacobian(self, ev, ctx, d, out=None):
-        out = output_array(out, len(CORNER_NAMES), variable_count(d))
+        out = output_array(out, len(CORNER_NAMES), d.variables)
         np.multiply(self._velocity_jacobians(ev, ctx.robot, d)[:, 2], 1.0 / self.scale(ctx),
                     out=out)
         return out
@@ -157,59 +163,50 @@ def _pelvis_frame(robot: RobotModel) -> tuple[int, np.ndarray]:
     return model.joints[frame.parentJoint].idx_v - 6, frame.placement.rotation.copy()
 
 
-class TorsoAttitude(ConstraintFamily):
+class TorsoAttitude(MarginFamily):
     """|roll| <= max_torso_roll and |pitch| <= max_torso_pitch of the pelvis on the grid.
 
-    Angles: R = Rz(yaw) Ry(pitch) Rx(roll) is the pelvis rotation in r_sole (z vertical, the
-    stance sole is flat), so roll = atan2(R21, R22), pitch = atan2(-R20, hypot(R21, R22)).
+    Angles: ``pin.rpy.matrixToRpy`` of the pelvis rotation R = Rz(yaw) Ry(pitch) Rx(roll)
+    in r_sole (z vertical, the stance sole is flat). Their derivatives: d rpy =
+    ``pin.rpy.computeRpyJacobianInverse(rpy, WORLD)`` omega, with the pelvis' angular
+    velocity omega = sum_k z_k dq_k over the joints below it (world axes z_k).
     Rows: (limit - angle) and (limit + angle) per sample, roll then pitch, / ATTITUDE_SCALE.
     """
 
     name, unit = "torso_attitude", "rad"
+    enabled_by = ("max_torso_roll", "max_torso_pitch")
 
     @staticmethod
-    def _rotations(ev: GridEvaluation, robot: RobotModel) -> np.ndarray:
+    def _angles(ev: GridEvaluation, robot: RobotModel) -> np.ndarray:
+        """Return roll, pitch, yaw (N, 3) [rad] of the pelvis on the grid."""
         joint, local = _pelvis_frame(robot)
-        return ev.joint_placements[:, joint, :, :3] @ local
-
-    @staticmethod
-    def _angles(rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        a, b, c = rotations[:, 2, 1], rotations[:, 2, 2], rotations[:, 2, 0]
-        return np.arctan2(a, b), np.arctan2(-c, np.hypot(a, b))
+        rotations = ev.joint_placements[:, joint, :, :3] @ local
+        return np.array([pin.rpy.matrixToRpy(rotation) for rotation in rotations])
 
     def _margins(self, ev, ctx):
-        roll, pitch = self._angles(self._rotations(ev, ctx.robot))
+        angles = self._angles(ev, ctx.robot)
+        roll, pitch = angles[:, 0], angles[:, 1]
         roll_limit = ctx.options.max_torso_roll * ctx.limit_scale
         pitch_limit = ctx.options.max_torso_pitch * ctx.limit_scale
         return np.concatenate([roll_limit - roll, roll_limit + roll,
                                pitch_limit - pitch, pitch_limit + pitch])
 
-    def values(self, ev, ctx):
-        return self._margins(ev, ctx) / ATTITUDE_SCALE
-
-    def margin(self, ev, ctx):
-        return float(self._margins(ev, ctx).min())
+    def scale(self, ctx):
+        return ATTITUDE_SCALE
 
     def jacobian(self, ev, ctx, d, out=None):
         count = ev.times.size
-        out = output_array(out, 4 * count, variable_count(d))
-        rotations = self._rotations(ev, ctx.robot)
+        out = output_array(out, 4 * count, d.variables)
         joint, _ = _pelvis_frame(ctx.robot)
-        axes = ev.joint_placements[:, :joint + 1, :, 2]           # (N, K, 3) world z_k
-        # d R[2, j] / dq_k = (z_k x R[:, j])_z = z_kx R[1, j] - z_ky R[0, j]
-        d_row = (axes[:, :, 0, None] * rotations[:, None, 1, :]
-                 - axes[:, :, 1, None] * rotations[:, None, 0, :])  # (N, K, 3)
-        d_row = np.einsum("nkj,nkx->njx", d_row, d.q[:, :joint + 1])  # (N, 3, 43)
-        a, b, c = rotations[:, 2, 1], rotations[:, 2, 2], rotations[:, 2, 0]
-        da, db, dc = d_row[:, 1], d_row[:, 2], d_row[:, 0]
-        hyp = np.hypot(a, b)
-        d_roll = (b[:, None] * da - a[:, None] * db) / (hyp ** 2)[:, None]
-        d_hyp = (a[:, None] * da + b[:, None] * db) / hyp[:, None]
-        d_pitch = (-hyp[:, None] * dc + c[:, None] * d_hyp) / (c ** 2 + hyp ** 2)[:, None]
+        inverse = np.array([pin.rpy.computeRpyJacobianInverse(angles, _WORLD_AXES)[:2]
+                            for angles in self._angles(ev, ctx.robot)])   # (N, 2, 3)
+        axes = ev.joint_placements[:, :joint + 1, :, 2]                # (N, K, 3) world z_k
+        omega = np.einsum("nkc,nkx->ncx", axes, d.q[:, :joint + 1])    # (N, 3, n)
+        d_angles = np.einsum("nac,ncx->anx", inverse, omega)           # (2, N, n)
         blocks = out.reshape(4, count, out.shape[1])
-        np.multiply(d_roll, -1.0 / ATTITUDE_SCALE, out=blocks[0])
+        np.multiply(d_angles[0], -1.0 / self.scale(ctx), out=blocks[0])
         np.negative(blocks[0], out=blocks[1])
-        np.multiply(d_pitch, -1.0 / ATTITUDE_SCALE, out=blocks[2])
+        np.multiply(d_angles[1], -1.0 / self.scale(ctx), out=blocks[2])
         np.negative(blocks[2], out=blocks[3])
         return out
 
@@ -218,6 +215,7 @@ class PostImpactJointSpeed(MarginFamily):
     """|q_dot^+_i| <= max_post_impact_joint_speed right after the impact."""
 
     name, unit = "post_impact_joint_speed", "rad/s"
+    enabled_by = ("max_post_impact_joint_speed",)
 
     def _margins(self, ev, ctx):
         limit = self.scale(ctx)
@@ -228,26 +226,22 @@ class PostImpactJointSpeed(MarginFamily):
         return ctx.options.max_post_impact_joint_speed * ctx.limit_scale
 
     def jacobian(self, ev, ctx, d, out=None):
-        out = output_array(out, 24, variable_count(d))
+        out = output_array(out, 24, d.variables)
         np.multiply(d.dq_after, -1.0 / self.scale(ctx), out=out[:12])
         np.negative(out[:12], out=out[12:])
         return out
 
 
-#: Option that enables each family (a family is on when its options are not None).
-_FAMILY_OPTIONS: tuple[tuple[type[ConstraintFamily], tuple[str, ...]], ...] = (
-    (LandingAngularVelocity, ("max_landing_angular_velocity",)),
-    (LandingVerticalSpeed, ("max_landing_speed",)),
-    (TorsoAttitude, ("max_torso_roll", "max_torso_pitch")),
-    (PostImpactJointSpeed, ("max_post_impact_joint_speed",)),
-)
+#: The hardware families in reporting order; each is on when its ``enabled_by`` options are set.
+HARDWARE_FAMILIES: tuple[type[InequalityFamily], ...] = (
+    LandingAngularVelocity, LandingVerticalSpeed, TorsoAttitude, PostImpactJointSpeed)
 
 
-def hardware_families(options: ConstraintOptions) -> list[ConstraintFamily]:
+def hardware_families(options: ConstraintOptions) -> list[InequalityFamily]:
     """Return new instances of the hardware families enabled in ``options``, in order."""
-    return [family() for family, names in _FAMILY_OPTIONS
-            if all(getattr(options, name) is not None for name in names)]
+    return [family() for family in HARDWARE_FAMILIES
+            if all(getattr(options, name) is not None for name in family.enabled_by)]
 
 
-__all__ = ["LandingAngularVelocity", "LandingVerticalSpeed",
+__all__ = ["HARDWARE_FAMILIES", "LandingAngularVelocity", "LandingVerticalSpeed",
            "PostImpactJointSpeed", "TorsoAttitude", "hardware_families"]
