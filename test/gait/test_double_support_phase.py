@@ -2,38 +2,23 @@
 
 from __future__ import annotations
 
-import functools
 import json
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from double_support_helpers import rule, standing
 from helpers import spejbl
 from spejbl_gait_planner.gait.double_support_phase import (DoubleSupportPhase, NormalForceRamp,
                                                            PhaseError, sample_double_support,
                                                            smooth_step)
-from spejbl_gait_planner.gait.guess import initial_pose
 from spejbl_gait_planner.gait.phase_verification import verify_double_support
 from spejbl_gait_planner.gait.pose_spline import PelvisState
 from spejbl_gait_planner.gait.standing_phases import (COM_MARGIN, default_com_target,
                                                       right_sole_margin, shifted_pose,
                                                       weight_return_phase, weight_shift_phase)
-from spejbl_gait_planner.options import load_gait_options
-from spejbl_gait_planner.robot.double_support import contact_rule
 from spejbl_gait_planner.robot.kinematics import frame_placements
-from spejbl_gait_planner.robot.standing import center_of_mass, standing_pose_for_gait
-
-
-@functools.lru_cache(maxsize=1)
-def standing():
-    """The standing pose of the nominal gait file's initial double-support pose."""
-    robot, options = spejbl(), load_gait_options()
-    return standing_pose_for_gait(robot, initial_pose(robot, options), options.constraints)
-
-
-def rule():
-    """The nominal gait file's contact rule."""
-    return contact_rule(spejbl(), load_gait_options().constraints)
+from spejbl_gait_planner.robot.standing import center_of_mass
 
 
 @pytest.fixture(scope="module")
