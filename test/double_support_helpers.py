@@ -15,18 +15,18 @@ from spejbl_gait_planner.robot.standing import standing_pose_for_gait, StandingP
 
 @functools.lru_cache(maxsize=1)
 def standing() -> StandingPose:
-    """The standing pose of the nominal gait file's initial double-support pose."""
+    """Return the standing pose of the nominal gait file's initial double-support pose."""
     robot, options = spejbl(), load_gait_options()
     return standing_pose_for_gait(robot, initial_pose(robot, options), options.constraints)
 
 
 def rule() -> ContactRule:
-    """The nominal gait file's contact rule."""
+    """Return the nominal gait file's contact rule."""
     return contact_rule(spejbl(), load_gait_options().constraints)
 
 
 def landing(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A pre-impact state (q, dq, ddq): the left sole lands flat in the standing stance.
+    """Return a pre-impact state (q, dq, ddq): the left sole lands flat in the standing stance.
 
     The velocities are those of a random pelvis twist and a left-sole twist moving down with
     the right foot still; the accelerations the least-norm ones that put the single-support

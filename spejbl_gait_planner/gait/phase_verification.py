@@ -182,5 +182,6 @@ def verify_double_support(robot: RobotModel, samples: DoubleSupportSamples) -> P
                        max_normal_force_step=step if math.isfinite(step) else math.inf)
 
 
-__all__ = ["CONTACT_UNIT", "COP_MIN_LOAD", "ConstraintMargin", "FEASIBILITY_TOLERANCE", "PhaseReport",
+__all__ = ["CONTACT_UNIT", "COP_MIN_LOAD", "ConstraintMargin", "FEASIBILITY_TOLERANCE",
+           "PhaseReport",
            "UNITS", "verify_double_support"]

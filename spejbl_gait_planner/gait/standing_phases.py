@@ -8,7 +8,8 @@ Frames: the right sole frame ``r_sole`` (REP 103, ground z = 0); SI units.
   :data:`COM_MARGIN` inside its inner (left) edge (``y = foot_width / 2 - COM_MARGIN``),
   so the stated CoM margin (its distance to the sole's edges) is 0.025 m. (The sole's
   centre line would need a roll of the stance ankle beyond SPEJBL's 0.5 rad: the feet are
-  heavy, so the pelvis must move about twice as far as the CoM.) The shifted pose keeps the standing pelvis height, orientation and
+  heavy, so the pelvis must move about twice as far as the CoM.) The shifted pose keeps
+  the standing pelvis height, orientation and
   both soles; only the pelvis x, y move, found by Newton's method on the CoM with its exact
   closed-chain Jacobian (no joint angle is typed). The left foot is unloaded by a ramp
   (``NormalForceRamp('left', 'unload')``) and carries exactly 0 N at the end, so a
@@ -153,6 +154,9 @@ def pelvis_state(robot: RobotModel, q: np.ndarray, dq: np.ndarray,
     """Pelvis pose and LOCAL twist of joint state (q, dq) with the right sole fixed.
 
     Args:
+        robot: the biped.
+        q: (12,) joint positions [rad], both soles on the ground.
+        dq: (12,) joint velocities [rad/s] with both soles still.
         acceleration: the pelvis acceleration to start from (6,), default zero.
     """
     data = robot.new_data()
@@ -189,6 +193,7 @@ def settle_phase(robot: RobotModel, q: np.ndarray, dq: np.ndarray, standing: Sta
         end=PelvisState.at_rest(standing.pose.pelvis_pose()), left_sole=standing.left_sole)
 
 
-__all__ = ["COM_MARGIN", "COM_TOLERANCE", "default_com_target", "SETTLE", "SETTLE_DURATION", "WEIGHT_RETURN", "WEIGHT_SHIFT",
+__all__ = ["COM_MARGIN", "COM_TOLERANCE", "default_com_target", "SETTLE", "SETTLE_DURATION",
+           "WEIGHT_RETURN", "WEIGHT_SHIFT",
            "WEIGHT_SHIFT_DURATION", "pelvis_state", "right_sole_margin", "settle_phase",
            "shifted_pose", "weight_return_phase", "weight_shift_phase"]

@@ -114,7 +114,11 @@ def impulse_margins(impulse: np.ndarray, friction: float, length: float, width: 
 
     Args:
         impulse: (6,) at the sole origin (toe tip, mid-width), sole axes.
-        friction: mu; length, width: sole size [m] (x in [-length, 0], |y| <= width / 2).
+        friction: mu.
+        length: sole length [m] (the sole spans x in [-length, 0]).
+        width: sole width [m] (|y| <= width / 2).
+        cop_margin: required distance [m] of the impulse's CoP inside the sole.
+        min_normal_impulse: smallest admissible normal impulse [N s].
     """
     impulse = np.asarray(impulse, dtype=float)
     normal = float(impulse[2])

@@ -23,7 +23,7 @@ from spejbl_gait_planner.robot.standing import center_of_mass
 
 @pytest.fixture(scope="module")
 def shift():
-    """The default weight shift sampled on its 1 kHz grid."""
+    """Sample the default weight shift on its 1 kHz grid."""
     return sample_double_support(spejbl(), weight_shift_phase(spejbl(), standing()), rule())
 
 
@@ -77,8 +77,8 @@ def test_the_left_foot_unloads_continuously_to_zero_at_lift_off(shift) -> None:
     # standing still at the start: the weight on both feet; at the end all on the right
     assert forces[0].sum() == pytest.approx(robot.weight, rel=1e-9)
     assert forces[0].min() > 0.3 * robot.weight
-    assert abs(forces[-1, 1]) <= 1e-9 and forces[-1, 0] == pytest.approx(robot.weight,
-                                                                          rel=1e-9)
+    assert abs(forces[-1, 1]) <= 1e-9
+    assert forces[-1, 0] == pytest.approx(robot.weight, rel=1e-9)
     np.testing.assert_allclose(shift.dynamics.left_wrench[-1], 0.0, atol=1e-9)
     # continuity: per 1 ms no foot's load changes by more than 0.5 % of the weight, and the
     # load never exceeds the ramp's cap

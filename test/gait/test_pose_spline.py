@@ -10,7 +10,7 @@ from spejbl_gait_planner.gait.pose_spline import (PelvisSpline, PelvisState, rig
 
 
 def random_state(rng: np.random.Generator, scale: float = 1.0) -> PelvisState:
-    """A pelvis state near an upright pose with random twist and acceleration."""
+    """Return a pelvis state near an upright pose with random twist and acceleration."""
     pose = np.eye(4)
     pose[:3, :3] = pin.exp3(rng.uniform(-0.4, 0.4, 3))
     pose[:3, 3] = rng.uniform([-0.1, -0.05, 0.2], [0.1, 0.1, 0.25])
