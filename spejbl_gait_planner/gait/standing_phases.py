@@ -35,7 +35,7 @@ from spejbl_gait_planner.gait.pose_spline import PelvisState
 from spejbl_gait_planner.robot.double_support import closure_jacobian
 from spejbl_gait_planner.robot.kinematics import frame_placements, whole_body_configuration
 from spejbl_gait_planner.robot.model import JOINT_NAMES, RobotModel
-from spejbl_gait_planner.robot.standing import StandingPose
+from spejbl_gait_planner.robot.standing import center_of_mass, StandingPose
 
 #: Phase names in walk files.
 WEIGHT_SHIFT, WEIGHT_RETURN, SETTLE = "weight_shift", "weight_return", "settle"
@@ -77,6 +77,26 @@ def default_com_target(robot: RobotModel) -> np.ndarray:
     return np.array([-0.5 * config.foot_length, 0.5 * config.foot_width - COM_MARGIN])
 
 
+def com_pelvis_jacobian(robot: RobotModel, q: np.ndarray, rotation: np.ndarray,
+                        data: pin.Data | None = None) -> np.ndarray:
+    """Return d com / d p (3, 3): the CoM's motion per pelvis translation, both soles fixed.
+
+    The joints move by J^-1 [R^T dp; 0] (:func:`closure_jacobian`), the CoM by the CoM
+    Jacobian of the joints times that; both in r_sole axes [m / m].
+
+    Args:
+        robot: the biped.
+        q: (12,) joint positions [rad] with both soles on the ground.
+        rotation: (3, 3) the pelvis orientation in r_sole (kept fixed).
+        data: Pinocchio scratch data owned by the caller.
+    """
+    data = data if data is not None else robot.new_data()
+    com_jacobian = pin.jacobianCenterOfMass(robot.model, data, robot.pin_configuration(q))
+    motion = np.linalg.solve(closure_jacobian(robot, q, data),
+                             np.vstack([np.asarray(rotation).T, np.zeros((9, 3))]))
+    return com_jacobian[:, 6:] @ motion
+
+
 def shifted_pose(robot: RobotModel, standing: StandingPose,
                  com_target: tuple[float, float] | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
@@ -102,22 +122,16 @@ def shifted_pose(robot: RobotModel, standing: StandingPose,
     if margin <= 0.0:
         raise PhaseError(WEIGHT_SHIFT, "CoM margin", f"the target {target.tolist()} m lies "
                          f"{-margin:.4f} m outside the right sole", amount=-margin)
-    model, data = robot.model, robot.new_data()
+    data = robot.new_data()
     pelvis = standing.pose.pelvis_pose()
     left_sole = standing.left_sole
-    rotation = pelvis[:3, :3]
     error = np.full(2, np.inf)
     for _ in range(COM_ITERATIONS):
         q = _configuration(robot, WEIGHT_SHIFT, pelvis, left_sole)
-        configuration = robot.pin_configuration(q)
-        com_jacobian = pin.jacobianCenterOfMass(model, data, configuration)[:, 6:]
-        error = np.array(data.com[0][:2]) - target
+        error = center_of_mass(robot, q, data)[:2] - target
         if np.abs(error).max() <= COM_TOLERANCE:
             break
-        # joint motion of a pelvis translation dp with both soles fixed: J^-1 [R^T dp; 0]
-        motion = np.linalg.solve(closure_jacobian(robot, q, data),
-                                 np.vstack([rotation.T, np.zeros((9, 3))]))
-        slope = (com_jacobian @ motion)[:2, :2]
+        slope = com_pelvis_jacobian(robot, q, pelvis[:3, :3], data)[:2, :2]
         pelvis = pelvis.copy()
         pelvis[:2, 3] -= np.linalg.solve(slope, error)
     else:
@@ -193,7 +207,7 @@ def settle_phase(robot: RobotModel, q: np.ndarray, dq: np.ndarray, standing: Sta
         end=PelvisState.at_rest(standing.pose.pelvis_pose()), left_sole=standing.left_sole)
 
 
-__all__ = ["COM_MARGIN", "COM_TOLERANCE", "default_com_target", "SETTLE", "SETTLE_DURATION",
-           "WEIGHT_RETURN", "WEIGHT_SHIFT",
-           "WEIGHT_SHIFT_DURATION", "pelvis_state", "right_sole_margin", "settle_phase",
-           "shifted_pose", "weight_return_phase", "weight_shift_phase"]
+__all__ = ["COM_MARGIN", "COM_TOLERANCE", "SETTLE", "SETTLE_DURATION", "WEIGHT_RETURN",
+           "WEIGHT_SHIFT", "WEIGHT_SHIFT_DURATION", "com_pelvis_jacobian", "default_com_target",
+           "pelvis_state", "right_sole_margin", "settle_phase", "shifted_pose",
+           "weight_return_phase", "weight_shift_phase"]

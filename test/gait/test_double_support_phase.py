@@ -14,10 +14,11 @@ from spejbl_gait_planner.gait.double_support_phase import (DoubleSupportPhase, N
                                                            smooth_step)
 from spejbl_gait_planner.gait.phase_verification import verify_double_support
 from spejbl_gait_planner.gait.pose_spline import PelvisState
-from spejbl_gait_planner.gait.standing_phases import (COM_MARGIN, default_com_target,
+from spejbl_gait_planner.gait.standing_phases import (COM_MARGIN, com_pelvis_jacobian,
+                                                      default_com_target,
                                                       right_sole_margin, shifted_pose,
                                                       weight_return_phase, weight_shift_phase)
-from spejbl_gait_planner.robot.kinematics import frame_placements
+from spejbl_gait_planner.robot.kinematics import frame_placements, whole_body_configuration
 from spejbl_gait_planner.robot.standing import center_of_mass
 
 
@@ -68,6 +69,28 @@ def test_the_shifted_com_is_over_the_right_sole_with_the_stated_margin() -> None
     np.testing.assert_allclose(pelvis[:3, :3], standing_pelvis[:3, :3], atol=1e-15)
     assert pelvis[2, 3] == standing_pelvis[2, 3]
     assert np.all(q >= robot.limits.lower) and np.all(q <= robot.limits.upper)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_com_pelvis_jacobian_matches_finite_differences(seed: int) -> None:
+    """The CoM Jacobian of a pelvis translation against central differences of IK + CoM."""
+    robot, pose = spejbl(), standing()
+    rng = np.random.default_rng(seed)
+    pelvis = pose.pose.pelvis_pose()
+    pelvis[:3, 3] += rng.uniform([-0.02, -0.05, -0.02], [0.02, 0.0, 0.0])
+    pelvis[:3, :3] = pelvis[:3, :3] @ pin.exp3(rng.uniform(-0.1, 0.1, 3))
+
+    def com(position: np.ndarray) -> np.ndarray:
+        moved = pelvis.copy()
+        moved[:3, 3] = position
+        return center_of_mass(robot, whole_body_configuration(robot, moved, pose.left_sole))
+
+    q = whole_body_configuration(robot, pelvis, pose.left_sole)
+    h = 1e-6
+    difference = np.column_stack([(com(pelvis[:3, 3] + h * e) - com(pelvis[:3, 3] - h * e))
+                                  / (2 * h) for e in np.eye(3)])
+    np.testing.assert_allclose(com_pelvis_jacobian(robot, q, pelvis[:3, :3]), difference,
+                               atol=1e-8)
 
 
 def test_the_left_foot_unloads_continuously_to_zero_at_lift_off(shift) -> None:
