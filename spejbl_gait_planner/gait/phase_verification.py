@@ -80,7 +80,7 @@ class PhaseReport:
 
     @property
     def worst(self) -> ConstraintMargin:
-        """Return the constraint with the smallest margin relative to its scale."""
+        """Return the entry with the smallest margin (the families' units differ)."""
         return min(self.margins, key=lambda m: m.margin)
 
     @property

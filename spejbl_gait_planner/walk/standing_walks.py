@@ -62,7 +62,7 @@ def still_rows(robot: RobotModel, q: np.ndarray, phase: str, duration: float,
     capped by ``normal_force_limits`` [N] (e.g. (inf, 0): all the weight on the right).
 
     Raises:
-        ValueError: no admissible split at rest (names the constraint).
+        DoubleSupportError: no admissible split at rest (names the constraint).
     """
     zero = np.zeros(12)
     held = double_support_dynamics(robot, q, zero, zero, rule,

@@ -66,10 +66,10 @@ def test_the_hold_carries_all_the_weight_on_the_right_foot(walk) -> None:
                                     normal_force_limits=np.array([[math.inf, 0.0]]))
     np.testing.assert_allclose(table.tau[hold], np.tile(split.torque[0], (len(hold), 1)))
     assert split.normal_forces[0, 1] == pytest.approx(0.0, abs=1e-9)
-    # the torques do not jump where the hold meets the shift and the return
-    first, last = hold[0], hold[-1]
-    np.testing.assert_allclose(table.tau[first - 1], table.tau[first], atol=1e-2)
-    np.testing.assert_allclose(table.tau[last + 1], table.tau[last], atol=1e-2)
+    # the shift ends (t = 1.2 s, the row before the hold) in the hold's torques exactly
+    np.testing.assert_allclose(table.tau[hold[0] - 1], table.tau[hold[0]], atol=1e-9)
+    # and nowhere in the walk do the torques jump: < 20 mN m (0.8 % of a limit) per 1 ms row
+    assert np.abs(np.diff(table.tau, axis=0)).max() < 2e-2
 
 
 def _row(robot, q, dq, t, phase, stance):
