@@ -8,6 +8,7 @@ frame of :mod:`~spejbl_gait_planner.walk.chain` (REP 103: x forward, y left, z u
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,39 +25,82 @@ SIDE_NAMES = ("right", "left")
 FORCE_AXIS_LIMIT = 2.5
 
 
-def settings_title(result: Any) -> str:
-    """Return two lines naming the plan, controller and contact settings of a simulation."""
-    m, settings = result.metrics, result.settings
+@dataclass(frozen=True)
+class Marks:
+    """What the figures mark on a simulation's time axis, and their title.
+
+    Attributes:
+        title: two lines naming the plan (or walk file), controller and contact settings.
+        impacts: planned impact times [s] with the landing sole (0 right, 1 left).
+        touchdowns: simulated touchdowns [s] with the landing sole (None: not detected).
+        peaks: impact peaks [body weights], one per planned impact.
+        mid_stance: sample times [s] in the middle of each stance phase.
+        weight: body weight [N].
+    """
+
+    title: str
+    impacts: list[tuple[float, int]]
+    touchdowns: list[tuple[float | None, int]]
+    peaks: list[float]
+    mid_stance: np.ndarray
+    weight: float
+
+
+def _controller(settings: Any, friction: float | None) -> str:
     contact = settings.contact
-    duration, step = m["step_duration_s"], m["planned_step_length_m"]
+    mu = "from the robot file" if friction is None else f"= {friction:g}"
     armature = ("from the robot file" if contact.armature is None
                 else f"{contact.armature:g} kg m^2")
-    return (f"plan: Ts = {duration:.3f} s, step {step:.4f} m, {step / duration:.3f} m/s, "
-            f"{m['steps']} half steps | PD: kp = {settings.kp:g} N m/rad, "
-            f"kd = {settings.kd:g} N m s/rad\n"
-            f"MuJoCo contact: mu = {m['contact_friction']:g}, time constant "
+    return (f"PD: kp = {settings.kp:g} N m/rad, kd = {settings.kd:g} N m s/rad\n"
+            f"MuJoCo contact: mu {mu}, time constant "
             f"{1e3 * contact.time_constant:g} ms, damping ratio {contact.damping_ratio:g}, "
             f"time step {1e3 * contact.timestep:g} ms, armature {armature}")
 
 
-def _impacts(axis, result: Any, side: int | None = None, y: float | None = None) -> None:
-    """Mark the planned impacts k Ts (dotted lines) and the simulated touchdowns (triangles).
+def settings_title(result: Any) -> str:
+    """Return two lines naming the plan, controller and contact settings of a simulation."""
+    m = result.metrics
+    duration, step = m["step_duration_s"], m["planned_step_length_m"]
+    return (f"plan: Ts = {duration:.3f} s, step {step:.4f} m, {step / duration:.3f} m/s, "
+            f"{m['steps']} half steps | " + _controller(result.settings, m["contact_friction"]))
+
+
+def marks(result: Any) -> Marks:
+    """Return the marks of a periodic plan's simulation, or of a walk file's (``reference``)."""
+    m, times = result.metrics, result.trace.times
+    if hasattr(result, "reference"):  # a walk file: impacts where the file has them
+        stance = result.trace.stance
+        impacts = [(t, int(stance[min(np.searchsorted(times, t), times.size - 1)]) % 2)
+                   for t in m["impact_times_s"]]
+        edges = np.concatenate([[times[0]], [t for t, _ in impacts], [times[-1]]])
+        title = (f"walk file: {m['walk_duration_s']:.2f} s + {m['hold_s']:g} s hold, "
+                 f"{m['planned_distance_m']:.3f} m planned, {len(impacts)} impacts | "
+                 + _controller(result.settings, result.settings.contact.friction))
+        return Marks(title, impacts, [], list(m["impact_peak_body_weights"]),
+                     0.5 * (edges[:-1] + edges[1:]), m["body_weight_N"])
+    duration = m["step_duration_s"]
+    impacts = [(k * duration, 1 if k % 2 == 1 else 0) for k in range(1, m["steps"])
+               if k * duration <= times[-1]]
+    touchdowns = [(moment, 1 if k % 2 == 1 else 0)
+                  for k, moment in enumerate(m["touchdown_times_s"], start=1)]
+    return Marks(settings_title(result), impacts, touchdowns,
+                 list(m["impact_peak_body_weights"]),
+                 (np.arange(m["steps"]) + 0.5) * duration, m["body_weight_N"])
+
+
+def _impacts(axis, marked: Marks, side: int | None = None, y: float | None = None) -> None:
+    """Mark the planned impacts (dotted lines) and the simulated touchdowns (triangles).
 
     Args:
         axis: the axis (time on x).
-        result: the simulation.
+        marked: the marks of the simulation.
         side: only the touchdowns of this sole (0 right, 1 left); None: both.
         y: height of the triangles (default: the bottom of the axis).
     """
-    m = result.metrics
-    duration = m["step_duration_s"]
-    end = result.trace.times[-1]
-    for k in range(1, m["steps"]):
-        if k * duration <= end:
-            axis.axvline(k * duration, color="grey", lw=0.7, ls=":", zorder=0)
+    for moment, _ in marked.impacts:
+        axis.axvline(moment, color="grey", lw=0.7, ls=":", zorder=0)
     level = axis.get_ylim()[0] if y is None else y
-    for k, moment in enumerate(m["touchdown_times_s"], start=1):
-        landing = 1 if k % 2 == 1 else 0
+    for moment, landing in marked.touchdowns:
         if moment is not None and side in (None, landing):
             axis.plot(moment, level, marker="^", color=SIDE_COLOURS[landing], ms=6,
                       clip_on=False, zorder=5)
@@ -72,7 +116,7 @@ def _legend(axis, impacts: bool = True, side: int | None = None) -> None:
     handles, labels = axis.get_legend_handles_labels()
     if impacts:
         handles.append(Line2D([], [], color="grey", lw=0.7, ls=":"))
-        labels.append("planned impact (k Ts)")
+        labels.append("planned impact")
         for foot in (0, 1) if side is None else (side,):
             handles.append(Line2D([], [], ls="", marker="^", color=SIDE_COLOURS[foot]))
             labels.append(f"touchdown, {SIDE_NAMES[foot]} sole (MuJoCo)")
@@ -80,8 +124,8 @@ def _legend(axis, impacts: bool = True, side: int | None = None) -> None:
                 borderaxespad=0)
 
 
-def _finish(plt, figure, result: Any, path: Path) -> Path:
-    figure.suptitle(settings_title(result), fontsize=8.5)
+def _finish(plt, figure, marked: Marks, path: Path) -> Path:
+    figure.suptitle(marked.title, fontsize=8.5)
     figure.tight_layout()
     save_figure(figure, path)
     plt.close(figure)
@@ -96,7 +140,7 @@ def _torso_angles(poses: np.ndarray) -> np.ndarray:
     return np.degrees(np.column_stack([roll, pitch]))
 
 
-def _pelvis_figure(plt, result: Any, path: Path) -> Path:
+def _pelvis_figure(plt, result: Any, marked: Marks, path: Path) -> Path:
     """Draw the top view (equal axes) with the stance soles, and the pelvis height."""
     trace = result.trace
     figure = plt.figure(figsize=(12, 6.5))
@@ -106,9 +150,7 @@ def _pelvis_figure(plt, result: Any, path: Path) -> Path:
              **PLAN_STYLE)
     top.plot(trace.pelvis[:, 0, 3], trace.pelvis[:, 1, 3], color="tab:green",
              label="pelvis, MuJoCo")
-    duration = result.metrics["step_duration_s"]
-    middle = np.searchsorted(trace.times, (np.arange(result.metrics["steps"]) + 0.5)
-                             * duration)
+    middle = np.searchsorted(trace.times, marked.mid_stance)
     middle = middle[middle < trace.times.size]
     for foot in (0, 1):
         stance = middle[trace.stance[middle] == foot]
@@ -131,12 +173,12 @@ def _pelvis_figure(plt, result: Any, path: Path) -> Path:
     side.set_xlabel("t [s]")
     side.set_ylabel("pelvis height z [m]")
     side.set_title("pelvis height", fontsize=10)
-    _impacts(side, result)
+    _impacts(side, marked)
     _legend(side)
-    return _finish(plt, figure, result, path)
+    return _finish(plt, figure, marked, path)
 
 
-def _torso_figure(plt, result: Any, path: Path) -> Path:
+def _torso_figure(plt, result: Any, marked: Marks, path: Path) -> Path:
     """Draw the torso (pelvis) roll and pitch, planned and simulated, and their difference."""
     trace = result.trace
     plan, simulated = _torso_angles(trace.pelvis_plan), _torso_angles(trace.pelvis)
@@ -150,7 +192,7 @@ def _torso_figure(plt, result: Any, path: Path) -> Path:
         worst_plan, worst = np.abs(plan[:, index]).max(), np.abs(simulated[:, index]).max()
         axis.set_title(f"torso {name.split()[0]}: max |plan| {worst_plan:.1f} deg, "
                        f"max |MuJoCo| {worst:.1f} deg", fontsize=10)
-        _impacts(axis, result)
+        _impacts(axis, marked)
         _legend(axis)
     deviation = axes[2]
     for index, name in enumerate(("roll", "pitch")):
@@ -158,16 +200,16 @@ def _torso_figure(plt, result: Any, path: Path) -> Path:
                        label=f"{name}, MuJoCo - plan")
     deviation.axhline(0.0, color="grey", lw=0.6)
     deviation.set_ylabel("deviation [deg]")
-    _impacts(deviation, result)
+    _impacts(deviation, marked)
     _legend(deviation)
     axes[-1].set_xlabel("t [s]")
-    return _finish(plt, figure, result, path)
+    return _finish(plt, figure, marked, path)
 
 
-def _force_figure(plt, result: Any, path: Path) -> Path:
+def _force_figure(plt, result: Any, marked: Marks, path: Path) -> Path:
     """Draw the normal force on each sole, planned beside simulated, in body weights."""
     trace = result.trace
-    weight = result.metrics["body_weight_N"]
+    weight = marked.weight
     average = 1e3 * result.settings.force_average
     figure, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
     for foot, axis in enumerate(axes):
@@ -175,33 +217,31 @@ def _force_figure(plt, result: Any, path: Path) -> Path:
         simulated = trace.normal_force[:, foot] / weight
         axis.plot(trace.times, simulated, color=SIDE_COLOURS[foot], lw=0.8,
                   label=f"MuJoCo ({average:g} ms average)")
-        axis.plot(trace.times, planned, label="plan (stance sole; 0 in swing)",
-                  **{**PLAN_STYLE, "lw": 1.3})
+        if np.isfinite(trace.normal_force_plan).any():  # a walk file plans no forces
+            axis.plot(trace.times, planned, label="plan (stance sole; 0 in swing)",
+                      **{**PLAN_STYLE, "lw": 1.3})
         axis.axhline(1.0, color="grey", lw=0.6, ls="-.")
         axis.set_ylim(-0.1, FORCE_AXIS_LIMIT)
-        _label_peaks(axis, result, foot)
-        _impacts(axis, result, side=foot, y=-0.1)
+        _label_peaks(axis, marked, foot)
+        _impacts(axis, marked, side=foot, y=-0.1)
         axis.set_ylabel(f"{SIDE_NAMES[foot]} sole F_z / weight")
         _legend(axis, side=foot)
     axes[0].set_title(f"ground normal force (body weight {weight:.2f} N = 1; impact peaks "
                       f"above {FORCE_AXIS_LIMIT:g} labelled)", fontsize=10)
     axes[-1].set_xlabel("t [s]")
-    return _finish(plt, figure, result, path)
+    return _finish(plt, figure, marked, path)
 
 
-def _label_peaks(axis, result: Any, foot: int) -> None:
+def _label_peaks(axis, marked: Marks, foot: int) -> None:
     """Write the impact peaks of ``foot`` that leave the axis at its top edge."""
-    peaks = result.metrics["impact_peak_body_weights"]
-    duration = result.metrics["step_duration_s"]
-    for k, peak in enumerate(peaks, start=1):
-        landing = 1 if k % 2 == 1 else 0
+    for (moment, landing), peak in zip(marked.impacts, marked.peaks):
         if landing == foot and peak > FORCE_AXIS_LIMIT:
-            axis.annotate(f"peak {peak:.1f}", (k * duration, FORCE_AXIS_LIMIT),
+            axis.annotate(f"peak {peak:.1f}", (moment, FORCE_AXIS_LIMIT),
                           xytext=(4, -9), textcoords="offset points", ha="left",
                           fontsize=7, color=SIDE_COLOURS[foot])
 
 
-def _tracking_figure(plt, result: Any, path: Path) -> Path:
+def _tracking_figure(plt, result: Any, marked: Marks, path: Path) -> Path:
     """Draw the tracking error q - q_plan of the four worst joints and the largest |error|."""
     trace = result.trace
     error = trace.q - trace.q_plan
@@ -212,9 +252,9 @@ def _tracking_figure(plt, result: Any, path: Path) -> Path:
     axis.set_xlabel("t [s]")
     axis.set_ylabel("q - q_plan [rad]")
     axis.set_title("joint tracking error (four largest joints)", fontsize=10)
-    _impacts(axis, result)
+    _impacts(axis, marked)
     _legend(axis)
-    return _finish(plt, figure, result, path)
+    return _finish(plt, figure, marked, path)
 
 
 #: The figures plot_simulation writes, by file stem.
@@ -226,13 +266,14 @@ def plot_simulation(result: Any, directory: Path) -> list[Path]:
     """Write the PNGs of :data:`FIGURES` (``<stem>.png``) into ``directory`` (created).
 
     Args:
-        result: a ``simulation.run.SimulationResult`` (its ``trace``, ``metrics`` and
+        result: a ``simulation.run.SimulationResult`` or a walk file's
+            ``simulation.walk_file.WalkSimulationResult`` (``trace``, ``metrics``,
             ``settings``).
         directory: where the PNGs go.
 
     Returns:
         The paths written.
     """
-    plt = pyplot()
-    return [draw(plt, result, Path(directory) / f"{stem}.png")
+    plt, marked = pyplot(), marks(result)
+    return [draw(plt, result, marked, Path(directory) / f"{stem}.png")
             for stem, draw in FIGURES.items()]

@@ -254,7 +254,10 @@ def simulate_walk_table(robot: RobotModel, table: WalkTable, urdf: str,
     trace = SimulationTrace(
         times=reference.times[keep], pelvis=pelvis[keep], pelvis_plan=reference.pelvis[keep],
         q=q[keep], q_plan=reference.q[keep], torque=torque[keep], saturated=saturated[keep],
-        normal_force=normal[keep], soles=soles[keep], stance=stance_code[reference.row[keep]])
+        normal_force=normal[keep], soles=soles[keep], stance=stance_code[reference.row[keep]],
+        # walk.csv holds no planned contact forces or sole positions: not drawn
+        normal_force_plan=np.full(last + 1, np.nan),
+        stance_sole_plan=np.full((last + 1, 3), np.nan))
     report = walk_report(trace, velocity[keep], table, reference.row[keep],
                          reference.holding[keep], robot.weight,
                          settings, hold_s, fell_at)

@@ -10,6 +10,7 @@ from helpers import spejbl
 import mujoco
 import numpy as np
 import pytest
+
 from spejbl_gait_planner.cli.main import main
 from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.gait.guess import initial_pose
@@ -18,6 +19,7 @@ from spejbl_gait_planner.robot.double_support import contact_rule, double_suppor
 from spejbl_gait_planner.robot.kinematics import frame_placements
 from spejbl_gait_planner.robot.standing import standing_pose_for_gait
 from spejbl_gait_planner.robot.urdf_export import robot_to_urdf, write_urdf
+from spejbl_gait_planner.simulation.figures import marks
 from spejbl_gait_planner.simulation.mujoco_model import (build_mujoco_biped, ContactSettings,
                                                          place_on_ground)
 from spejbl_gait_planner.simulation.run import SimulationSettings
@@ -255,3 +257,8 @@ def test_the_cyclic_walk_simulates_with_distances_of_the_file(tmp_path):
     assert r.max_torso_roll_deg == pytest.approx(r.planned_max_torso_roll_deg, abs=3.0)
     summary = json.loads((tmp_path / "simulation" / "summary.json").read_text())
     assert summary["distance_m"] == pytest.approx(r.distance_m)
+    # the figures mark the file's impacts, each with the sole that lands (the new stance)
+    marked = marks(result)
+    assert [moment for moment, _ in marked.impacts] == r.impact_times_s
+    assert [side for _, side in marked.impacts] == [1, 0] * (HALF_STEPS // 2 - 1) + [1]
+    assert marked.title.startswith("walk file: ") and marked.weight == r.body_weight_N
