@@ -16,10 +16,17 @@ import os as _os
 
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
-if not any(_os.environ.get(name) for name in BLAS_THREAD_VARIABLES):
-    import numpy as _numpy  # noqa: F401  (loads the BLAS that threadpoolctl limits)
-    from threadpoolctl import threadpool_limits as _threadpool_limits
 
-    _threadpool_limits(limits=1, user_api="blas")
+def _one_blas_thread() -> None:
+    """Limit the BLAS that numpy loads (importing it here) to one thread."""
+    import numpy
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1, user_api="blas")
+    del numpy  # imported only to load its BLAS
+
+
+if not any(_os.environ.get(name) for name in BLAS_THREAD_VARIABLES):
+    _one_blas_thread()
 
 __version__ = "0.1.0"

@@ -32,7 +32,7 @@ from spejbl_gait_planner.robot.double_support import (closed_chain_state, Contac
                                                       DoubleSupportDynamics, FEET)
 from spejbl_gait_planner.robot.model import RobotModel
 
-#: Rate of the dense verification grid [Hz] (design notes: >= 1 kHz).
+#: Rate of the dense verification grid [Hz] (the judge of every plan: >= 1 kHz).
 VERIFICATION_RATE = 1000.0
 #: Largest accepted height [m] and tilt [rad] of the fixed left sole.
 FLAT_TOLERANCE = 1e-9

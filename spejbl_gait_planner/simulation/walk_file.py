@@ -1,4 +1,4 @@
-"""Simulate a walk file (``walk.csv``, design notes section 3b) in MuJoCo from its first row.
+"""Simulate a walk file (``walk.csv``, format in docs/walks.md) in MuJoCo from its first row.
 
 The MuJoCo model is :func:`~spejbl_gait_planner.simulation.mujoco_model.build_mujoco_biped` of
 the walk directory's ``robot.urdf`` (or of the robot model's URDF). The initial state is the

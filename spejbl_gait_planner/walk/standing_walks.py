@@ -26,7 +26,7 @@ from spejbl_gait_planner.gait.standing_phases import (shifted_pose, WEIGHT_SHIFT
 from spejbl_gait_planner.robot.double_support import ContactRule, double_support_dynamics
 from spejbl_gait_planner.robot.kinematics import frame_placements
 from spejbl_gait_planner.robot.model import RobotModel
-from spejbl_gait_planner.robot.standing import PHASE as STANDING, StandingPose
+from spejbl_gait_planner.robot.standing import PHASE, StandingPose
 from spejbl_gait_planner.walk.walk_csv import pose_quaternion, WalkFileError, WalkTable
 
 #: Phase name of the still stand on the right foot after the weight shift.
@@ -130,7 +130,7 @@ def weight_shift_walk(robot: RobotModel, standing: StandingPose, rule: ContactRu
         PhaseError: a phase cannot be built or violates a constraint (names phase,
             constraint and time).
     """
-    reports, tables = [], [still_rows(robot, standing.q, STANDING, stand_s, rule)]
+    reports, tables = [], [still_rows(robot, standing.q, PHASE, stand_s, rule)]
     shift = sample_double_support(robot, weight_shift_phase(robot, standing, shift_s), rule)
     reports.append(verify_double_support(robot, shift).check())
     tables.append(phase_rows(shift, float(tables[-1].t[-1])))

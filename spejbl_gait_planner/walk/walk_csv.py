@@ -1,4 +1,4 @@
-"""The walk file ``walk.csv`` (design notes section 3b): one row per sample of a whole walk.
+"""The walk file ``walk.csv`` (format in docs/walks.md): one row per sample of a whole walk.
 
 Columns: ``t, phase, stance, pelvis_x, pelvis_y, pelvis_z, pelvis_qx, pelvis_qy, pelvis_qz,
 pelvis_qw``, then ``q_<joint>``, ``dq_<joint>`` and ``tau_<joint>`` for the 12 joints in URDF

@@ -125,13 +125,13 @@ def test_the_check_finds_what_does_not_exist(tmp_path: Path) -> None:
     (tmp_path / 'here.md').write_text('# A heading\n')
     text = ('`spejbl_gait_planner/nowhere.py`, `config/*.nothing`, `walk.py`, '
             '`spejbl_gait_planner.planning.no_such_name`, [x](absent.md), [y](here.md#other), '
-            '(design.md section 2), '
+            '(notes.md section 2), '
             'but `spejbl_gait_planner/planning.py`, `config/*.yaml`, `test_layout.py`, '
             '`spejbl_gait_planner.ranges.RANGES`, [z](here.md#a-heading), '
             '`out/plan/figures/` and [w](https://example.org/x) are fine')
     problems = missing(text, tmp_path / 'doc.md')
     assert problems == [
         "path 'spejbl_gait_planner/nowhere.py'", "path 'config/*.nothing'", "file 'walk.py'",
-        "file 'design.md'", "module 'spejbl_gait_planner.planning.no_such_name'",
+        "file 'notes.md'", "module 'spejbl_gait_planner.planning.no_such_name'",
         "link to 'absent.md': no such file",
         "link to 'here.md#other': no heading with anchor 'other'"], problems
