@@ -6,10 +6,9 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
-from spejbl_gait_planner.robot.config import load_yaml_file
 from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.ranges import check_number, RANGES
-from spejbl_gait_planner.resources import config_file
+from spejbl_gait_planner.resources import config_file, load_yaml_file
 
 DEFAULT_GAIT_CONFIG_NAME = "gait.yaml"
 GRADIENT_MODES = ("exact", "finite-difference")

@@ -1,9 +1,14 @@
-"""Find the files shipped in the package's ``config/`` folder, installed or in a checkout."""
+"""Find the files shipped in ``config/`` (installed or in a checkout) and read YAML files."""
 
 from __future__ import annotations
 
 from pathlib import Path
 import sys
+from typing import Any
+
+import yaml
+
+from spejbl_gait_planner.errors import ConfigError
 
 PACKAGE_NAME = "spejbl_gait_planner"
 
@@ -28,3 +33,16 @@ def config_file(name: str) -> Path:
         if candidate.is_file():
             return candidate
     raise FileNotFoundError(f"config file {name!r} not found in {[str(c) for c in candidates]}")
+
+
+def load_yaml_file(path: str | Path) -> Any:
+    """Read a YAML file safely; unreadable or unparsable files raise ConfigError."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError, ValueError) as error:
+        raise ConfigError("<file>", str(path), f"cannot be read: {error}") from error
+    try:
+        return yaml.safe_load(text)
+    except (yaml.YAMLError, ValueError, RecursionError) as error:
+        raise ConfigError("<file>", str(path), f"is not valid YAML: {error}") from error

@@ -33,7 +33,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     """Run the ``simulate`` subcommand; returns the exit code."""
     if is_walk_directory(args.plan_dir):
         from spejbl_gait_planner.cli.simulate_walk import run_simulate_walk
-        return run_simulate_walk(args)
+        return run_simulate_walk(args, settings_from_arguments(args))
     if args.steps < 1:
         print(f"spejbl-gait: error: --steps must be >= 1, got {args.steps}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -10,18 +10,17 @@ import argparse
 from spejbl_gait_planner.errors import EXIT_INFEASIBLE, EXIT_OK
 from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.robot.model import build_robot_model
+from spejbl_gait_planner.simulation.run import SimulationSettings
 from spejbl_gait_planner.simulation.walk_file import OUTPUT_DIR, simulate_walk_directory
 
 __all__ = ["run_simulate_walk"]
 
 
-def run_simulate_walk(args: argparse.Namespace) -> int:
-    """Simulate ``args.plan_dir/walk.csv`` and print the report; returns the exit code."""
-    from spejbl_gait_planner.cli.simulate import settings_from_arguments
-
+def run_simulate_walk(args: argparse.Namespace, settings: SimulationSettings) -> int:
+    """Simulate ``args.plan_dir/walk.csv`` with ``settings``, print the report; exit code."""
     robot = build_robot_model(load_robot_config(args.config))
     out = args.out if args.out is not None else args.plan_dir / OUTPUT_DIR
-    result = simulate_walk_directory(args.plan_dir, robot, settings_from_arguments(args),
+    result = simulate_walk_directory(args.plan_dir, robot, settings,
                                      out_dir=out, figures=not args.no_figures)
     r = result.report
     if r.fell:

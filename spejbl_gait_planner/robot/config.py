@@ -15,11 +15,10 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
 
 from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.ranges import check_number
-from spejbl_gait_planner.resources import config_file
+from spejbl_gait_planner.resources import config_file, load_yaml_file
 
 #: Leg segments from the foot up (right leg); the left leg uses the same names, mirrored.
 SEGMENT_NAMES: tuple[str, ...] = (
@@ -218,19 +217,6 @@ def robot_config_from_mapping(data: Any) -> RobotConfig:
     return RobotConfig(name=root["name"], **lengths, foot_width=foot_width,
                        foot_length=foot_length, friction_coefficient=friction, gravity=gravity,
                        segments=segments, joints=joints)
-
-
-def load_yaml_file(path: str | Path) -> Any:
-    """Read a YAML file safely; unreadable or unparsable files raise ConfigError."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError, ValueError) as error:
-        raise ConfigError("<file>", str(path), f"cannot be read: {error}") from error
-    try:
-        return yaml.safe_load(text)
-    except (yaml.YAMLError, ValueError, RecursionError) as error:
-        raise ConfigError("<file>", str(path), f"is not valid YAML: {error}") from error
 
 
 def load_robot_config(path: str | Path | None = None) -> RobotConfig:

@@ -27,9 +27,9 @@ from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.options import (gait_options_from_mapping, gait_options_to_mapping,
                                          GaitOptions, load_gait_options)
 from spejbl_gait_planner.ranges import check_number, RANGES
-from spejbl_gait_planner.robot.config import (check_keys, load_yaml_file, require_mapping,
+from spejbl_gait_planner.robot.config import (check_keys, require_mapping,
                                               robot_config_from_mapping)
-from spejbl_gait_planner.resources import config_file
+from spejbl_gait_planner.resources import config_file, load_yaml_file
 from spejbl_gait_planner.studies.paths import resolve_path
 from spejbl_gait_planner.studies.variants import (design_variants, invalid_file_reason,
                                                   StudyParameter, TARGETS, Variant)

@@ -19,10 +19,10 @@ import pytest
 import yaml
 
 from spejbl_gait_planner.robot.config import (
-    GEOMETRY_KEYS, JOINT_KINDS, load_robot_config, load_yaml_file, robot_config_from_mapping,
+    GEOMETRY_KEYS, JOINT_KINDS, load_robot_config, robot_config_from_mapping,
     RobotConfig, SEGMENT_NAMES)
 from spejbl_gait_planner.errors import ConfigError, GaitPlannerError
-from spejbl_gait_planner.resources import config_file
+from spejbl_gait_planner.resources import config_file, load_yaml_file
 
 SPEJBL_MASS = 2.1385  # [kg], paper Table 2
 

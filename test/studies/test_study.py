@@ -7,12 +7,12 @@ import pytest
 import yaml
 
 from spejbl_gait_planner.cli.main import main
-from spejbl_gait_planner.robot.config import load_yaml_file, robot_config_from_mapping
+from spejbl_gait_planner.robot.config import robot_config_from_mapping
 from spejbl_gait_planner.errors import ConfigError, EXIT_BAD_INPUT
 from spejbl_gait_planner.robot.model import build_robot_model
 from spejbl_gait_planner.options import load_gait_options
 from spejbl_gait_planner.planning import plan, PlanRequest
-from spejbl_gait_planner.resources import config_file
+from spejbl_gait_planner.resources import config_file, load_yaml_file
 from spejbl_gait_planner.studies.paths import resolve_path
 from spejbl_gait_planner.studies.study import load_study, SolverBudget, study_from_mapping
 from spejbl_gait_planner.studies.tasks import make_task, solve_variant
