@@ -102,8 +102,8 @@ def build_mujoco_biped(urdf: str, robot: RobotModel, settings: ContactSettings) 
         settings: contact and integration settings.
 
     Raises:
-        ConfigError: invalid settings, or a URDF without the two sole collision boxes or
-            the 12 joints.
+        ConfigError: invalid settings, a URDF without the two sole collision boxes or the
+            12 joints, or one whose mass differs from the robot's.
     """
     settings.validate()
     spec = mujoco.MjSpec.from_string(urdf)
@@ -134,7 +134,7 @@ def build_mujoco_biped(urdf: str, robot: RobotModel, settings: ContactSettings) 
             raise ConfigError("urdf", name, "joint missing")
         joint.armature = float(armature[k])
     model = spec.compile()
-    return MujocoBiped(
+    biped = MujocoBiped(
         model=model,
         qpos_index=np.array([model.joint(name).qposadr[0] for name in JOINT_NAMES]),
         dof_index=np.array([model.joint(name).dofadr[0] for name in JOINT_NAMES]),
@@ -144,6 +144,11 @@ def build_mujoco_biped(urdf: str, robot: RobotModel, settings: ContactSettings) 
         sole_geoms=tuple(model.geom(name).id for name in SOLE_GEOM_NAMES),
         ground_geom=model.geom(GROUND_GEOM_NAME).id,
         torque_limit=robot.limits.torque.copy())
+    if abs(biped.total_mass - robot.total_mass) > 1e-6 * robot.total_mass:
+        raise ConfigError("urdf", f"{biped.total_mass:.6f} kg",
+                          f"the URDF's mass differs from the robot file's "
+                          f"{robot.total_mass:.6f} kg (made with another robot file?)")
+    return biped
 
 
 def place_on_ground(biped: MujocoBiped, data: mujoco.MjData, pelvis: np.ndarray,

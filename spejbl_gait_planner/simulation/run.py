@@ -33,6 +33,7 @@ from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.errors import Cancelled, ConfigError
 from spejbl_gait_planner.gait.half_step import build_half_step, HalfStep
 from spejbl_gait_planner.robot.model import build_robot_model, RobotModel
+from spejbl_gait_planner.simulation.controller import joint_command, roll_pitch_yaw
 from spejbl_gait_planner.simulation.mujoco_model import (build_mujoco_biped, ContactSettings,
                                                          foot_normal_forces, place_on_ground)
 from spejbl_gait_planner.gait.parameters import GaitParameters, PARAMETER_COUNT
@@ -136,15 +137,6 @@ class SimulationResult:
         return {"walked": self.walked, **self.metrics, "settings": asdict(self.settings)}
 
 
-def _roll_pitch_yaw(rotations: np.ndarray) -> np.ndarray:
-    """Roll, pitch, yaw (..., 3) [rad] of rotations (..., 3, 3): R = Rz Ry Rx."""
-    roll = np.arctan2(rotations[..., 2, 1], rotations[..., 2, 2])
-    pitch = np.arctan2(-rotations[..., 2, 0], np.hypot(rotations[..., 2, 1],
-                                                       rotations[..., 2, 2]))
-    yaw = np.arctan2(rotations[..., 1, 0], rotations[..., 0, 0])
-    return np.stack([roll, pitch, yaw], axis=-1)
-
-
 def _pose(data: mujoco.MjData, body: int) -> np.ndarray:
     pose = np.eye(4)
     pose[:3, :3] = data.xmat[body].reshape(3, 3)
@@ -174,10 +166,6 @@ def simulate_half_step(robot: RobotModel, half_step: HalfStep, urdf: str, steps:
     settings.validate()
     steps = check_half_steps(steps)
     biped = build_mujoco_biped(urdf, robot, settings.contact)
-    if abs(biped.total_mass - robot.total_mass) > 1e-6 * robot.total_mass:
-        raise ConfigError("urdf", f"{biped.total_mass:.6f} kg",
-                          f"the URDF's mass differs from the robot file's "
-                          f"{robot.total_mass:.6f} kg (plan made with another robot file?)")
     model = biped.model
     data = mujoco.MjData(model)
     timestep = model.opt.timestep
@@ -208,12 +196,10 @@ def simulate_half_step(robot: RobotModel, half_step: HalfStep, urdf: str, steps:
     for i in range(count):
         if cancel is not None and cancel.is_set():
             raise Cancelled(f"simulation cancelled at {times[i]:.3f} s")
-        command = (plan.effort[i] + settings.kp * (plan.position[i] - data.qpos[qpos_index])
-                   + settings.kd * (plan.velocity[i] - data.qvel[dof_index]))
-        clipped = np.clip(command, -limit, limit)
-        torque[i] = clipped
-        saturated[i] = bool(np.any(clipped != command))
-        data.qfrc_applied[dof_index] = clipped
+        torque[i], saturated[i] = joint_command(
+            plan.effort[i], plan.position[i], plan.velocity[i], data.qpos[qpos_index],
+            data.qvel[dof_index], settings.kp, settings.kd, limit)
+        data.qfrc_applied[dof_index] = torque[i]
         mujoco.mj_step(model, data)
         record(i + 1)
         tilt = math.acos(min(1.0, max(-1.0, pelvis[i + 1, 2, 2])))
@@ -275,8 +261,8 @@ def walk_metrics(trace: SimulationTrace, robot: RobotModel, half_step: HalfStep,
     direction = (plan_end - plan_start) / max(planned, 1e-12)
     offset = end - plan_end
     lateral = float(direction[0] * offset[1] - direction[1] * offset[0])
-    angles = _roll_pitch_yaw(trace.pelvis[:, :3, :3])
-    plan_angles = _roll_pitch_yaw(trace.pelvis_plan[:, :3, :3])
+    angles = roll_pitch_yaw(trace.pelvis[:, :3, :3])
+    plan_angles = roll_pitch_yaw(trace.pelvis_plan[:, :3, :3])
     heading = float((angles[-1, 2] - plan_angles[-1, 2] + math.pi) % (2 * math.pi) - math.pi)
     error = np.abs(trace.q - trace.q_plan)
     worst = np.unravel_index(int(np.argmax(error)), error.shape)

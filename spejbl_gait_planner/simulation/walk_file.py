@@ -208,10 +208,6 @@ def simulate_walk_table(robot: RobotModel, table: WalkTable, urdf: str,
     settings.validate()
     hold_s = check_hold(hold_s)
     biped = build_mujoco_biped(urdf, robot, settings.contact)
-    if abs(biped.total_mass - robot.total_mass) > 1e-6 * robot.total_mass:
-        raise ConfigError("urdf", f"{biped.total_mass:.6f} kg",
-                          f"the URDF's mass differs from the robot file's "
-                          f"{robot.total_mass:.6f} kg (walk made with another robot file?)")
     model, data = biped.model, mujoco.MjData(biped.model)
     reference = walk_reference(table, model.opt.timestep, hold_s)
     set_initial_state(biped, data, table)
