@@ -12,6 +12,7 @@ import sys
 import time
 from typing import Sequence
 
+from spejbl_gait_planner.cli.walk import add_walk_parser
 from spejbl_gait_planner.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK, GaitPlannerError
 
 
@@ -92,6 +93,7 @@ def _parser() -> argparse.ArgumentParser:
                        help="keep the finished variants of DIR/results.csv, run the rest")
 
     _add_simulate_parser(commands)
+    add_walk_parser(commands)
 
     export = commands.add_parser("export-urdf", help="write the robot as URDF (REP 103)")
     export.add_argument("path", type=Path)
@@ -123,6 +125,11 @@ def _add_simulate_parser(commands) -> None:
 def _run_simulate(args: argparse.Namespace) -> int:
     from spejbl_gait_planner.cli.simulate import run_simulate
     return run_simulate(args)
+
+
+def _run_walk(args: argparse.Namespace) -> int:
+    from spejbl_gait_planner.cli.walk import run_walk
+    return run_walk(args)
 
 
 def _load(args: argparse.Namespace):
@@ -274,7 +281,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     handlers = {"plan": _run_plan, "sweep": _run_sweep, "export-urdf": _run_export,
-                "simulate": _run_simulate, "study": _run_study}
+                "simulate": _run_simulate, "study": _run_study, "walk": _run_walk}
     try:
         return handlers[args.command](args)
     except GaitPlannerError as error:
