@@ -35,6 +35,8 @@ plan: setup
 	$(ENV) $(VENV)/bin/spejbl-gait simulate out/plan --steps 20 --out out/plan/simulation_20
 	$(ENV) $(VENV)/bin/spejbl-gait plan --gait-config config/gait_robot.yaml --out out/plan_robot
 	$(ENV) $(VENV)/bin/spejbl-gait simulate out/plan_robot --steps 20
+	$(ENV) $(VENV)/bin/spejbl-gait walk --half-steps 8 --gait config/gait_robot.yaml --out out/walk_robot
+	$(ENV) $(VENV)/bin/spejbl-gait simulate out/walk_robot
 	$(ENV) $(VENV)/bin/spejbl-gait sweep --velocities $(SWEEP_VELOCITIES) --out out/sweep
 
 # The paper_gap design study (README "Design studies") on a LocalCluster, or on a running Dask
