@@ -60,7 +60,9 @@ def cyclic() -> GaitSolution:
 
 
 def _report(name: str) -> SimpleNamespace:
-    return SimpleNamespace(to_dict=lambda: {"phase": name, "synthetic": True})
+    """Return a report shaped as a TransitionReport's: phases by name."""
+    return SimpleNamespace(to_dict=lambda: {"feasible": True, "phases": {
+        name: {"duration_s": 0.5, "margins": {"torque": 0.25}, "synthetic": True}}})
 
 
 @functools.lru_cache(maxsize=1)

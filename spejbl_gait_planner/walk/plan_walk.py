@@ -161,19 +161,42 @@ def walk_phases(robot: RobotModel, cyclic: GaitSolution, initiation: Any, termin
     return phases
 
 
+def _phase_report(reports: dict[str, Any], name: str) -> dict[str, Any] | None:
+    """Return the entry of phase ``name`` in a transition report (``phases`` by name)."""
+    for report in reports.values():
+        phases = report.get("phases") if isinstance(report, dict) else None
+        if isinstance(phases, dict) and isinstance(phases.get(name), dict):
+            return phases[name]
+    return None
+
+
+def _double_support_margins(robot: RobotModel, samples: Any) -> dict[str, Any]:
+    """Verify a sampled double-support phase on its grid; margins as a transition reports."""
+    report = verify_double_support(robot, samples)
+    return {"duration_s": report.duration, "feasible": report.feasible,
+            "margins": {m.constraint: m.margin for m in report.margins},
+            "margin_units": {m.constraint: m.unit for m in report.margins}, "cost": None,
+            "verdict": "feasible" if report.feasible else
+            f"violated: {', '.join(m.constraint for m in report.violated())}"}
+
+
 def _summaries(robot: RobotModel, chained: ChainedWalk, phases: list, cyclic: GaitSolution,
                reports: dict[str, Any], costs: dict[str, float]) -> tuple[PhaseSummary, ...]:
     result = []
-    cyclic_margins = {"margins": dict(cyclic.report.margins),
-                      "units": dict(cyclic.report.units)}
+    verified = cyclic.report
+    cyclic_margins = {"duration_s": cyclic.half_step.duration, "feasible": verified.feasible,
+                      "margins": dict(verified.margins), "margin_units": dict(verified.units),
+                      "cost": verified.cost, "verdict": verified.verdict()}
     for span, phase in zip(chained.spans, phases):
-        if isinstance(phase, StillPhase):
-            margins, cost = None, None
+        margins, cost = None, None
+        if isinstance(phase, SingleSupportPhase) and span.name == PHASE_CYCLIC:
+            margins, cost = cyclic_margins, verified.cost
         elif isinstance(phase, SingleSupportPhase):
-            margins = cyclic_margins if span.name == PHASE_CYCLIC else reports.get(span.name)
-            cost = cyclic.report.cost if span.name == PHASE_CYCLIC else costs.get(span.name)
-        else:
-            margins, cost = verify_double_support(robot, phase).to_dict(), None
+            margins = _phase_report(reports, span.name) or reports.get(span.name)
+            cost = costs.get(span.name)
+        elif not isinstance(phase, StillPhase):
+            margins = (_phase_report(reports, span.name)
+                       or _double_support_margins(robot, phase))
         result.append(PhaseSummary(span.name, span.stance, span.start_time, span.duration,
                                    margins, cost))
     return tuple(result)

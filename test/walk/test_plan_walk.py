@@ -117,9 +117,14 @@ def test_phase_summaries_carry_margins_and_costs() -> None:
     assert by_name["cyclic"].cost == pytest.approx(cyclic().report.cost)
     assert by_name["cyclic"].margins["margins"] == dict(cyclic().report.margins)
     assert by_name["initiation"].cost == 1.5 and by_name["termination"].cost == 2.5
-    assert by_name["initiation"].margins == {"phase": "initiation", "synthetic": True}
-    assert by_name["settle"].margins["phase"] == "settle"
-    assert by_name["settle"].margins["margins"]
+    assert by_name["initiation"].margins == {"duration_s": 0.5, "margins": {"torque": 0.25},
+                                             "synthetic": True}
+    settle = by_name["settle"].margins  # verified here: the synthetic report has none
+    assert set(settle) == set(by_name["cyclic"].margins)
+    assert settle["feasible"] and settle["duration_s"] == pytest.approx(0.8)
+    assert min(settle["margins"].values()) >= -1e-9
+    assert {"torque", "joint speed", "right friction", "left CoP"} <= set(settle["margins"])
+    assert by_name["standing"].margins is None
     summary = walk.summary()
     assert summary["duration_s"] == pytest.approx(walk.table.t[-1])
     assert summary["distance_m"] == pytest.approx(walk.distance)
@@ -137,6 +142,7 @@ def test_fewer_than_two_half_steps_are_refused_naming_the_field(half_steps) -> N
         plan_walk(spejbl(), load_gait_options(), half_steps)
 
 
+@pytest.mark.slow
 def test_walk_from_rest_to_rest() -> None:
     pytest.importorskip("spejbl_gait_planner.gait.transitions",
                         reason="plan_initiation/plan_termination (gait/transitions.py) are not "
