@@ -57,9 +57,9 @@ def add_walk_parser(commands) -> None:
     walk.add_argument("--half-steps", type=_half_steps, required=True, metavar="N",
                       help="single-support half steps, initiation and termination included "
                            "(N >= 2)")
-    walk.add_argument("--robot", type=Path, metavar="FILE",
+    walk.add_argument("--robot", "--config", dest="robot", type=Path, metavar="FILE",
                       help="robot YAML (default: packaged SPEJBL)")
-    walk.add_argument("--gait", type=Path, metavar="FILE",
+    walk.add_argument("--gait", "--gait-config", dest="gait", type=Path, metavar="FILE",
                       help="gait options YAML (default: packaged config/gait.yaml)")
     walk.add_argument("--velocity", type=_velocity, metavar="V",
                       help="prescribe the cyclic gait's average velocity [m/s] "

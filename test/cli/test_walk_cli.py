@@ -65,6 +65,13 @@ def test_a_bad_velocity_exits_2(tmp_path, capsys) -> None:
     assert "--velocity" in capsys.readouterr().err
 
 
+def test_a_velocity_out_of_range_exits_2_naming_the_field(tmp_path, capsys) -> None:
+    code = main(["walk", "--half-steps", "4", "--velocity", "7", "--out", str(tmp_path / "w")])
+    assert code == EXIT_BAD_INPUT
+    assert "target_velocity" in capsys.readouterr().err
+    assert not (tmp_path / "w").exists()
+
+
 @pytest.fixture
 def synthetic(monkeypatch):
     """Let the CLI plan the synthetic walk (the transition planner stands in for)."""
@@ -137,3 +144,23 @@ def test_a_new_walk_replaces_the_old_outputs(synthetic, tmp_path) -> None:
     assert (out / "notes.txt").read_text() == "mine"
     assert sorted(p.name for p in out.iterdir()) == ["figures", "notes.txt", "robot.urdf",
                                                      "summary.json", "walk.csv"]
+
+
+def test_an_output_path_that_is_a_file_exits_2_and_keeps_the_file(synthetic, tmp_path,
+                                                                   capsys) -> None:
+    out = tmp_path / "walk"
+    out.write_text("not a directory")
+    assert main(["walk", "--half-steps", "3", "--out", str(out), "--no-figures",
+                 "--no-bag"]) == EXIT_BAD_INPUT
+    assert "cannot write output" in capsys.readouterr().err
+    assert out.read_text() == "not a directory"
+    assert [p.name for p in tmp_path.iterdir()] == ["walk"]
+
+
+def test_the_plan_options_name_the_same_files(synthetic, tmp_path) -> None:
+    gait = tmp_path / "gait.yaml"
+    gait.write_text("step_duration: 0.58\n")
+    out = tmp_path / "walk"
+    assert main(["walk", "--half-steps", "3", "--gait-config", str(gait), "--out", str(out),
+                 "--no-figures", "--no-bag"]) == EXIT_OK
+    assert (out / "walk.csv").is_file()
