@@ -146,8 +146,7 @@ def test_a_new_walk_replaces_the_old_outputs(synthetic, tmp_path) -> None:
                                                      "summary.json", "walk.csv"]
 
 
-def test_an_output_path_that_is_a_file_exits_2_and_keeps_the_file(synthetic, tmp_path,
-                                                                   capsys) -> None:
+def test_an_output_path_that_is_a_file_exits_2_and_keeps_it(synthetic, tmp_path, capsys):
     out = tmp_path / "walk"
     out.write_text("not a directory")
     assert main(["walk", "--half-steps", "3", "--out", str(out), "--no-figures",
