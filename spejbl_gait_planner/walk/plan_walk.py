@@ -31,7 +31,7 @@ from spejbl_gait_planner.gait.phase_verification import verify_double_support
 from spejbl_gait_planner.options import GaitOptions
 from spejbl_gait_planner.robot.double_support import contact_rule
 from spejbl_gait_planner.robot.model import RobotModel
-from spejbl_gait_planner.robot.standing import PHASE as STANDING
+from spejbl_gait_planner.robot import standing
 from spejbl_gait_planner.solve.solver import GaitSolution, solve
 from spejbl_gait_planner.walk.chain import MAX_HALF_STEPS
 from spejbl_gait_planner.walk.phase_chain import (chain_phases, ChainedWalk, SingleSupportPhase,
@@ -150,14 +150,14 @@ def walk_phases(robot: RobotModel, cyclic: GaitSolution, initiation: Any, termin
     phases: list = []
     first = start[0].q[0] if start else initiation.half_step.sample(np.zeros(1))[0][0]
     if start and np.abs(start[0].dq[0]).max() <= REST_TOLERANCE:
-        phases.append(StillPhase(STANDING, first, STAND_S))
+        phases.append(StillPhase(standing.PHASE, first, STAND_S))
     phases += start
     phases.append(SingleSupportPhase(INITIATION, initiation.half_step))
     phases += [SingleSupportPhase(PHASE_CYCLIC, cyclic.half_step)] * (half_steps - 2)
     phases.append(SingleSupportPhase(TERMINATION, termination.half_step))
     phases += end
     if end and np.abs(end[-1].dq[-1]).max() <= REST_TOLERANCE:
-        phases.append(StillPhase(STANDING, end[-1].q[-1], STAND_S))
+        phases.append(StillPhase(standing.PHASE, end[-1].q[-1], STAND_S))
     return phases
 
 

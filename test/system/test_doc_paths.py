@@ -123,7 +123,7 @@ def test_the_documents_are_found_and_name_paths() -> None:
 
 def test_the_check_finds_what_does_not_exist(tmp_path: Path) -> None:
     (tmp_path / 'here.md').write_text('# A heading\n')
-    text = ('`spejbl_gait_planner/nowhere.py`, `config/*.nothing`, `walk.py`, '
+    text = ('`spejbl_gait_planner/nowhere.py`, `config/*.nothing`, `stroll.py`, '
             '`spejbl_gait_planner.planning.no_such_name`, [x](absent.md), [y](here.md#other), '
             '(notes.md section 2), '
             'but `spejbl_gait_planner/planning.py`, `config/*.yaml`, `test_layout.py`, '
@@ -131,7 +131,7 @@ def test_the_check_finds_what_does_not_exist(tmp_path: Path) -> None:
             '`out/plan/figures/` and [w](https://example.org/x) are fine')
     problems = missing(text, tmp_path / 'doc.md')
     assert problems == [
-        "path 'spejbl_gait_planner/nowhere.py'", "path 'config/*.nothing'", "file 'walk.py'",
+        "path 'spejbl_gait_planner/nowhere.py'", "path 'config/*.nothing'", "file 'stroll.py'",
         "file 'notes.md'", "module 'spejbl_gait_planner.planning.no_such_name'",
         "link to 'absent.md': no such file",
         "link to 'here.md#other': no heading with anchor 'other'"], problems
