@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from double_support_helpers import rule, standing
-from helpers import spejbl
+from helpers import pinocchio_both_soles, spejbl
 from spejbl_gait_planner.gait.double_support_phase import (DoubleSupportPhase, NormalForceRamp,
                                                            PhaseError, sample_double_support,
                                                            smooth_step)
@@ -185,26 +185,9 @@ def test_a_left_sole_off_the_ground_is_refused() -> None:
 def test_pinocchio_contact_dynamics_reproduces_the_samples(shift) -> None:
     """With the planned torques, Pinocchio's 6-D contact dynamics gives back ddq and wrenches."""
     robot = spejbl()
-    model = robot.model
     for i in (0, 250, 500, 900, 1000):
-        data = robot.new_data()
-        configuration = robot.pin_configuration(shift.q[i])
-        pin.framesForwardKinematics(model, data, configuration)
-        contacts = []
-        for name in ("r_sole", "l_sole"):
-            frame = model.frames[robot.frame_ids[name]]
-            contacts.append(pin.RigidConstraintModel(
-                pin.ContactType.CONTACT_6D, model, frame.parentJoint, frame.placement, 0,
-                data.oMf[robot.frame_ids[name]], pin.LOCAL))
-        contacts = pin.StdVec_RigidConstraintModel(contacts)
-        contact_data = pin.StdVec_RigidConstraintData([c.createData() for c in contacts])
-        pin.initConstraintDynamics(model, data, contacts, contact_data)
-        acceleration = pin.constraintDynamics(
-            model, data, configuration, np.concatenate([np.zeros(6), shift.dq[i]]),
-            np.concatenate([np.zeros(6), shift.torque[i]]), contacts, contact_data,
-            pin.ProximalSettings(1e-14, 0.0, 1))
+        acceleration, wrenches = pinocchio_both_soles(robot, shift.q[i], shift.dq[i],
+                                                      shift.torque[i])
         np.testing.assert_allclose(acceleration[6:], shift.ddq[i], atol=1e-7)
-        np.testing.assert_allclose(contact_data[0].contact_force.vector,
-                                   shift.dynamics.right_wrench[i], atol=1e-7)
-        np.testing.assert_allclose(contact_data[1].contact_force.vector,
-                                   shift.dynamics.left_wrench[i], atol=1e-7)
+        np.testing.assert_allclose(wrenches[0], shift.dynamics.right_wrench[i], atol=1e-7)
+        np.testing.assert_allclose(wrenches[1], shift.dynamics.left_wrench[i], atol=1e-7)

@@ -8,7 +8,7 @@ import functools
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import spejbl
+from helpers import pinocchio_both_soles, spejbl
 from scipy.optimize import linprog, minimize
 from spejbl_gait_planner.options import load_gait_options
 from spejbl_gait_planner.robot.double_support import (closed_chain_state, closure_jacobian,
@@ -49,24 +49,7 @@ def random_samples(count: int, seed: int, scale: float = 1.0):
 
 def _constraint_dynamics(q, dq, tau):
     """Pinocchio's forward dynamics with 6-D contacts on both soles: (ddq (18,), wrenches)."""
-    robot = spejbl()
-    model, data = robot.model, robot.new_data()
-    configuration = robot.pin_configuration(q)
-    pin.framesForwardKinematics(model, data, configuration)
-    contacts = []
-    for name in ('r_sole', 'l_sole'):
-        frame = model.frames[robot.frame_ids[name]]
-        contacts.append(pin.RigidConstraintModel(
-            pin.ContactType.CONTACT_6D, model, frame.parentJoint, frame.placement, 0,
-            data.oMf[robot.frame_ids[name]], pin.LOCAL))
-    contacts = pin.StdVec_RigidConstraintModel(contacts)
-    contact_data = pin.StdVec_RigidConstraintData([c.createData() for c in contacts])
-    pin.initConstraintDynamics(model, data, contacts, contact_data)
-    acceleration = pin.constraintDynamics(
-        model, data, configuration, np.concatenate([np.zeros(6), dq]),
-        np.concatenate([np.zeros(6), tau]), contacts, contact_data,
-        pin.ProximalSettings(1e-14, 0.0, 1))
-    return acceleration.copy(), [c.contact_force.vector.copy() for c in contact_data]
+    return pinocchio_both_soles(spejbl(), q, dq, tau)
 
 
 def test_forward_contact_dynamics_gives_back_ddq_and_both_wrenches() -> None:

@@ -5,10 +5,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from double_support_helpers import landing, standing
-from helpers import spejbl
+from helpers import pinocchio_both_soles, spejbl
 from spejbl_gait_planner.robot.double_support import closure_jacobian
 from spejbl_gait_planner.robot.double_support_impact import (double_support_impact,
                                                              IMPACT_DURATION, ImpactError,
@@ -18,23 +17,7 @@ from spejbl_gait_planner.robot.dynamics import inverse_dynamics
 
 def pinocchio_impact(q: np.ndarray, dq: np.ndarray):
     """Pinocchio's impulse dynamics with 6-D constraints on both soles, the base free."""
-    robot = spejbl()
-    model, data = robot.model, robot.new_data()
-    configuration = robot.pin_configuration(q)
-    pin.framesForwardKinematics(model, data, configuration)
-    contacts = []
-    for name in ("r_sole", "l_sole"):
-        frame = model.frames[robot.frame_ids[name]]
-        contacts.append(pin.RigidConstraintModel(
-            pin.ContactType.CONTACT_6D, model, frame.parentJoint, frame.placement, 0,
-            data.oMf[robot.frame_ids[name]], pin.LOCAL))
-    contacts = pin.StdVec_RigidConstraintModel(contacts)
-    contact_data = pin.StdVec_RigidConstraintData([c.createData() for c in contacts])
-    pin.initConstraintDynamics(model, data, contacts, contact_data)
-    velocity = pin.impulseDynamics(model, data, configuration,
-                                   np.concatenate([np.zeros(6), dq]), contacts, contact_data,
-                                   0.0, pin.ProximalSettings(1e-14, 0.0, 1))
-    return velocity.copy(), [c.contact_force.vector.copy() for c in contact_data]
+    return pinocchio_both_soles(spejbl(), q, dq)
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -219,32 +219,9 @@ def _start(args, log):
 def test_a_separate_scheduler_and_two_workers_give_identical_rows(client, serial_rows,
                                                                   tmp_path):
     gap = study_from_mapping(GAP)
-    scheduler_file = tmp_path / 'scheduler.json'
-    log = (tmp_path / 'dask.log').open('w')
-    processes = [_start(['dask_scheduler', '--host', '127.0.0.1', '--port', '0',
-                         '--no-dashboard', '--scheduler-file', str(scheduler_file)], log)]
-    try:
-        deadline = time.monotonic() + 60
-        while not scheduler_file.exists() and time.monotonic() < deadline:
-            time.sleep(0.2)
-        for _ in range(2):
-            processes.append(_start(['dask_worker', '--scheduler-file', str(scheduler_file),
-                                     '--host', '127.0.0.1', '--nthreads', '1',
-                                     '--no-dashboard'], log))
-        import json
-
-        from distributed import Client
-        address = json.loads(scheduler_file.read_text())['address']
+    with _separate_cluster(tmp_path) as address:
         assert address.startswith('tcp://127.0.0.1:')
-        with Client(address, timeout='60s') as probe:
-            probe.wait_for_workers(2, timeout=60)
         run = run_study(gap, tmp_path / 'out', scheduler=address, progress=None)
-    finally:
-        for process in reversed(processes):
-            os.killpg(process.pid, signal.SIGTERM)
-        for process in processes:
-            process.wait(timeout=30)
-        log.close()
     assert run.failed == 0
     assert len({r['worker_pid'] for r in run.rows}) == 2
     assert len(run.rows) == 4 * 3 and {r['status'] for r in run.rows} == {'ok'}
