@@ -71,6 +71,16 @@ class SimulationSettings:
     slip_settle: float = 0.01
     force_average: float = 0.001
 
+    def fallen(self, pelvis: np.ndarray, lowest_height: float, qpos: np.ndarray) -> bool:
+        """Return whether the robot fell.
+
+        It fell when the pelvis (4x4, world) is below ``fall_height_fraction`` of its lowest
+        planned height [m] or tilted past ``fall_tilt`` [rad], or when the state is not finite.
+        """
+        tilt = math.acos(min(1.0, max(-1.0, pelvis[2, 2])))
+        return bool(pelvis[2, 3] < self.fall_height_fraction * lowest_height
+                    or tilt > self.fall_tilt or not np.all(np.isfinite(qpos)))
+
     def validate(self) -> None:
         """Raise ConfigError naming the first invalid setting."""
         for name in ("kp", "kd", "fall_height_fraction", "fall_tilt", "impact_window",
@@ -202,9 +212,7 @@ def simulate_half_step(robot: RobotModel, half_step: HalfStep, urdf: str, steps:
         data.qfrc_applied[dof_index] = torque[i]
         mujoco.mj_step(model, data)
         record(i + 1)
-        tilt = math.acos(min(1.0, max(-1.0, pelvis[i + 1, 2, 2])))
-        if (pelvis[i + 1, 2, 3] < settings.fall_height_fraction * lowest_pelvis
-                or tilt > settings.fall_tilt or not np.all(np.isfinite(data.qpos))):
+        if settings.fallen(pelvis[i + 1], lowest_pelvis, data.qpos):
             fell_at = float(times[i + 1])
             last = i + 1
             break

@@ -235,9 +235,7 @@ def simulate_walk_table(robot: RobotModel, table: WalkTable, urdf: str,
         data.qfrc_applied[dof_index] = torque[i]
         mujoco.mj_step(model, data)
         record(i + 1)
-        tilt = math.acos(min(1.0, max(-1.0, pelvis[i + 1, 2, 2])))
-        if (pelvis[i + 1, 2, 3] < settings.fall_height_fraction * lowest
-                or tilt > settings.fall_tilt or not np.all(np.isfinite(data.qpos))):
+        if settings.fallen(pelvis[i + 1], lowest, data.qpos):
             fell_at, last = float(reference.times[i + 1]), i + 1
             break
     window = max(1, int(round(settings.force_average / model.opt.timestep)))
