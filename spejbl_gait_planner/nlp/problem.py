@@ -16,17 +16,17 @@ from dataclasses import dataclass
 from typing import Iterable, Sequence
 
 import numpy as np
-import pinocchio as pin
 
 from spejbl_gait_planner.nlp.constraints.paper import constraint_terms
 from spejbl_gait_planner.nlp.costs.criterion import TorqueCriterion
 from spejbl_gait_planner.nlp.derivatives import CandidateDerivatives, DerivativeEvaluator
 from spejbl_gait_planner.nlp.evaluation import GridEvaluation, GridEvaluator, uniform_grid
-from spejbl_gait_planner.gait.half_step import build_half_step, HalfStep
+from spejbl_gait_planner.gait.half_step import HalfStep
+from spejbl_gait_planner.nlp.parametrisation import (  # noqa: F401 (re-exported)
+    CyclicParametrisation, half_step_of, initial_variables, Parametrisation, parameter_bounds,
+    variable_bounds)
 from spejbl_gait_planner.robot.model import RobotModel
 from spejbl_gait_planner.options import GaitOptions
-from spejbl_gait_planner.gait.parameters import (DURATION_INDEX, GaitParameters, LAYOUT,
-                                                 PARAMETER_COUNT, POSE_NAMES)
 from spejbl_gait_planner.nlp.terms import (ConstraintContext, Cost, EqualityFamily,
                                            InequalityFamily, RowFamily, violated_families)
 
@@ -64,6 +64,7 @@ class GaitProblem:
         terms: exactly one :class:`Cost`, then inequality and equality families (their
             order is the row order).
         evaluator: the value pass on the optimiser's grid (default: built from options).
+        parametrisation: x -> half step, bounds, exactness (default: the cyclic half step).
 
     Attributes:
         robot, options: inputs.
@@ -73,15 +74,17 @@ class GaitProblem:
         friction: mu used by the friction cones.
         times: the optimiser's time grid [s] (of the last evaluated Ts).
         context: the (tightened) context the families are evaluated with.
-        lower, upper: bounds of the variables (the 43 parameters, then Ts when it is free).
-        variable_count: 43, or 44 when Ts is free (index ``parameters.DURATION_INDEX``).
+        parametrisation: the map x -> half step (module ``parametrisation``).
+        lower, upper: bounds of the variables (cyclic: the 43 parameters, then Ts if free).
+        variable_count: cyclic: 43, or 44 when Ts is free (``parameters.DURATION_INDEX``).
         evaluator: the value pass on ``times`` (one per candidate, cached for the last x).
         evaluations: number of grid evaluations so far.
         derivative_evaluations: number of exact derivative passes so far.
     """
 
     def __init__(self, robot: RobotModel, options: GaitOptions, terms: Sequence[Term],
-                 evaluator: GridEvaluator | None = None) -> None:
+                 evaluator: GridEvaluator | None = None,
+                 parametrisation: Parametrisation | None = None) -> None:
         costs = [term for term in terms if isinstance(term, Cost)]
         if len(costs) != 1:
             raise ValueError(f"a gait problem needs exactly one Cost term, got {len(costs)}")
@@ -101,7 +104,9 @@ class GaitProblem:
         self.evaluator = evaluator
         self._half_step_data = robot.new_data()
         self.context = optimiser_context(robot, options)
-        self.lower, self.upper = variable_bounds(robot, options)
+        self.parametrisation = parametrisation if parametrisation is not None else \
+            CyclicParametrisation(robot, options)
+        self.lower, self.upper = self.parametrisation.lower, self.parametrisation.upper
         self.variable_count = self.lower.size
         self.evaluations = 0
         self.derivative_evaluations = 0
@@ -142,8 +147,8 @@ class GaitProblem:
         return self._last
 
     def half_step(self, x: np.ndarray) -> HalfStep:
-        """Build the half step of the variables x (43, or 44 with Ts last when Ts is free)."""
-        return half_step_of(self.robot, self.options, x, self._half_step_data)
+        """Build the half step of the variables x (the parametrisation's)."""
+        return self.parametrisation.half_step(x, self._half_step_data)
 
     def evaluate(self, x: np.ndarray) -> GridEvaluation:
         """Evaluate parameter vector x on the grid (cached for the last x)."""
@@ -187,7 +192,7 @@ class GaitProblem:
     @property
     def exact(self) -> bool:
         """Tell whether derivatives come from the chain rule (else forward differences)."""
-        return self.options.solver.gradient == "exact"
+        return self.options.solver.gradient == "exact" and self.parametrisation.exact
 
     def derivatives(self, x: np.ndarray) -> CandidateDerivatives:
         """Return the exact derivatives of the candidate's samples (cached for the last x)."""
@@ -345,77 +350,6 @@ def optimiser_context(robot: RobotModel, options: GaitOptions) -> ConstraintCont
 def optimiser_grid(options: GaitOptions) -> np.ndarray:
     """Return the optimiser's time grid [s] (uniform, refined near both ends)."""
     return uniform_grid(options.step_duration, options.grid_intervals, END_REFINEMENT)
-
-
-def parameter_bounds(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
-    """Box bounds (43,) of the parameters: joint limits, velocity limits, pose ranges."""
-    lower = np.empty(PARAMETER_COUNT)
-    upper = np.empty(PARAMETER_COUNT)
-    limits = robot.limits
-    for block in ("q_int1", "q_int2"):
-        lower[LAYOUT[block]], upper[LAYOUT[block]] = limits.lower, limits.upper
-    lower[LAYOUT["dq_minus"]], upper[LAYOUT["dq_minus"]] = -limits.velocity, limits.velocity
-    config = robot.config
-    leg = config.d1 + config.d3 + config.d4
-    pose_bounds = {
-        "swing_foot_x": (-2.0 * leg, -0.01),
-        "swing_foot_y": (0.5 * config.foot_width, 3 * config.d7),
-        "swing_foot_yaw": (-0.6, 0.6), "pelvis_x": (-2.0 * leg, leg),
-        "pelvis_y": (-config.d7, 2.0 * config.d7), "pelvis_z": (0.3 * leg, leg),
-        "pelvis_pitch": (-0.6, 0.6)}
-    pose_slice = LAYOUT["pose"]
-    for offset, name in enumerate(POSE_NAMES):
-        lower[pose_slice.start + offset], upper[pose_slice.start + offset] = pose_bounds[name]
-    return lower, upper
-
-
-def variable_bounds(robot: RobotModel, options: GaitOptions) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds of the optimisation variables: the 43 parameters, then Ts when it is free."""
-    lower, upper = parameter_bounds(robot)
-    if options.step_duration_bounds is None:
-        return lower, upper
-    low, high = options.step_duration_bounds
-    return np.append(lower, low), np.append(upper, high)
-
-
-def half_step_of(robot: RobotModel, options: GaitOptions, x: np.ndarray,
-                 data: pin.Data | None = None) -> HalfStep:
-    """Build the half step of the variables x (43, or 44 with Ts at DURATION_INDEX).
-
-    Args:
-        robot: the biped.
-        options: the gait options (whether Ts is a variable, else its value).
-        x: the variables.
-        data: Pinocchio scratch data owned by the caller (a new one when None).
-    """
-    x = np.asarray(x, dtype=float)
-    duration = float(x[DURATION_INDEX]) if options.free_step_duration else options.step_duration
-    return build_half_step(robot, GaitParameters.from_vector(x[:PARAMETER_COUNT]), duration,
-                           data)
-
-
-def initial_variables(robot: RobotModel, options: GaitOptions,
-                      x0: np.ndarray | None = None) -> np.ndarray:
-    """Return the starting variables: x0 (43 or 44 values) or the initial walk, with Ts.
-
-    A 43-vector gets options.step_duration appended when Ts is free; a 44-vector loses its
-    Ts when Ts is fixed; a 44-vector keeps its Ts when Ts is free. The result is clipped to
-    the bounds.
-    """
-    from spejbl_gait_planner.gait.guess import initial_parameters
-
-    if x0 is None:
-        x0 = initial_parameters(robot, options).to_vector()
-    x0 = np.asarray(x0, dtype=float)
-    if x0.shape not in ((PARAMETER_COUNT,), (PARAMETER_COUNT + 1,)):
-        raise ValueError(f"expected {PARAMETER_COUNT} or {PARAMETER_COUNT + 1} variables, "
-                         f"got {x0.shape=}")
-    if not options.free_step_duration:
-        x0 = x0[:PARAMETER_COUNT]
-    elif x0.size == PARAMETER_COUNT:
-        x0 = np.append(x0, options.step_duration)
-    lower, upper = variable_bounds(robot, options)
-    return np.clip(x0, lower, upper)
 
 
 def build_problem(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None = None,
