@@ -211,8 +211,18 @@ def _solve_once(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None,
         problem = build_problem(robot, options, x0, extra_families)
     except GaitPlannerError as error:
         raise PlanningError(f"initial guess is invalid: {error}") from error
-    optimiser = _run_slsqp if options.solver.method == "slsqp" else _run_sqp
-    return Attempt(problem, optimiser(problem, x0, progress, iteration_offset, started))
+    return Attempt(problem, optimise(problem, x0, progress, iteration_offset, started))
+
+
+def optimise(problem: GaitProblem, x0: np.ndarray,
+             progress: Callable[[Progress], None] | None = None, iteration_offset: int = 0,
+             started: float | None = None) -> OptimiserRun:
+    """Run the optimiser of ``problem.options.solver.method`` on any problem from x0.
+
+    The time limit ``max_solve_time`` counts from ``started`` (default: now).
+    """
+    optimiser = _run_slsqp if problem.options.solver.method == "slsqp" else _run_sqp
+    return optimiser(problem, x0, progress, iteration_offset, started)
 
 
 def _run_sqp(problem: GaitProblem, x0: np.ndarray,

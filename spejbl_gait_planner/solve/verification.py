@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from typing import Sequence
+from typing import Callable, Sequence
 
 from spejbl_gait_planner.nlp.constraints.paper import constraint_terms
 from spejbl_gait_planner.nlp.costs.criterion import criterion
@@ -125,7 +125,8 @@ def _left_sole_speed_after_impact(robot: RobotModel, half_step: HalfStep,
 
 
 def verify(robot: RobotModel, half_step: HalfStep, options: GaitOptions, friction: float,
-           terms: Sequence[InequalityFamily | EqualityFamily] | None = None
+           terms: Sequence[InequalityFamily | EqualityFamily] | None = None,
+           residual: Callable[[RobotModel, HalfStep], float] | None = None
            ) -> VerificationReport:
     """Re-evaluate every constraint term on a dense grid with the true (untightened) limits.
 
@@ -136,6 +137,9 @@ def verify(robot: RobotModel, half_step: HalfStep, options: GaitOptions, frictio
         friction: mu [1].
         terms: the constraint terms to check (the problem's own families, so that extra
             families are verified too); default ``constraints.constraint_terms(options)``.
+        residual: the boundary conditions' largest mismatch (reported as
+            ``cyclic_residual``, accepted up to ``CYCLIC_TOLERANCE``); default
+            :func:`cyclic_residual` (a transition half step passes its own).
     """
     times = dense_grid(half_step.duration, options.verification_rate)
     evaluation = GridEvaluator(robot, half_step.duration, times).evaluate(half_step)
@@ -143,7 +147,7 @@ def verify(robot: RobotModel, half_step: HalfStep, options: GaitOptions, frictio
     terms = constraint_terms(options) if terms is None else terms
     violations = violated_families([(term, term.values(evaluation, context)) for term in terms],
                                    lambda term: term.tolerance)
-    residual = cyclic_residual(robot, half_step)
+    residual = (cyclic_residual if residual is None else residual)(robot, half_step)
     feasible = not violations and residual <= CYCLIC_TOLERANCE
     return VerificationReport(
         feasible=feasible, margins={term.name: term.margin(evaluation, context) for term in terms},
