@@ -70,3 +70,42 @@ class TorqueCriterion(Cost):
         root = np.sqrt(trapezoid_weights(ev.times) / length)
         residual = (d.torque * root[:, None, None]).reshape(-1, d.torque.shape[-1])
         return 2.0 * residual.T @ residual
+
+
+class FixedLengthCriterion(Cost):
+    """J = (1 / d0) * integral of Gamma^T Gamma dt with a FIXED length d0 [m].
+
+    The cost of a transition half step (gait initiation, termination): its own step is not
+    the cycle's, and a termination lands beside the stance foot (no progress), so the
+    integral is divided by the cycle's step length d0, which keeps J in the cycle's units and
+    comparable with it. dJ = 2 sum_n w_n Gamma_n . dGamma_n / d0 (+ I / (Ts d0) dTs when Ts
+    is a variable); Gauss-Newton Hessian 2 sum_n (w_n / d0) dGamma_n^T dGamma_n.
+    """
+
+    name, unit = "criterion", "N^2 m s"
+
+    def __init__(self, length: float, scale: float = 1.0) -> None:
+        super().__init__(scale)
+        if not np.isfinite(length) or length <= 0.0:
+            raise ValueError(f"criterion length must be finite and > 0 [m], got {length!r}")
+        self.length = float(length)
+
+    def value(self, ev: GridEvaluation) -> float:
+        """Return J [N^2 m s] (per metre of the cycle's step)."""
+        weights = ev.weights if ev.weights is not None else trapezoid_weights(ev.times)
+        return float(weights @ np.einsum("ij,ij->i", ev.torque, ev.torque)) / self.length
+
+    def gradient(self, ev: GridEvaluation, d: CandidateDerivatives) -> np.ndarray:
+        """Return dJ/dx (n,)."""
+        weighted = ev.torque * trapezoid_weights(ev.times)[:, None]
+        gradient = (2.0 / self.length) * np.einsum("nj,njx->x", weighted, d.torque)
+        if d.duration is not None:
+            integral = float(np.einsum("nj,nj->", weighted, ev.torque))
+            gradient += (integral / (self.length * ev.half_step.duration)) * d.duration
+        return gradient
+
+    def gauss_newton(self, ev: GridEvaluation, d: CandidateDerivatives) -> np.ndarray | None:
+        """Return 2 sum_n (w_n / d0) dGamma_n^T dGamma_n (n, n)."""
+        root = np.sqrt(trapezoid_weights(ev.times) / self.length)
+        residual = (d.torque * root[:, None, None]).reshape(-1, d.torque.shape[-1])
+        return 2.0 * residual.T @ residual
