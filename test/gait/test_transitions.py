@@ -1,0 +1,126 @@
+"""Gait initiation and termination: from standing at rest onto the cycle, and back to rest."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from helpers import spejbl
+import numpy as np
+import pytest
+from spejbl_gait_planner.errors import PlanningError
+from spejbl_gait_planner.gait.standing_phases import SETTLE, shifted_pose, WEIGHT_SHIFT
+from spejbl_gait_planner.gait.transitions import (INITIATION, LANDING_IMPACT, plan_initiation,
+                                                  plan_termination, TERMINATION)
+from spejbl_gait_planner.robot.kinematics import frame_placements
+from spejbl_gait_planner.options import load_gait_options
+from spejbl_gait_planner.solve.solver import solve
+
+CONFIG = Path(__file__).resolve().parents[2] / "config"
+
+
+@pytest.fixture(scope="module", params=["gait.yaml", "gait_robot.yaml"])
+def planned(request):
+    """The cycle of a gait file, and its initiation and termination."""
+    robot = spejbl()
+    options = load_gait_options(CONFIG / request.param)
+    cyclic = solve(robot, options)
+    return (robot, options, cyclic, plan_initiation(robot, options, cyclic),
+            plan_termination(robot, options, cyclic))
+
+
+def test_the_initiation_starts_at_rest_where_the_weight_shift_ends(planned) -> None:
+    robot, _, _, initiation, _ = planned
+    q, dq, ddq = initiation.half_step.sample(np.array([0.0]))
+    shift = initiation.double_support[0]
+    assert [s.phase.name for s in initiation.double_support] == [WEIGHT_SHIFT]
+    _, shifted = shifted_pose(robot, initiation.standing)
+    np.testing.assert_allclose(q[0], shifted, atol=1e-9)
+    np.testing.assert_allclose(q[0], shift.q[-1], atol=1e-9)
+    np.testing.assert_allclose(shift.q[0], initiation.standing.q, atol=1e-9)
+    assert np.abs(dq[0]).max() <= 1e-9 and np.abs(shift.dq[[0, -1]]).max() <= 1e-9
+    assert np.abs(ddq[0]).max() <= 1e-9  # no torque jump where the weight shift ends
+    np.testing.assert_allclose(shift.dynamics.normal_forces[-1, 1], 0.0, atol=1e-9)
+
+
+def test_the_initiation_ends_in_the_cycles_pre_impact_state(planned) -> None:
+    _, _, cyclic, initiation, _ = planned
+    duration = initiation.half_step.duration
+    q, dq, _ = initiation.half_step.sample(np.array([duration]))
+    np.testing.assert_allclose(q[0], cyclic.half_step.q_final, rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(dq[0], cyclic.half_step.dq_before_impact, rtol=0.0, atol=1e-9)
+    # the swing sole leaves the ground: the motion is not the cycle's own half step
+    assert np.abs(q[0] - initiation.half_step.q_initial).max() > 0.05
+
+
+def test_the_termination_starts_after_the_cycles_impact_and_ends_at_rest_standing(
+        planned) -> None:
+    robot, _, cyclic, _, termination = planned
+    half_step = termination.half_step
+    q, dq, _ = half_step.sample(np.array([0.0, half_step.duration]))
+    np.testing.assert_allclose(q[0], cyclic.half_step.q_initial, atol=1e-9)
+    np.testing.assert_allclose(dq[0], cyclic.half_step.dq_initial, atol=1e-9)
+    np.testing.assert_allclose(q[1], termination.standing.q, atol=1e-9)
+    sole = frame_placements(robot, q[1], ["l_sole"])["l_sole"]
+    np.testing.assert_allclose(sole, termination.standing.left_sole, atol=1e-9)
+    settle = termination.double_support[0]
+    assert [s.phase.name for s in termination.double_support] == [SETTLE]
+    np.testing.assert_allclose(settle.dq[0], termination.impact.dq_after, atol=1e-9)
+    np.testing.assert_allclose(settle.q[-1], termination.standing.q, atol=1e-9)
+    assert np.abs(settle.dq[-1]).max() <= 1e-9
+    assert np.abs(dq[1]).max() > 0.05  # it lands with a velocity: the impact is real
+    assert termination.impact.kinetic_energy_after < termination.impact.kinetic_energy_before
+
+
+def test_every_phase_is_verified_on_the_1khz_grid(planned) -> None:
+    _, _, _, initiation, termination = planned
+    for plan, names in ((initiation, [WEIGHT_SHIFT, INITIATION]),
+                        (termination, [TERMINATION, LANDING_IMPACT, SETTLE])):
+        assert [p.phase for p in plan.report.phases] == names
+        assert plan.report.feasible
+        report = plan.solution.report
+        assert report.feasible and report.rate >= 1000.0
+        assert np.diff(report.evaluation.times).max() <= 1e-3 + 1e-12
+        assert report.cyclic_residual <= 1e-9  # the boundary conditions
+        for samples in plan.double_support:
+            assert np.diff(samples.times).max() <= 1e-3 + 1e-12
+        assert plan.cost == pytest.approx(plan.report.phase(plan.name).cost)
+        assert np.isfinite(plan.cost) and plan.cost > 0.0
+        as_dict = plan.report.to_dict()
+        assert set(as_dict["phases"]) == set(names) and as_dict["feasible"]
+
+
+def test_the_termination_impact_keeps_both_feet_admissible(planned) -> None:
+    _, _, _, _, termination = planned
+    margins = termination.report.phase(LANDING_IMPACT).margins
+    assert {"right impulse friction", "left impulse unilateral", "right impulse CoP"} <= set(
+        margins)
+    assert min(margins.values()) >= 0.0
+    verified = termination.report.phase(TERMINATION).margins
+    assert "lift_off" not in verified and "landing_impulse" in verified
+
+
+def test_the_hardware_families_hold_in_the_transitions_of_the_hardware_profile(planned) -> None:
+    _, options, _, initiation, termination = planned
+    if options.constraints.max_torso_pitch is None:
+        pytest.skip("the nominal profile enables no hardware family")
+    for plan in (initiation, termination):
+        margins = plan.report.phase(plan.name).margins
+        assert {"torso_attitude", "post_impact_joint_speed"} <= set(margins)
+        assert min(margins[name] for name in ("torso_attitude",
+                                              "post_impact_joint_speed")) >= -1e-9
+
+
+def test_standing_feet_a_metre_apart_name_the_phase_and_the_constraint(planned) -> None:
+    robot, options, cyclic, _, _ = planned
+    for planner in (plan_initiation, plan_termination):
+        with pytest.raises(PlanningError, match=r"phase 'standing'.*leg reach"):
+            planner(robot, options, cyclic, stance_width=1.0)
+
+
+def test_a_far_too_short_initiation_names_the_phase_and_a_violated_constraint(planned) -> None:
+    robot, options, cyclic, _, _ = planned
+    hurried = options.with_solver(max_iterations=15)
+    with pytest.raises(PlanningError, match=r"phase 'initiation'.*violated") as raised:
+        plan_initiation(robot, hurried, cyclic, duration=0.15)
+    assert raised.value.violations and all(isinstance(name, str)
+                                           for name, _ in raised.value.violations)
