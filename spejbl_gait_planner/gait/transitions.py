@@ -21,8 +21,9 @@ REP 103, SI units) optimised with the cyclic gait's own terms (module
 Every family of the cyclic gait that applies holds and is re-verified on the dense 1 kHz
 grid (torque, joint speed and range, hip-ankle, foot gap, collision, clearance, friction,
 unilateral, CoP, the impact, and the hardware families that the gait file enables); the
-double-support phases are verified by ``gait.phase_verification``. The transitions use the
-finite-difference gradient (the exact derivative pass is written for the cyclic layout).
+double-support phases are verified by ``gait.phase_verification``. With Ts fixed the
+transitions have exact derivatives (``nlp.transition_derivatives``), else forward
+differences.
 The cost is the torque integral divided by the cycle's step length (``FixedLengthCriterion``)
 so that J is in the cycle's units.
 """
@@ -150,9 +151,13 @@ class TransitionPlan:
 
 
 def transition_options(options: GaitOptions, duration: float) -> GaitOptions:
-    """Return the options of a transition half step: Ts fixed, no target velocity, FD."""
+    """Return the options of a transition half step: its Ts, no target velocity.
+
+    The gradient mode is the gait file's; a transition with a free Ts has no exact
+    derivatives and uses forward differences whatever it says.
+    """
     return options.with_overrides(step_duration=float(duration), step_duration_bounds=None,
-                                  target_velocity=None).with_solver(gradient="finite-difference")
+                                  target_velocity=None)
 
 
 def _standing(robot: RobotModel, options: GaitOptions, cyclic: GaitSolution,

@@ -200,16 +200,23 @@ class DerivativeEvaluator:
         robot: the biped.
         evaluator: the value pass whose evaluations this differentiates.
         free_duration: Ts is the 44th variable.
+        knot_jacobian: a constant dK/dx (6, 12, n) of another parametrisation (Ts fixed);
+            its n variables replace the 43 parameters (``transition_derivatives``).
     """
 
     def __init__(self, robot: RobotModel, evaluator: GridEvaluator,
-                 free_duration: bool = False) -> None:
+                 free_duration: bool = False, knot_jacobian: np.ndarray | None = None) -> None:
         self.robot = robot
         self.evaluator = evaluator
         count = evaluator.times.size
         self.count = count
         self.free_duration = free_duration
         n = PARAMETER_COUNT + 1 if free_duration else PARAMETER_COUNT
+        if knot_jacobian is not None:  # another parametrisation: a constant dK/dx
+            if free_duration or knot_jacobian.ndim != 3 or knot_jacobian.shape[:2] != (6, 12):
+                raise ValueError(f"a constant knot Jacobian is (6, 12, n) with Ts fixed, got "
+                                 f"{knot_jacobian.shape} ({free_duration=})")
+            n = knot_jacobian.shape[2]
         self.variables = n
         self._basis_duration: float | None = None
         self._data = robot.model.createData()
@@ -218,10 +225,13 @@ class DerivativeEvaluator:
         self._velocity = np.zeros((count, 18))
         self._acceleration = np.zeros((count, 18))
         self._knots = np.zeros((6, 12, n))
-        eye = np.eye(12)
-        self._knots[1, :, LAYOUT["q_int1"]] = eye
-        self._knots[2, :, LAYOUT["q_int2"]] = eye
-        self._knots[5, :, _DQ_MINUS] = eye
+        if knot_jacobian is not None:
+            self._knots[:] = knot_jacobian
+        else:
+            eye = np.eye(12)
+            self._knots[1, :, LAYOUT["q_int1"]] = eye
+            self._knots[2, :, LAYOUT["q_int2"]] = eye
+            self._knots[5, :, _DQ_MINUS] = eye
         self.duration_unit: np.ndarray | None = None
         if free_duration:
             self.duration_unit = np.zeros(n)

@@ -18,6 +18,8 @@ import pinocchio as pin
 from spejbl_gait_planner.gait.half_step import build_half_step, HalfStep
 from spejbl_gait_planner.gait.parameters import (DURATION_INDEX, GaitParameters, LAYOUT,
                                                  PARAMETER_COUNT, POSE_NAMES)
+from spejbl_gait_planner.nlp.derivatives import DerivativeEvaluator
+from spejbl_gait_planner.nlp.evaluation import GridEvaluator
 from spejbl_gait_planner.options import GaitOptions
 from spejbl_gait_planner.robot.model import RobotModel
 
@@ -50,6 +52,11 @@ class Parametrisation:
         """Return the starting variables (x0, or the parametrisation's guess), in bounds."""
         raise NotImplementedError
 
+    def derivative_evaluator(self, robot: RobotModel, evaluator: GridEvaluator
+                             ) -> DerivativeEvaluator:
+        """Return the exact derivative pass on ``evaluator``'s grid (when ``exact``)."""
+        raise NotImplementedError
+
 
 class CyclicParametrisation(Parametrisation):
     """The cyclic half step of the paper: 43 parameters, then Ts when it is free."""
@@ -68,6 +75,11 @@ class CyclicParametrisation(Parametrisation):
     def initial(self, x0: np.ndarray | None = None) -> np.ndarray:
         """Return :func:`initial_variables`."""
         return initial_variables(self.robot, self.options, x0)
+
+    def derivative_evaluator(self, robot: RobotModel, evaluator: GridEvaluator
+                             ) -> DerivativeEvaluator:
+        """Return the cyclic derivative pass (module ``derivatives``)."""
+        return DerivativeEvaluator(robot, evaluator, self.options.free_step_duration)
 
 
 def parameter_bounds(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:

@@ -185,8 +185,8 @@ class GaitProblem:
     def derivative_evaluator(self) -> DerivativeEvaluator:
         """Return the derivative pass on this problem's grid (created on first use)."""
         if self._derivatives is None:
-            self._derivatives = DerivativeEvaluator(self.robot, self.evaluator,
-                                                    self.options.free_step_duration)
+            self._derivatives = self.parametrisation.derivative_evaluator(self.robot,
+                                                                          self.evaluator)
         return self._derivatives
 
     @property

@@ -16,9 +16,10 @@ cycle's terms; only which knots are fixed differs:
   velocity dq^-; variables q_int1, q_int2, dq^- (36). Its impact is the double-support impact
   (``robot.double_support_impact``: both soles stay down), with the pre-impact accelerations.
 
-Either may append the duration Ts [s] as the last variable (``duration_bounds``). The
-derivative pass of module ``derivatives`` is written for the cyclic layout, so ``exact`` is
-False: the problem uses forward differences.
+Either may append the duration Ts [s] as the last variable (``duration_bounds``). With Ts
+fixed the knots are affine in x and the exact derivatives of module
+``transition_derivatives`` apply (``exact``); with Ts free the problem uses forward
+differences.
 """
 
 from __future__ import annotations
@@ -29,9 +30,12 @@ import pinocchio as pin
 from spejbl_gait_planner.gait.half_step import HalfStep
 from spejbl_gait_planner.gait.parameters import GaitParameters
 from spejbl_gait_planner.gait.spline import knot_matrix, spline_basis
+from spejbl_gait_planner.nlp.evaluation import GridEvaluator
 from spejbl_gait_planner.nlp.parametrisation import Parametrisation
+from spejbl_gait_planner.nlp.transition_derivatives import TransitionDerivativeEvaluator
 from spejbl_gait_planner.options import ConstraintOptions
-from spejbl_gait_planner.robot.double_support_impact import double_support_impact
+from spejbl_gait_planner.robot.double_support_impact import (double_support_impact,
+                                                             DoubleSupportImpact)
 from spejbl_gait_planner.robot.kinematics import DoubleSupportPose
 from spejbl_gait_planner.robot.model import RobotModel
 
@@ -61,6 +65,22 @@ class _TransitionParametrisation(Parametrisation):
             lower.append([duration_bounds[0]])
             upper.append([duration_bounds[1]])
         self.lower, self.upper = np.concatenate(lower), np.concatenate(upper)
+
+    @property
+    def exact(self) -> bool:  # type: ignore[override]
+        """Exact derivatives exist when Ts is fixed (module ``transition_derivatives``)."""
+        return self.duration is not None
+
+    def knot_jacobian(self) -> np.ndarray:
+        """Return the constant dK/dx (6, 12, n) (Ts fixed)."""
+        raise NotImplementedError
+
+    def derivative_evaluator(self, robot: RobotModel, evaluator: GridEvaluator
+                             ) -> TransitionDerivativeEvaluator:
+        """Return the transition's exact derivative pass (Ts fixed)."""
+        if self.duration is None:
+            raise ValueError("no exact derivatives with a free transition duration")
+        return TransitionDerivativeEvaluator(robot, evaluator, self.knot_jacobian())
 
     def _split(self, x: np.ndarray) -> tuple[np.ndarray, float]:
         x = np.asarray(x, dtype=float)
@@ -105,6 +125,19 @@ class InitiationParametrisation(_TransitionParametrisation):
         fixed = row[0] * self.start + row[2] * q_int2 + row[3] * self.cyclic.q_final \
             + row[5] * self.cyclic.dq_before_impact
         return -fixed / row[1]
+
+    def knot_jacobian(self) -> np.ndarray:
+        """Return dK/dx: q_int2 (and q_int1) free; q_int1 = c q_int2 + const when eliminated."""
+        count = self.variable_count - (self.duration is None)
+        jacobian = np.zeros((6, JOINTS, count))
+        eye = np.eye(JOINTS)
+        if self.zero_start_acceleration:
+            row = spline_basis(self.nominal_duration, np.zeros(1)).acceleration[0]
+            jacobian[1] = -row[2] / row[1] * eye
+            jacobian[2] = eye
+        else:
+            jacobian[1, :, :JOINTS], jacobian[2, :, JOINTS:] = eye, eye
+        return jacobian
 
     def half_step(self, x: np.ndarray, data: pin.Data | None = None) -> HalfStep:
         """Return the initiation half step of x (q_int2 [, q_int1 first] [, Ts])."""
@@ -161,6 +194,37 @@ class TerminationParametrisation(_TransitionParametrisation):
         self.constraints = constraints
         self.friction = float(friction)
 
+    def landing(self, dq_minus: np.ndarray, ddq_before: np.ndarray,
+                data: pin.Data | None = None) -> DoubleSupportImpact:
+        """Return the double-support impact at the standing q for (q_dot^-, ddq(Ts))."""
+        return double_support_impact(
+            self.robot, self.end, dq_minus, self.friction, self.constraints.cop_margin,
+            self.constraints.min_normal_impulse, ddq_before=ddq_before, data=data)
+
+    def after_jacobian(self) -> np.ndarray:
+        """Return P = d q_dot^+ / d q_dot^- (12, 12): q_dot^+ is linear in q_dot^- at fixed q."""
+        zero = np.zeros(JOINTS)
+        return np.column_stack([self.landing(unit, zero).dq_after for unit in np.eye(JOINTS)])
+
+    def knot_jacobian(self) -> np.ndarray:
+        """Return dK/dx: q_int1, q_int2 and dq^- are the variables."""
+        jacobian = np.zeros((6, JOINTS, 3 * JOINTS))
+        eye = np.eye(JOINTS)
+        jacobian[1, :, :JOINTS] = eye
+        jacobian[2, :, JOINTS:2 * JOINTS] = eye
+        jacobian[5, :, 2 * JOINTS:] = eye
+        return jacobian
+
+    def derivative_evaluator(self, robot: RobotModel, evaluator: GridEvaluator
+                             ) -> TransitionDerivativeEvaluator:
+        """Return the exact derivative pass, with the landing impact's (Ts fixed)."""
+        if self.duration is None:
+            raise ValueError("no exact derivatives with a free transition duration")
+        data = robot.new_data()
+        return TransitionDerivativeEvaluator(
+            robot, evaluator, self.knot_jacobian(), self.after_jacobian(),
+            lambda dq_minus, ddq: self.landing(dq_minus, ddq, data))
+
     def half_step(self, x: np.ndarray, data: pin.Data | None = None) -> HalfStep:
         """Return the termination half step of x (q_int1, q_int2, dq^- [, Ts])."""
         knots, duration = self._split(x)
@@ -170,9 +234,7 @@ class TerminationParametrisation(_TransitionParametrisation):
         matrix = knot_matrix(cyclic.q_initial, q_int1, q_int2, self.end, cyclic.dq_initial,
                              dq_minus)
         ddq_before = spline_basis(duration, np.array([duration])).acceleration[0] @ matrix
-        impact = double_support_impact(
-            self.robot, self.end, dq_minus, self.friction, self.constraints.cop_margin,
-            self.constraints.min_normal_impulse, ddq_before=ddq_before, data=data)
+        impact = self.landing(dq_minus, ddq_before, data)
         parameters = GaitParameters(q_int1=q_int1.copy(), q_int2=q_int2.copy(),
                                     dq_minus=dq_minus.copy(), pose=self.end_pose)
         return HalfStep(duration=duration, parameters=parameters,

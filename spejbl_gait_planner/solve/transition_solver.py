@@ -93,9 +93,14 @@ class TransitionSolution:
     message: str
 
 
-def _problem(robot: RobotModel, options: GaitOptions, parametrisation: Parametrisation,
-             cost: Callable[[float], Cost], families: Sequence[InequalityFamily | EqualityFamily],
-             x0: np.ndarray) -> GaitProblem:
+def transition_problem(robot: RobotModel, options: GaitOptions,
+                       parametrisation: Parametrisation, cost: Callable[[float], Cost],
+                       families: Sequence[InequalityFamily | EqualityFamily],
+                       x0: np.ndarray) -> GaitProblem:
+    """Build the transition's problem on the optimiser grid, its cost scaled at x0.
+
+    The families enter as the optimiser holds them (``optimiser_terms``).
+    """
     duration = parametrisation.half_step(x0).duration
     evaluator = GridEvaluator(robot, duration,
                               uniform_grid(duration, options.grid_intervals, END_REFINEMENT))
@@ -130,7 +135,7 @@ def solve_transition(robot: RobotModel, options: GaitOptions, phase: str,
     started = time.monotonic()
     try:
         x = parametrisation.initial(x0)
-        problem = _problem(robot, options, parametrisation, cost, families, x)
+        problem = transition_problem(robot, options, parametrisation, cost, families, x)
     except GaitPlannerError as error:
         raise PlanningError(f"phase {phase!r}: the initial guess is invalid: {error}") \
             from error
@@ -143,7 +148,8 @@ def solve_transition(robot: RobotModel, options: GaitOptions, phase: str,
             attempt_options = attempt_options.with_overrides(
                 grid_intervals=min(2 * attempt_options.grid_intervals, 2000)).with_solver(
                     max_solve_time=remaining)
-            problem = _problem(robot, attempt_options, parametrisation, cost, families, x)
+            problem = transition_problem(robot, attempt_options, parametrisation, cost,
+                                         families, x)
         run = optimise(problem, x, started=None if refinement else started)
         iterations += run.iterations
         x = run.x
@@ -169,4 +175,4 @@ def solve_transition(robot: RobotModel, options: GaitOptions, phase: str,
 
 
 __all__ = ["ALLOWANCE", "Allowed", "TransitionSolution", "optimiser_terms",
-           "solve_transition"]
+           "solve_transition", "transition_problem"]

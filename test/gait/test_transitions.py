@@ -10,7 +10,13 @@ import pytest
 from spejbl_gait_planner.errors import PlanningError
 from spejbl_gait_planner.gait.standing_phases import SETTLE, shifted_pose, WEIGHT_SHIFT
 from spejbl_gait_planner.gait.transitions import (INITIATION, LANDING_IMPACT, plan_initiation,
-                                                  plan_termination, TERMINATION)
+                                                  plan_termination, TERMINATION,
+                                                  termination_terms, transition_options)
+from spejbl_gait_planner.nlp.constraints.paper import constraint_terms
+from spejbl_gait_planner.nlp.costs.criterion import FixedLengthCriterion
+from spejbl_gait_planner.nlp.transition_parametrisation import (InitiationParametrisation,
+                                                                TerminationParametrisation)
+from spejbl_gait_planner.solve.transition_solver import transition_problem
 from spejbl_gait_planner.robot.kinematics import frame_placements
 from spejbl_gait_planner.options import load_gait_options
 from spejbl_gait_planner.solve.solver import solve
@@ -124,3 +130,58 @@ def test_a_far_too_short_initiation_names_the_phase_and_a_violated_constraint(pl
         plan_initiation(robot, hurried, cyclic, duration=0.15)
     assert raised.value.violations and all(isinstance(name, str)
                                            for name, _ in raised.value.violations)
+
+
+def _central_differences(problem, x, step=1e-6):
+    gradient = np.empty(x.size)
+    jacobian = np.empty((problem.inequalities(x).size, x.size))
+    for k in range(x.size):
+        plus, minus = x.copy(), x.copy()
+        plus[k] += step
+        minus[k] -= step
+        gradient[k] = (problem.cost(plus) - problem.cost(minus)) / (2 * step)
+        jacobian[:, k] = (problem.inequalities(plus) - problem.inequalities(minus)) / (2 * step)
+    return gradient, jacobian
+
+
+def _relative(exact, reference):
+    return np.linalg.norm(exact - reference) / max(np.linalg.norm(reference), 1e-12)
+
+
+@pytest.mark.parametrize("which", [INITIATION, TERMINATION])
+def test_the_exact_transition_jacobians_match_central_differences(planned, which) -> None:
+    """Every family's rows and the cost, at a point between the start and the optimum."""
+    robot, options, cyclic, initiation, termination = planned
+    plan = initiation if which == INITIATION else termination
+    length = cyclic.half_step.step_length
+    topts = transition_options(options, plan.half_step.duration)
+    if which == INITIATION:
+        parametrisation = InitiationParametrisation(robot, plan.half_step.q_initial,
+                                                    cyclic.half_step, topts.step_duration)
+        families = constraint_terms(topts)
+    else:
+        parametrisation = TerminationParametrisation(
+            robot, cyclic.half_step, plan.standing.q, plan.standing.pose, options.constraints,
+            cyclic.friction, topts.step_duration)
+        families = termination_terms(topts)
+    x = 0.5 * (parametrisation.initial() + plan.solution.x)
+    problem = transition_problem(robot, topts, parametrisation,
+                                 lambda scale: FixedLengthCriterion(length, scale), families, x)
+    assert problem.exact and problem.variable_count == (12 if which == INITIATION else 36)
+    gradient, jacobian, _ = problem.jacobians(x)
+    reference = _central_differences(problem, x)
+    assert _relative(gradient, reference[0]) <= 1e-6
+    failing = {}
+    for name, rows in problem.family_slices().items():
+        if np.abs(reference[1][rows]).max() == 0.0:  # a constant of the cycle
+            assert np.abs(jacobian[rows]).max() == 0.0, name
+            continue
+        error = _relative(jacobian[rows], reference[1][rows])
+        if not error <= 1e-5:
+            failing[name] = error
+    assert not failing, failing
+    moving = {name for name, rows in problem.family_slices().items()
+              if np.abs(reference[1][rows]).max() > 0.0}
+    assert {"torque", "clearance", "cop"} <= moving
+    if which == TERMINATION:
+        assert {"landing_impulse", "landing_impulse_cop", "settle_start_speed"} <= moving

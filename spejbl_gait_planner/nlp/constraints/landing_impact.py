@@ -8,15 +8,15 @@ right foot does not lift off, and both feet's impulses must be admissible. Rows:
 foot's friction and unilateral margins in impulse units (a tenth of the robot's mass in kg
 [N s], as the cyclic impact rows), and each foot's impulse CoP margin in cm. A CoP margin is
 -inf when the normal impulse does not push; its row is then held at ``FLOOR`` (finite, so
-the optimiser keeps going, and still violated). No exact Jacobian: the termination is
-optimised with forward differences.
+the optimiser keeps going, and still violated). Their Jacobians come from the candidate's
+``landing_margins`` (module ``transition_derivatives``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from spejbl_gait_planner.nlp.terms import CENTIMETRE, InequalityFamily
+from spejbl_gait_planner.nlp.terms import CENTIMETRE, InequalityFamily, output_array
 from spejbl_gait_planner.robot.double_support_impact import FEET
 
 #: Scaled row of an undefined (non-pushing) CoP margin.
@@ -41,6 +41,16 @@ class _ImpactMargins(InequalityFamily):
 
     def margin(self, ev, ctx):
         return float(self._physical(ev).min())
+
+    def jacobian(self, ev, ctx, d, out=None):
+        """Return d rows / dx from ``d.landing_margins`` (zero where a row is floored)."""
+        slopes = d.landing_margins
+        names = [f"{foot} {kind}" for kind in self.kinds for foot in FEET]
+        out = output_array(out, len(names), d.variables)
+        floored = self._physical(ev) / self.scale(ctx) <= FLOOR
+        for row, name in enumerate(names):
+            out[row] = 0.0 if floored[row] else slopes[name] / self.scale(ctx)
+        return out
 
 
 class LandingImpulse(_ImpactMargins):
@@ -97,3 +107,10 @@ class SettleStartSpeed(InequalityFamily):
     def margin(self, ev, ctx):
         """Return limit - max |q_dot^+| [rad/s]."""
         return float(self.limit - np.abs(ev.half_step.impact.dq_after).max())
+
+    def jacobian(self, ev, ctx, d, out=None):
+        """Return d rows / dx from d q_dot^+ / dx."""
+        out = output_array(out, 24, d.variables)
+        np.multiply(d.dq_after, -1.0 / self.scale(ctx), out=out[:12])
+        np.negative(out[:12], out=out[12:])
+        return out
