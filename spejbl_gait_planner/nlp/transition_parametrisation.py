@@ -120,7 +120,7 @@ class InitiationParametrisation(_TransitionParametrisation):
         self.zero_start_acceleration = zero_start_acceleration
 
     def q_int1(self, q_int2: np.ndarray, duration: float) -> np.ndarray:
-        """Return the q_int1 (12,) [rad] with ddq(0) = 0 for the given q_int2 and Ts."""
+        """Return the first intermediate knot (12,) [rad] that makes ddq(0) = 0."""
         row = spline_basis(duration, np.zeros(1)).acceleration[0]
         fixed = row[0] * self.start + row[2] * q_int2 + row[3] * self.cyclic.q_final \
             + row[5] * self.cyclic.dq_before_impact

@@ -56,7 +56,7 @@ class Allowed(InequalityFamily):
         return self.family.scale(ctx)
 
     def margin(self, ev, ctx):
-        """Return the family's margin (physical units, without the allowance)."""
+        """Return the wrapped family's margin in physical units, without the allowance."""
         return self.family.margin(ev, ctx)
 
     def jacobian(self, ev, ctx, d, out=None):

@@ -26,7 +26,7 @@ CONFIG = Path(__file__).resolve().parents[2] / "config"
 
 @pytest.fixture(scope="module", params=["gait.yaml", "gait_robot.yaml"])
 def planned(request):
-    """The cycle of a gait file, and its initiation and termination."""
+    """Plan the cycle of a gait file, and its initiation and termination."""
     robot = spejbl()
     options = load_gait_options(CONFIG / request.param)
     cyclic = solve(robot, options)
