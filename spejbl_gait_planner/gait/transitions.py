@@ -296,9 +296,11 @@ def plan_termination(robot: RobotModel, options: GaitOptions, cyclic: GaitSoluti
                                 termination_terms(topts, settle_start_speed),
                                 termination_residual(parametrisation),
                                 x0)
-    impact = solution.half_step.impact
+    half_step = solution.half_step
     try:
-        impact.check()
+        impact = parametrisation.landing(half_step.dq_before_impact,
+                                         parametrisation.end_acceleration(half_step),
+                                         reference=True).check()
         rule = contact_rule(robot, options.constraints, cyclic.friction)
         settle = sample_double_support(
             robot, settle_phase(robot, standing.q, impact.dq_after, standing, settle_duration),

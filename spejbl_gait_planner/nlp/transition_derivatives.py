@@ -12,7 +12,8 @@ with that dK/dx. What the cyclic layout derives from the pose and the impact map
   linear (the KKT projection), so d q_dot^+/dx = P dK_5/dx exactly, with P computed once;
   the impulse margins depend on q_dot^- and on the pre-impact accelerations
   ddq(Ts) = B''(Ts) K (the stance foot's pre-load), and their derivatives w.r.t. those 24
-  inputs are central differences of the impact (24 KKT solves), chained exactly to x.
+  inputs are central differences of :class:`LandingModel` (the impact's linear maps at the
+  fixed q plus one RNEA each), chained exactly to x.
 """
 
 from __future__ import annotations
@@ -21,16 +22,83 @@ from functools import cached_property
 from typing import Callable
 
 import numpy as np
+import pinocchio as pin
 
 from spejbl_gait_planner.nlp.derivatives import CandidateDerivatives, DerivativeEvaluator
 from spejbl_gait_planner.nlp.evaluation import GridEvaluation, GridEvaluator
-from spejbl_gait_planner.robot.double_support_impact import DoubleSupportImpact
+from spejbl_gait_planner.robot.double_support_impact import (double_support_impact,
+                                                             DoubleSupportImpact, FEET,
+                                                             IMPACT_DURATION,
+                                                             impulse_margins)
+from spejbl_gait_planner.robot.dynamics import inverse_dynamics
 from spejbl_gait_planner.robot.model import RobotModel
 
 #: Relative step of the central differences of the impact margins.
 MARGIN_STEP = 1e-6
 
-Landing = Callable[[np.ndarray, np.ndarray], DoubleSupportImpact]
+#: (q_dot^-, ddq(Ts)) -> the impact's margins by ``<foot> <kind>``.
+Landing = Callable[[np.ndarray, np.ndarray], dict[str, float]]
+
+
+class LandingModel:
+    """The double-support impact at a FIXED configuration q, as linear maps.
+
+    At fixed q the impact's KKT system (``robot.double_support_impact``) is linear in
+    q_dot^-: q_dot^+ = P q_dot^-, and both impulses are A_r q_dot^-, A_l q_dot^-; the maps are
+    the impact of the unit velocities (12 solves, once). The stance foot's pre-load is
+    delta times its RNEA wrench at (q, q_dot^-, ddq(Ts)). ``margins`` and ``impact`` then
+    equal the reference impact's to round-off, at the cost of one RNEA (the optimiser uses
+    them; a planned termination reports the reference impact).
+
+    Args:
+        robot: the biped; q: (12,) the landing configuration (left sole flat).
+        friction, cop_margin, min_normal_impulse: as ``double_support_impact``.
+    """
+
+    def __init__(self, robot: RobotModel, q: np.ndarray, friction: float, cop_margin: float,
+                 min_normal_impulse: float) -> None:
+        self.robot, self.q = robot, np.asarray(q, dtype=float).copy()
+        self.friction, self.cop_margin = float(friction), float(cop_margin)
+        self.min_normal_impulse = float(min_normal_impulse)
+        units = [double_support_impact(robot, self.q, unit, friction, cop_margin,
+                                       min_normal_impulse) for unit in np.eye(12)]
+        self.after = np.column_stack([impact.dq_after for impact in units])
+        self.right = np.column_stack([impact.right_impulse for impact in units])
+        self.left = np.column_stack([impact.left_impulse for impact in units])
+        self._data = robot.new_data()
+        mass = pin.crba(robot.model, self._data, robot.pin_configuration(self.q))
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        self.joint_inertia = mass[6:, 6:].copy()
+
+    def _parts(self, dq_minus: np.ndarray, ddq_before: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, float]]:
+        stance = inverse_dynamics(self.robot, self.q, dq_minus, ddq_before, self._data)
+        preload = IMPACT_DURATION * np.concatenate([stance.force, stance.moment])
+        right, left = self.right @ dq_minus, self.left @ dq_minus
+        config = self.robot.config
+        margins = {}
+        for foot, impulse in zip(FEET, (right + preload, left)):
+            for name, value in impulse_margins(impulse, self.friction, config.foot_length,
+                                               config.foot_width, self.cop_margin,
+                                               self.min_normal_impulse).items():
+                margins[f"{foot} {name}"] = float(value)
+        return right, left, preload, margins
+
+    def margins(self, dq_minus: np.ndarray, ddq_before: np.ndarray) -> dict[str, float]:
+        """Return the margins ``<foot> <kind>`` of the impact for (q_dot^-, ddq(Ts))."""
+        return self._parts(dq_minus, ddq_before)[3]
+
+    def impact(self, dq_minus: np.ndarray, ddq_before: np.ndarray) -> DoubleSupportImpact:
+        """Return the impact for (q_dot^-, ddq(Ts)) (equal to the reference to round-off)."""
+        dq_minus = np.asarray(dq_minus, dtype=float)
+        right, left, preload, margins = self._parts(dq_minus, ddq_before)
+        after = self.after @ dq_minus
+        inertia = self.joint_inertia
+        return DoubleSupportImpact(
+            q=self.q.copy(), dq_before=dq_minus.copy(), dq_after=after, right_impulse=right,
+            left_impulse=left, right_preload=preload, margins=margins,
+            kinetic_energy_before=float(0.5 * dq_minus @ inertia @ dq_minus),
+            kinetic_energy_after=float(0.5 * after @ inertia @ after))
 
 
 class TransitionDerivatives(CandidateDerivatives):
@@ -93,7 +161,7 @@ class TransitionDerivatives(CandidateDerivatives):
             for sign in (1.0, -1.0):
                 moved = inputs.copy()
                 moved[i] += sign * h
-                margins = evaluator.landing(moved[:12], moved[12:]).margins
+                margins = evaluator.landing(moved[:12], moved[12:])
                 rows.append(np.array([margins[name] for name in names]))
             with np.errstate(invalid="ignore"):
                 slopes[:, i] = (rows[0] - rows[1]) / (2.0 * h)
@@ -111,7 +179,7 @@ class TransitionDerivativeEvaluator(DerivativeEvaluator):
         knot_jacobian: the constant dK/dx (6, 12, n).
         after_jacobian: P = d q_dot^+ / d q_dot^- (12, 12) of the termination's impact, or
             None when q_dot^+ is a constant (initiation: the cycle's impact).
-        landing: (q_dot^-, ddq(Ts)) -> the termination's impact, or None.
+        landing: (q_dot^-, ddq(Ts)) -> the termination's impact margins, or None.
     """
 
     def __init__(self, robot: RobotModel, evaluator: GridEvaluator, knot_jacobian: np.ndarray,
@@ -136,4 +204,4 @@ class TransitionDerivativeEvaluator(DerivativeEvaluator):
         return spline_basis(duration, np.array([duration])).acceleration[0]
 
 
-__all__ = ["MARGIN_STEP", "TransitionDerivativeEvaluator", "TransitionDerivatives"]
+__all__ = ["LandingModel", "MARGIN_STEP", "TransitionDerivativeEvaluator", "TransitionDerivatives"]

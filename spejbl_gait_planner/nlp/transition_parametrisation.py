@@ -32,7 +32,8 @@ from spejbl_gait_planner.gait.parameters import GaitParameters
 from spejbl_gait_planner.gait.spline import knot_matrix, spline_basis
 from spejbl_gait_planner.nlp.evaluation import GridEvaluator
 from spejbl_gait_planner.nlp.parametrisation import Parametrisation
-from spejbl_gait_planner.nlp.transition_derivatives import TransitionDerivativeEvaluator
+from spejbl_gait_planner.nlp.transition_derivatives import (LandingModel,
+                                                            TransitionDerivativeEvaluator)
 from spejbl_gait_planner.options import ConstraintOptions
 from spejbl_gait_planner.robot.double_support_impact import (double_support_impact,
                                                              DoubleSupportImpact)
@@ -193,18 +194,26 @@ class TerminationParametrisation(_TransitionParametrisation):
         self.end_pose = end_pose
         self.constraints = constraints
         self.friction = float(friction)
+        self.model = LandingModel(robot, self.end, self.friction, constraints.cop_margin,
+                                  constraints.min_normal_impulse)
 
     def landing(self, dq_minus: np.ndarray, ddq_before: np.ndarray,
-                data: pin.Data | None = None) -> DoubleSupportImpact:
-        """Return the double-support impact at the standing q for (q_dot^-, ddq(Ts))."""
-        return double_support_impact(
-            self.robot, self.end, dq_minus, self.friction, self.constraints.cop_margin,
-            self.constraints.min_normal_impulse, ddq_before=ddq_before, data=data)
+                data: pin.Data | None = None, reference: bool = False) -> DoubleSupportImpact:
+        """Return the double-support impact at the standing q for (q_dot^-, ddq(Ts)).
 
-    def after_jacobian(self) -> np.ndarray:
-        """Return P = d q_dot^+ / d q_dot^- (12, 12): q_dot^+ is linear in q_dot^- at fixed q."""
-        zero = np.zeros(JOINTS)
-        return np.column_stack([self.landing(unit, zero).dq_after for unit in np.eye(JOINTS)])
+        The optimiser uses the linear maps of ``model`` (:class:`LandingModel`);
+        ``reference=True`` solves ``double_support_impact`` itself.
+        """
+        if reference:
+            return double_support_impact(
+                self.robot, self.end, dq_minus, self.friction, self.constraints.cop_margin,
+                self.constraints.min_normal_impulse, ddq_before=ddq_before, data=data)
+        return self.model.impact(dq_minus, ddq_before)
+
+    def end_acceleration(self, half_step: HalfStep) -> np.ndarray:
+        """Return ddq(Ts) (12,) [rad/s^2] of a half step of this parametrisation."""
+        row = spline_basis(half_step.duration, np.array([half_step.duration])).acceleration[0]
+        return row @ half_step.knots
 
     def knot_jacobian(self) -> np.ndarray:
         """Return dK/dx: q_int1, q_int2 and dq^- are the variables."""
@@ -220,10 +229,8 @@ class TerminationParametrisation(_TransitionParametrisation):
         """Return the exact derivative pass, with the landing impact's (Ts fixed)."""
         if self.duration is None:
             raise ValueError("no exact derivatives with a free transition duration")
-        data = robot.new_data()
-        return TransitionDerivativeEvaluator(
-            robot, evaluator, self.knot_jacobian(), self.after_jacobian(),
-            lambda dq_minus, ddq: self.landing(dq_minus, ddq, data))
+        return TransitionDerivativeEvaluator(robot, evaluator, self.knot_jacobian(),
+                                             self.model.after, self.model.margins)
 
     def half_step(self, x: np.ndarray, data: pin.Data | None = None) -> HalfStep:
         """Return the termination half step of x (q_int1, q_int2, dq^- [, Ts])."""

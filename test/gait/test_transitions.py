@@ -185,3 +185,26 @@ def test_the_exact_transition_jacobians_match_central_differences(planned, which
     assert {"torque", "clearance", "cop"} <= moving
     if which == TERMINATION:
         assert {"landing_impulse", "landing_impulse_cop", "settle_start_speed"} <= moving
+
+
+def test_the_landing_model_equals_the_reference_impact(planned) -> None:
+    """The optimiser's linear impact maps at the standing q: the reference to round-off."""
+    robot, options, cyclic, _, termination = planned
+    parametrisation = TerminationParametrisation(
+        robot, cyclic.half_step, termination.standing.q, termination.standing.pose,
+        options.constraints, cyclic.friction, termination.half_step.duration)
+    generator = np.random.default_rng(7)
+    for _ in range(3):
+        dq, ddq = generator.normal(0.0, 2.0, 12), generator.normal(0.0, 20.0, 12)
+        model = parametrisation.landing(dq, ddq)
+        reference = parametrisation.landing(dq, ddq, reference=True)
+        np.testing.assert_allclose(model.dq_after, reference.dq_after, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(model.right_impulse + model.right_preload,
+                                   reference.right_impulse + reference.right_preload,
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(model.left_impulse, reference.left_impulse, rtol=0,
+                                   atol=1e-12)
+        for name, margin in reference.margins.items():
+            assert model.margins[name] == pytest.approx(margin, abs=1e-10), name
+        assert model.kinetic_energy_after == pytest.approx(reference.kinetic_energy_after,
+                                                           rel=1e-10)
