@@ -208,3 +208,12 @@ def test_the_landing_model_equals_the_reference_impact(planned) -> None:
             assert model.margins[name] == pytest.approx(margin, abs=1e-10), name
         assert model.kinetic_energy_after == pytest.approx(reference.kinetic_energy_after,
                                                            rel=1e-10)
+
+
+def test_the_torques_do_not_jump_where_the_weight_shift_hands_over(planned) -> None:
+    """At rest with the left foot unloaded, double and single support need the same torques."""
+    _, _, _, initiation, _ = planned
+    shift = initiation.double_support[0]
+    first = initiation.solution.report.evaluation.torque[0]
+    np.testing.assert_allclose(first, shift.torque[-1], rtol=0, atol=1e-6)
+    assert np.abs(first).max() > 0.1  # the joints do hold the robot up
