@@ -217,3 +217,22 @@ def test_the_torques_do_not_jump_where_the_weight_shift_hands_over(planned) -> N
     first = initiation.solution.report.evaluation.torque[0]
     np.testing.assert_allclose(first, shift.torque[-1], rtol=0, atol=1e-6)
     assert np.abs(first).max() > 0.1  # the joints do hold the robot up
+
+
+def test_an_initiation_with_a_free_duration_or_a_free_start_acceleration_still_joins(
+        planned) -> None:
+    """Ts as a variable (forward differences), or q_int1 free (ddq(0) then free too)."""
+    robot, options, cyclic, _, _ = planned
+    free = plan_initiation(robot, options, cyclic, duration_bounds=(0.45, 0.75))
+    loose = plan_initiation(robot, options, cyclic, zero_start_acceleration=False)
+    assert 0.45 <= free.half_step.duration <= 0.75
+    assert loose.solution.x.size == 24 and free.solution.x.size == 13
+    for plan in (free, loose):
+        assert plan.report.feasible and plan.solution.report.cyclic_residual <= 1e-9
+        q, dq, _ = plan.half_step.sample(np.array([0.0, plan.half_step.duration]))
+        np.testing.assert_allclose(q[1], cyclic.half_step.q_final, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(dq[1], cyclic.half_step.dq_before_impact, rtol=0,
+                                   atol=1e-9)
+        assert np.abs(dq[0]).max() <= 1e-9
+    _, _, ddq = loose.half_step.sample(np.zeros(1))
+    assert np.abs(ddq[0]).max() > 1e-3  # not held at zero any more: the variables are free
