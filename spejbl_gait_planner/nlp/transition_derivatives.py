@@ -11,16 +11,15 @@ with that dK/dx. What the cyclic layout derives from the pose and the impact map
 * the termination's double-support impact at the fixed standing q: q_dot^+ = P q_dot^- is
   linear (the KKT projection), so d q_dot^+/dx = P dK_5/dx exactly, with P computed once;
   the impulse margins depend on q_dot^- and on the pre-impact accelerations
-  ddq(Ts) = B''(Ts) K (the stance foot's pre-load), and their derivatives w.r.t. those 24
-  inputs are central differences of :class:`LandingModel` (the impact's linear maps at the
-  fixed q plus one RNEA each), chained exactly to x.
+  ddq(Ts) = B''(Ts) K (the stance foot's pre-load); their derivatives w.r.t. those 24
+  inputs are exact (the impulses' linear maps at the fixed q, the pre-load's RNEA
+  derivatives) times central differences of the closed-form margins of the 12 impulse
+  components, chained exactly to x.
 """
 
 from __future__ import annotations
 
 from functools import cached_property
-from typing import Callable
-
 import numpy as np
 import pinocchio as pin
 
@@ -31,13 +30,11 @@ from spejbl_gait_planner.robot.double_support_impact import (double_support_impa
                                                              IMPACT_DURATION,
                                                              impulse_margins)
 from spejbl_gait_planner.robot.dynamics import inverse_dynamics
+from spejbl_gait_planner.robot.frames import R_REP_FROM_PAPER
 from spejbl_gait_planner.robot.model import RobotModel
 
 #: Relative step of the central differences of the impact margins.
 MARGIN_STEP = 1e-6
-
-#: (q_dot^-, ddq(Ts)) -> the impact's margins by ``<foot> <kind>``.
-Landing = Callable[[np.ndarray, np.ndarray], dict[str, float]]
 
 
 class LandingModel:
@@ -75,14 +72,41 @@ class LandingModel:
         stance = inverse_dynamics(self.robot, self.q, dq_minus, ddq_before, self._data)
         preload = IMPACT_DURATION * np.concatenate([stance.force, stance.moment])
         right, left = self.right @ dq_minus, self.left @ dq_minus
+        return right, left, preload, self.impulse_margins(right + preload, left)
+
+    def impulse_margins(self, right: np.ndarray, left: np.ndarray) -> dict[str, float]:
+        """Return the margins ``<foot> <kind>`` of the (pre-loaded) right and left impulses."""
         config = self.robot.config
         margins = {}
-        for foot, impulse in zip(FEET, (right + preload, left)):
+        for foot, impulse in zip(FEET, (right, left)):
             for name, value in impulse_margins(impulse, self.friction, config.foot_length,
                                                config.foot_width, self.cop_margin,
                                                self.min_normal_impulse).items():
                 margins[f"{foot} {name}"] = float(value)
-        return right, left, preload, margins
+        return margins
+
+    def impulse_jacobian(self, dq_minus: np.ndarray, ddq_before: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return the pre-loaded right and the left impulse (12,) and d/d(q_dot^-, ddq).
+
+        The impulses are linear in q_dot^-; the pre-load is delta times the RNEA wrench of
+        the stance foot (r_sole axes), whose derivatives are the base rows of
+        ``pin.computeRNEADerivatives`` (d/dv and M = d/da, joint columns).
+        """
+        state = (self.robot.pin_configuration(self.q), np.concatenate([np.zeros(6), dq_minus]),
+                 np.concatenate([np.zeros(6), ddq_before]))
+        _, d_velocity, inertia = pin.computeRNEADerivatives(self.robot.model, self._data,
+                                                            *state)
+        inertia = np.triu(inertia) + np.triu(inertia, 1).T
+        generalized = pin.rnea(self.robot.model, self._data, *state)
+        rotation = np.kron(np.eye(2), R_REP_FROM_PAPER)
+        preload = IMPACT_DURATION * rotation @ generalized[:6]
+        impulses = np.concatenate([self.right @ dq_minus + preload, self.left @ dq_minus])
+        jacobian = np.zeros((12, 24))
+        jacobian[:6, :12] = self.right + IMPACT_DURATION * rotation @ d_velocity[:6, 6:]
+        jacobian[:6, 12:] = IMPACT_DURATION * rotation @ inertia[:6, 6:]
+        jacobian[6:, :12] = self.left
+        return impulses, jacobian, preload
 
     def margins(self, dq_minus: np.ndarray, ddq_before: np.ndarray) -> dict[str, float]:
         """Return the margins ``<foot> <kind>`` of the impact for (q_dot^-, ddq(Ts))."""
@@ -145,30 +169,34 @@ class TransitionDerivatives(CandidateDerivatives):
 
     @cached_property
     def landing_margins(self) -> dict[str, np.ndarray]:
-        """Return d margin / dx (n,) per margin name of the termination's impact."""
+        """Return d margin / dx (n,) per margin name of the termination's impact.
+
+        Exact impulse derivatives (``LandingModel.impulse_jacobian``) times central
+        differences of the closed-form margins w.r.t. the 12 impulse components.
+        """
         evaluator = self._fresh()
         if evaluator.landing is None:
             raise RuntimeError("this transition has no double-support landing impact")
         step = self._ev.half_step
-        dq_minus = step.dq_before_impact
         ddq = evaluator.end_acceleration @ step.knots
-        inputs = np.concatenate([dq_minus, ddq])
+        impulses, impulse_jacobian, _ = evaluator.landing.impulse_jacobian(
+            step.dq_before_impact, ddq)
         names = list(step.impact.margins)
-        slopes = np.empty((len(names), inputs.size))
-        for i in range(inputs.size):
-            h = MARGIN_STEP * max(1.0, abs(inputs[i]))
+        slopes = np.empty((len(names), impulses.size))
+        for i in range(impulses.size):
+            h = MARGIN_STEP * max(1.0, abs(impulses[i]))
             rows = []
             for sign in (1.0, -1.0):
-                moved = inputs.copy()
+                moved = impulses.copy()
                 moved[i] += sign * h
-                margins = evaluator.landing(moved[:12], moved[12:])
+                margins = evaluator.landing.impulse_margins(moved[:6], moved[6:])
                 rows.append(np.array([margins[name] for name in names]))
             with np.errstate(invalid="ignore"):
                 slopes[:, i] = (rows[0] - rows[1]) / (2.0 * h)
         slopes[~np.isfinite(slopes)] = 0.0  # an undefined (non-pushing) CoP: no slope
         d_inputs = np.vstack([self.knots[5],
                               np.einsum("k,kjx->jx", evaluator.end_acceleration, self.knots)])
-        return dict(zip(names, slopes @ d_inputs))
+        return dict(zip(names, slopes @ impulse_jacobian @ d_inputs))
 
 
 class TransitionDerivativeEvaluator(DerivativeEvaluator):
@@ -177,18 +205,17 @@ class TransitionDerivativeEvaluator(DerivativeEvaluator):
     Args:
         robot: the biped; evaluator: the value pass (Ts fixed).
         knot_jacobian: the constant dK/dx (6, 12, n).
-        after_jacobian: P = d q_dot^+ / d q_dot^- (12, 12) of the termination's impact, or
-            None when q_dot^+ is a constant (initiation: the cycle's impact).
-        landing: (q_dot^-, ddq(Ts)) -> the termination's impact margins, or None.
+        landing: the termination's :class:`LandingModel` (its ``after`` is
+            d q_dot^+ / d q_dot^-), or None when the impact is a constant (initiation: the
+            cycle's impact).
     """
 
     def __init__(self, robot: RobotModel, evaluator: GridEvaluator, knot_jacobian: np.ndarray,
-                 after_jacobian: np.ndarray | None = None,
-                 landing: Landing | None = None) -> None:
+                 landing: LandingModel | None = None) -> None:
         super().__init__(robot, evaluator, knot_jacobian=knot_jacobian)
         self.knot_jacobian = np.array(knot_jacobian, dtype=float)
-        self.after_jacobian = after_jacobian
         self.landing = landing
+        self.after_jacobian = None if landing is None else landing.after
         self.end_acceleration: np.ndarray = np.zeros(6)
 
     def evaluate(self, ev: GridEvaluation) -> TransitionDerivatives:

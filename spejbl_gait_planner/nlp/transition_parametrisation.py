@@ -230,7 +230,7 @@ class TerminationParametrisation(_TransitionParametrisation):
         if self.duration is None:
             raise ValueError("no exact derivatives with a free transition duration")
         return TransitionDerivativeEvaluator(robot, evaluator, self.knot_jacobian(),
-                                             self.model.after, self.model.margins)
+                                             self.model)
 
     def half_step(self, x: np.ndarray, data: pin.Data | None = None) -> HalfStep:
         """Return the termination half step of x (q_int1, q_int2, dq^- [, Ts])."""
