@@ -22,9 +22,8 @@ from spejbl_gait_planner.nlp.costs.criterion import TorqueCriterion
 from spejbl_gait_planner.nlp.derivatives import CandidateDerivatives, DerivativeEvaluator
 from spejbl_gait_planner.nlp.evaluation import GridEvaluation, GridEvaluator, uniform_grid
 from spejbl_gait_planner.gait.half_step import HalfStep
-from spejbl_gait_planner.nlp.parametrisation import (  # noqa: F401 (re-exported)
-    CyclicParametrisation, half_step_of, initial_variables, Parametrisation, parameter_bounds,
-    variable_bounds)
+from spejbl_gait_planner.nlp.parametrisation import (CyclicParametrisation, half_step_of,
+                                                     initial_variables, Parametrisation)
 from spejbl_gait_planner.robot.model import RobotModel
 from spejbl_gait_planner.options import GaitOptions
 from spejbl_gait_planner.nlp.terms import (ConstraintContext, Cost, EqualityFamily,

@@ -19,7 +19,8 @@ from spejbl_gait_planner.errors import GaitPlannerError, PlanningError
 from spejbl_gait_planner.gait.half_step import HalfStep
 from spejbl_gait_planner.robot.model import RobotModel
 from spejbl_gait_planner.options import GaitOptions
-from spejbl_gait_planner.nlp.problem import build_problem, GaitProblem, initial_variables
+from spejbl_gait_planner.nlp.parametrisation import initial_variables
+from spejbl_gait_planner.nlp.problem import build_problem, GaitProblem
 from spejbl_gait_planner.solve.sqp import run_sqp, SqpIteration, SqpTimeout
 from spejbl_gait_planner.nlp.terms import InequalityFamily
 from spejbl_gait_planner.solve.status import SolveStatus, TIME_LIMIT_MESSAGE

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from spejbl_gait_planner.options import load_gait_options
-from spejbl_gait_planner.nlp.problem import half_step_of
+from spejbl_gait_planner.nlp.parametrisation import half_step_of
 from spejbl_gait_planner.solve.solver import solve
 from spejbl_gait_planner.solve.verification import verify
 
