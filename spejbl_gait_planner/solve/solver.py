@@ -19,7 +19,8 @@ from spejbl_gait_planner.errors import GaitPlannerError, PlanningError
 from spejbl_gait_planner.gait.half_step import HalfStep
 from spejbl_gait_planner.robot.model import RobotModel
 from spejbl_gait_planner.options import GaitOptions
-from spejbl_gait_planner.nlp.problem import build_problem, GaitProblem, initial_variables
+from spejbl_gait_planner.nlp.parametrisation import initial_variables
+from spejbl_gait_planner.nlp.problem import build_problem, GaitProblem
 from spejbl_gait_planner.solve.sqp import run_sqp, SqpIteration, SqpTimeout
 from spejbl_gait_planner.nlp.terms import InequalityFamily
 from spejbl_gait_planner.solve.status import SolveStatus, TIME_LIMIT_MESSAGE
@@ -211,8 +212,18 @@ def _solve_once(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None,
         problem = build_problem(robot, options, x0, extra_families)
     except GaitPlannerError as error:
         raise PlanningError(f"initial guess is invalid: {error}") from error
-    optimiser = _run_slsqp if options.solver.method == "slsqp" else _run_sqp
-    return Attempt(problem, optimiser(problem, x0, progress, iteration_offset, started))
+    return Attempt(problem, optimise(problem, x0, progress, iteration_offset, started))
+
+
+def optimise(problem: GaitProblem, x0: np.ndarray,
+             progress: Callable[[Progress], None] | None = None, iteration_offset: int = 0,
+             started: float | None = None) -> OptimiserRun:
+    """Run the optimiser of ``problem.options.solver.method`` on any problem from x0.
+
+    The time limit ``max_solve_time`` counts from ``started`` (default: now).
+    """
+    optimiser = _run_slsqp if problem.options.solver.method == "slsqp" else _run_sqp
+    return optimiser(problem, x0, progress, iteration_offset, started)
 
 
 def _run_sqp(problem: GaitProblem, x0: np.ndarray,
