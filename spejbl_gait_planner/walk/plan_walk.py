@@ -1,7 +1,7 @@
 """One walk from standing to standing: the cyclic gait with its initiation and termination.
 
 :func:`plan_walk` plans (or reuses) the cyclic gait, plans its initiation and termination
-(:mod:`spejbl_gait_planner.gait.transitions`, imported when a walk is planned) and chains
+(:mod:`spejbl_gait_planner.walk.transitions`) and chains
 (:func:`~spejbl_gait_planner.walk.phase_chain.chain_phases`), in the odom frame (the right
 sole of the standing robot, REP 103, z up, ground z = 0):
 
@@ -37,6 +37,7 @@ from spejbl_gait_planner.walk.chain import MAX_HALF_STEPS
 from spejbl_gait_planner.walk.phase_chain import (chain_phases, ChainedWalk, SingleSupportPhase,
                                                   StillPhase)
 from spejbl_gait_planner.walk.walk_csv import PHASE_CYCLIC, WALK_RATE, WalkTable
+from spejbl_gait_planner.walk.transitions import plan_initiation, plan_termination
 
 #: Phase names of the transition half steps.
 INITIATION, TERMINATION = "initiation", "termination"
@@ -245,8 +246,6 @@ def plan_walk(robot: RobotModel, options: GaitOptions, half_steps: int,
     """
     half_steps = check_walk_half_steps(half_steps)
     cyclic = cyclic_gait(robot, options, cyclic)
-    from spejbl_gait_planner.gait.transitions import plan_initiation, plan_termination
-
     initiation = plan_initiation(robot, options, cyclic)
     termination = plan_termination(robot, options, cyclic)
     return assemble_walk(robot, options, cyclic, initiation, termination, half_steps)

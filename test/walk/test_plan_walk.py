@@ -144,9 +144,6 @@ def test_fewer_than_two_half_steps_are_refused_naming_the_field(half_steps) -> N
 
 @pytest.mark.slow
 def test_walk_from_rest_to_rest() -> None:
-    pytest.importorskip("spejbl_gait_planner.gait.transitions",
-                        reason="plan_initiation/plan_termination (gait/transitions.py) are not "
-                               "merged yet")
     robot = spejbl()
     walk = plan_walk(robot, load_gait_options(), 4, cyclic=cyclic())
     table = walk.table

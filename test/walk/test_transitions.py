@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from spejbl_gait_planner.errors import PlanningError
 from spejbl_gait_planner.gait.standing_phases import SETTLE, shifted_pose, WEIGHT_SHIFT
-from spejbl_gait_planner.gait.transitions import (INITIATION, LANDING_IMPACT, plan_initiation,
+from spejbl_gait_planner.walk.transitions import (INITIATION, LANDING_IMPACT, plan_initiation,
                                                   plan_termination, TERMINATION,
                                                   termination_terms, transition_options)
 from spejbl_gait_planner.nlp.constraints.paper import constraint_terms
