@@ -10,6 +10,7 @@ Units: rad, rad/s, N m; gains in N m/rad and N m s/rad.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 
@@ -33,6 +34,21 @@ def joint_command(tau_ref: np.ndarray, q_ref: np.ndarray, dq_ref: np.ndarray, q:
     return clipped, bool(np.any(clipped != command))
 
 
+def control_step(model: mujoco.MjModel, data: mujoco.MjData, qpos_index: np.ndarray,
+                 dof_index: np.ndarray, tau_ref: np.ndarray, q_ref: np.ndarray,
+                 dq_ref: np.ndarray, kp: float, kd: float, limit: np.ndarray
+                 ) -> tuple[np.ndarray, bool]:
+    """Apply :func:`joint_command` to the joints and advance MuJoCo one time step.
+
+    Returns the applied torques (12,) [N m] and whether any joint saturated.
+    """
+    torque, saturated = joint_command(tau_ref, q_ref, dq_ref, data.qpos[qpos_index],
+                                      data.qvel[dof_index], kp, kd, limit)
+    data.qfrc_applied[dof_index] = torque
+    mujoco.mj_step(model, data)
+    return torque, saturated
+
+
 def roll_pitch_yaw(rotations: np.ndarray) -> np.ndarray:
     """Roll, pitch, yaw (..., 3) [rad] of rotations (..., 3, 3): R = Rz Ry Rx."""
     roll = np.arctan2(rotations[..., 2, 1], rotations[..., 2, 2])
@@ -42,4 +58,4 @@ def roll_pitch_yaw(rotations: np.ndarray) -> np.ndarray:
     return np.stack([roll, pitch, yaw], axis=-1)
 
 
-__all__ = ["joint_command", "roll_pitch_yaw"]
+__all__ = ["control_step", "joint_command", "roll_pitch_yaw"]

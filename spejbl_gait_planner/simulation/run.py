@@ -33,7 +33,7 @@ from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.errors import Cancelled, ConfigError
 from spejbl_gait_planner.gait.half_step import build_half_step, HalfStep
 from spejbl_gait_planner.robot.model import build_robot_model, RobotModel
-from spejbl_gait_planner.simulation.controller import joint_command, roll_pitch_yaw
+from spejbl_gait_planner.simulation.controller import control_step, roll_pitch_yaw
 from spejbl_gait_planner.simulation.mujoco_model import (build_mujoco_biped, ContactSettings,
                                                          foot_normal_forces, place_on_ground)
 from spejbl_gait_planner.gait.parameters import GaitParameters, PARAMETER_COUNT
@@ -206,11 +206,9 @@ def simulate_half_step(robot: RobotModel, half_step: HalfStep, urdf: str, steps:
     for i in range(count):
         if cancel is not None and cancel.is_set():
             raise Cancelled(f"simulation cancelled at {times[i]:.3f} s")
-        torque[i], saturated[i] = joint_command(
-            plan.effort[i], plan.position[i], plan.velocity[i], data.qpos[qpos_index],
-            data.qvel[dof_index], settings.kp, settings.kd, limit)
-        data.qfrc_applied[dof_index] = torque[i]
-        mujoco.mj_step(model, data)
+        torque[i], saturated[i] = control_step(
+            model, data, qpos_index, dof_index, plan.effort[i], plan.position[i],
+            plan.velocity[i], settings.kp, settings.kd, limit)
         record(i + 1)
         if settings.fallen(pelvis[i + 1], lowest_pelvis, data.qpos):
             fell_at = float(times[i + 1])

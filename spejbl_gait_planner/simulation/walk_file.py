@@ -30,7 +30,7 @@ import numpy as np
 from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.robot.model import build_robot_model, RobotModel
-from spejbl_gait_planner.simulation.controller import joint_command
+from spejbl_gait_planner.simulation.controller import control_step
 from spejbl_gait_planner.simulation.mujoco_model import (build_mujoco_biped, foot_normal_forces,
                                                          MujocoBiped)
 from spejbl_gait_planner.simulation.run import SimulationSettings, SimulationTrace
@@ -229,11 +229,9 @@ def simulate_walk_table(robot: RobotModel, table: WalkTable, urdf: str,
     record(0)
     last, fell_at = count - 1, None
     for i in range(count - 1):
-        torque[i], saturated[i] = joint_command(
-            reference.tau[i], reference.q[i], reference.dq[i], data.qpos[qpos_index],
-            data.qvel[dof_index], settings.kp, settings.kd, limit)
-        data.qfrc_applied[dof_index] = torque[i]
-        mujoco.mj_step(model, data)
+        torque[i], saturated[i] = control_step(
+            model, data, qpos_index, dof_index, reference.tau[i], reference.q[i],
+            reference.dq[i], settings.kp, settings.kd, limit)
         record(i + 1)
         if settings.fallen(pelvis[i + 1], lowest, data.qpos):
             fell_at, last = float(reference.times[i + 1]), i + 1

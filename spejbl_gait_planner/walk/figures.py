@@ -22,6 +22,14 @@ def pyplot():
     return plt
 
 
+def finish_figure(plt, figure, path: Path) -> Path:
+    """Lay ``figure`` out, write it to the PNG ``path`` (atomically) and close it."""
+    figure.tight_layout()
+    save_figure(figure, path)
+    plt.close(figure)
+    return path
+
+
 def save_figure(figure, path: Path) -> None:
     """Write ``figure`` to the PNG ``path`` atomically (through a hidden temporary file)."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -68,10 +76,7 @@ def plot_solution(solution: GaitSolution, directory: Path) -> list[Path]:
     axis.set_ylabel("force on the stance foot [N]")
     axis.set_title("Ground reaction on the stance foot (paper fig. 3)")
     axis.legend()
-    figure.tight_layout()
-    written.append(directory / "normal_force.png")
-    save_figure(figure, written[-1])
-    plt.close(figure)
+    written.append(finish_figure(plt, figure, directory / "normal_force.png"))
 
     cop = center_of_pressure(ev.wrench[:, :3], ev.wrench[:, 3:])
     corners = np.vstack([robot.sole_corners, robot.sole_corners[:1]])
@@ -86,10 +91,7 @@ def plot_solution(solution: GaitSolution, directory: Path) -> list[Path]:
     axis.set_aspect("equal")
     axis.set_title("CoP in the right sole frame (paper fig. 5)")
     axis.legend(fontsize=8)
-    figure.tight_layout()
-    written.append(directory / "cop.png")
-    save_figure(figure, written[-1])
-    plt.close(figure)
+    written.append(finish_figure(plt, figure, directory / "cop.png"))
 
     written.append(_joint_grid(plt, ev.times, ev.torque, -robot.limits.torque,
                                robot.limits.torque, "Joint torques [N m] and their limits",

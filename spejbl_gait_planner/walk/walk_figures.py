@@ -14,7 +14,7 @@ import numpy as np
 
 from spejbl_gait_planner.robot.dynamics import center_of_pressure
 from spejbl_gait_planner.robot.model import JOINT_NAMES, RobotModel
-from spejbl_gait_planner.walk.figures import pyplot, save_figure
+from spejbl_gait_planner.walk.figures import finish_figure, pyplot
 from spejbl_gait_planner.walk.plan_walk import PlannedWalk
 
 #: Smallest normal force [fraction of the weight] at which a foot's CoP is drawn.
@@ -55,10 +55,7 @@ def plot_walk(walk: PlannedWalk, robot: RobotModel, directory: Path) -> list[Pat
     for axis in axes[-1]:
         axis.set_xlabel("t [s]")
     figure.suptitle("Joint speeds [rad/s] from standing through the cycle back to standing")
-    figure.tight_layout()
-    written.append(directory / "joint_speeds.png")
-    save_figure(figure, written[-1])
-    plt.close(figure)
+    written.append(finish_figure(plt, figure, directory / "joint_speeds.png"))
 
     figure, axis = plt.subplots(figsize=(10, 4))
     axis.plot(t, walk.right_wrench[:, 2], label="right foot")
@@ -69,10 +66,7 @@ def plot_walk(walk: PlannedWalk, robot: RobotModel, directory: Path) -> list[Pat
     axis.set_ylabel("normal force [N]")
     axis.set_title("Normal force of each foot over the walk")
     axis.legend(fontsize=8)
-    figure.tight_layout()
-    written.append(directory / "normal_forces.png")
-    save_figure(figure, written[-1])
-    plt.close(figure)
+    written.append(finish_figure(plt, figure, directory / "normal_forces.png"))
 
     cops = foot_cops(walk, robot)
     length, width = robot.config.foot_length, robot.config.foot_width
@@ -88,10 +82,7 @@ def plot_walk(walk: PlannedWalk, robot: RobotModel, directory: Path) -> list[Pat
         axis.legend(fontsize=8)
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title("Centre of pressure of each foot in its sole frame (dashed: sole edges)")
-    figure.tight_layout()
-    written.append(directory / "cop.png")
-    save_figure(figure, written[-1])
-    plt.close(figure)
+    written.append(finish_figure(plt, figure, directory / "cop.png"))
     return written
 
 

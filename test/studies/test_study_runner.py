@@ -203,12 +203,7 @@ def test_a_study_whose_worker_is_killed_mid_task_completes(grid, tmp_path):
         (v.name, t) for v in study.variants for t in ('free', '0.3')}
     assert str(killed[0]) not in {row['worker_pid'] for row in run.rows}
     # the user is told, one line per task the dead worker held, which variant runs again
-    notices = [line for line in stream.getvalue().splitlines() if ' died' in line]
-    assert run.retried and len(notices) == len(run.retried), stream.getvalue()
-    for name, line in zip(run.retried, notices):
-        assert name in {v.name for v in study.variants}
-        assert line.startswith(f'variant {name}: its worker tcp://127.0.0.1:')
-        assert 'runs it again' in line
+    _assert_retries_announced(run, stream, study)
 
 
 def _start(args, log):
@@ -295,11 +290,7 @@ def test_a_worker_of_a_separate_scheduler_killed_mid_task_is_named_and_its_varia
     assert run.failed == 0 and run.solved == 4
     assert all(row['status'] == 'ok' for row in run.rows)
     assert str(killed[0]) not in {row['worker_pid'] for row in run.rows}
-    notices = [line for line in stream.getvalue().splitlines() if ' died' in line]
-    assert run.retried and len(notices) == len(run.retried), stream.getvalue()
-    for name, line in zip(run.retried, notices):
-        assert name in {v.name for v in study.variants}
-        assert line.startswith(f'variant {name}: its worker tcp://127.0.0.1:')
+    _assert_retries_announced(run, stream, study)
 
 
 def test_rows_survive_a_round_trip_through_the_csv(grid, serial_rows, tmp_path):
@@ -415,3 +406,13 @@ def test_a_free_optimum_is_no_costlier_than_its_variants_prescribed_speeds(clien
             first = float(free['message'].split('(from the initial walk: J = ')[1][:-1])
             assert float(free['cost']) < first
             assert 're-solved from the 0.3 m/s solution' in free['message']
+
+
+def _assert_retries_announced(run, stream, study) -> None:
+    """One line per task a dead worker held names the variant that runs again."""
+    notices = [line for line in stream.getvalue().splitlines() if ' died' in line]
+    assert run.retried and len(notices) == len(run.retried), stream.getvalue()
+    for name, line in zip(run.retried, notices):
+        assert name in {v.name for v in study.variants}
+        assert line.startswith(f'variant {name}: its worker tcp://127.0.0.1:')
+        assert 'runs it again' in line
