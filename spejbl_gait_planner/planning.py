@@ -54,8 +54,6 @@ class PlanRequest:
     publish: bool = True
     record: bool = True
     half_steps: int = 0
-    step_duration_min: float = 0.0
-    step_duration_max: float = 0.0
     validate_in_simulation: bool = False
 
 
