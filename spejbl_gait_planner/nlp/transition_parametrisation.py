@@ -91,6 +91,11 @@ class _TransitionParametrisation(Parametrisation):
             return x[:-1], float(x[-1])
         return x, self.duration
 
+    def _given(self, x0: np.ndarray) -> np.ndarray:
+        """Return the caller's start x0: its variables, the duration appended when free."""
+        return self._with_duration(np.asarray(x0, dtype=float)[:self.lower.size
+                                                               - (self.duration is None)])
+
     def _with_duration(self, knots: np.ndarray) -> np.ndarray:
         x = np.asarray(knots, dtype=float)
         if self.duration is None:
@@ -163,8 +168,7 @@ class InitiationParametrisation(_TransitionParametrisation):
     def initial(self, x0: np.ndarray | None = None) -> np.ndarray:
         """Return x0, or the cycle's own q_int2 (and q_int1): its second half lands alike."""
         if x0 is not None:
-            return self._with_duration(np.asarray(x0, dtype=float)[:self.lower.size
-                                                                   - (self.duration is None)])
+            return self._given(x0)
         parameters = self.cyclic.parameters
         guess = parameters.q_int2 if self.zero_start_acceleration else np.concatenate(
             [parameters.q_int1, parameters.q_int2])
@@ -253,8 +257,7 @@ class TerminationParametrisation(_TransitionParametrisation):
     def initial(self, x0: np.ndarray | None = None) -> np.ndarray:
         """Return x0, or the cycle's q_int1, q_int2 and a third of its dq^-."""
         if x0 is not None:
-            return self._with_duration(np.asarray(x0, dtype=float)[:self.lower.size
-                                                                   - (self.duration is None)])
+            return self._given(x0)
         parameters = self.cyclic.parameters
         return self._with_duration(np.concatenate(
             [parameters.q_int1, parameters.q_int2, parameters.dq_minus / 3.0]))

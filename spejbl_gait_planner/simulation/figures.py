@@ -124,6 +124,15 @@ def _legend(axis, impacts: bool = True, side: int | None = None) -> None:
                 borderaxespad=0)
 
 
+def _time_axis(axis, marked: Marks, ylabel: str, title: str) -> None:
+    """Label a time axis, mark the impacts and touchdowns on it, and draw its legend."""
+    axis.set_xlabel("t [s]")
+    axis.set_ylabel(ylabel)
+    axis.set_title(title, fontsize=10)
+    _impacts(axis, marked)
+    _legend(axis)
+
+
 def _finish(plt, figure, marked: Marks, path: Path) -> Path:
     figure.suptitle(marked.title, fontsize=8.5)
     figure.tight_layout()
@@ -170,11 +179,7 @@ def _pelvis_figure(plt, result: Any, marked: Marks, path: Path) -> Path:
     _legend(top, impacts=False)
     side.plot(trace.times, trace.pelvis_plan[:, 2, 3], label="plan", **PLAN_STYLE)
     side.plot(trace.times, trace.pelvis[:, 2, 3], color="tab:green", label="MuJoCo")
-    side.set_xlabel("t [s]")
-    side.set_ylabel("pelvis height z [m]")
-    side.set_title("pelvis height", fontsize=10)
-    _impacts(side, marked)
-    _legend(side)
+    _time_axis(side, marked, "pelvis height z [m]", "pelvis height")
     return _finish(plt, figure, marked, path)
 
 
@@ -249,11 +254,7 @@ def _tracking_figure(plt, result: Any, marked: Marks, path: Path) -> Path:
     for index in np.argsort(-np.abs(error).max(axis=0))[:4]:
         axis.plot(trace.times, error[:, index], label=JOINT_NAMES[index], lw=0.8)
     axis.plot(trace.times, np.abs(error).max(axis=1), color="k", lw=1.0, label="max |error|")
-    axis.set_xlabel("t [s]")
-    axis.set_ylabel("q - q_plan [rad]")
-    axis.set_title("joint tracking error (four largest joints)", fontsize=10)
-    _impacts(axis, marked)
-    _legend(axis)
+    _time_axis(axis, marked, "q - q_plan [rad]", "joint tracking error (four largest joints)")
     return _finish(plt, figure, marked, path)
 
 
