@@ -857,7 +857,8 @@ def test_setting_playback_loop_restarts_a_walk_that_has_ended(inprocess) -> None
     wait_for(lambda: len(streamed) >= 3 * walk_length, 20.0, 'the loop', POLL)
     stamps = [rm.stamp_nanoseconds(m.header.stamp) for m in streamed[walk_length:]]
     assert all(b > a for a, b in zip(stamps, stamps[1:]))
-    assert stamps[0] > rm.stamp_nanoseconds(streamed[walk_length - 1].header.stamp)
+    restart_ns = stamps[0]
+    assert restart_ns > rm.stamp_nanoseconds(streamed[walk_length - 1].header.stamp)
     node.set_parameters([Parameter('playback_loop', value=False)])  # ends after this walk
     deadline = time.monotonic() + 20.0
     while True:  # quiet for longer than one walk (0.58 s): the loop has ended
@@ -866,6 +867,9 @@ def test_setting_playback_loop_restarts_a_walk_that_has_ended(inprocess) -> None
         if len(streamed) == count:
             break
         assert time.monotonic() < deadline, 'the playback went on after playback_loop false'
-    # whole walks only: the first, the restarted one, then each repetition (its first sample
-    # is the previous one's last instant, not repeated)
-    assert (count - 2 * walk_length) % (walk_length - 1) == 0
+    # it ended on a whole walk: the last sample lies a whole number (>= 2) of walks after the
+    # restart. Judged by the stamps, not by the count: a listener spun by this process's
+    # executor can fall more than the publisher's queue (100 samples) behind on a busy
+    # machine and miss samples in the middle, never the last one (nothing comes after it).
+    walks = (rm.stamp_nanoseconds(streamed[-1].header.stamp) - restart_ns) / 0.58e9
+    assert walks >= 2 - 1e-6 and abs(walks - round(walks)) < 1e-6, walks
