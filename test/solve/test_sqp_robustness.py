@@ -5,9 +5,13 @@ SLSQP's by more than 1e-3 relative; every gait the SQP reports feasible (in part
 that SLSQP does not find; on this seed there is none) passes the dense verification again,
 rebuilt from its variables alone. Both run on the packaged 40-interval grid (on coarser grids
 both miss the clearance between samples at the verification); the limits are iterations,
-not wall time, so that the outcome does not depend on the machine's load. About 1.5 minutes
-on an idle machine (SLSQP takes most of it).
+not wall time, so that the outcome does not depend on the machine's load. The 40 solves run
+in two worker processes (spawned, one BLAS thread each, as the sweeps run them): about
+1.5 minutes on an idle machine with two cores (SLSQP takes most of it).
 """
+
+from concurrent.futures import ProcessPoolExecutor
+import multiprocessing
 
 import numpy as np
 import pytest
@@ -24,6 +28,8 @@ SEED = 2026
 RELATIVE_COST_SLACK = 1e-3
 #: The same iteration limit for both (SLSQP needs 105-200 on these requests, our SQP 64-109).
 MAX_ITERATIONS = 300
+#: Worker processes of the fixture (the results do not depend on it: one BLAS thread each).
+WORKERS = 2
 
 
 def _requests():
@@ -53,10 +59,16 @@ def _solve(request, method):
     return solve(spejbl(), options, raise_on_failure=False)
 
 
+def _solve_both(request):
+    """Return (request, our solution, SLSQP's solution): one job of a worker process."""
+    return request, _solve(request, "sqp"), _solve(request, "slsqp")
+
+
 @pytest.fixture(scope="module")
 def outcomes():
-    return [(request, _solve(request, "sqp"), _solve(request, "slsqp"))
-            for request in _requests()]
+    with ProcessPoolExecutor(max_workers=WORKERS,
+                             mp_context=multiprocessing.get_context("spawn")) as pool:
+        return list(pool.map(_solve_both, _requests()))
 
 
 @pytest.mark.slow
