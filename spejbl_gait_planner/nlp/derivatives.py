@@ -46,7 +46,7 @@ from spejbl_gait_planner.nlp.local_jacobians import (ik_jacobian, impact_jacobia
                                                      step_length_gradient)
 from spejbl_gait_planner.robot.frames import R_REP_FROM_PAPER
 from spejbl_gait_planner.robot.model import RobotModel
-from spejbl_gait_planner.gait.parameters import DURATION_INDEX, LAYOUT, PARAMETER_COUNT
+from spejbl_gait_planner.gait.parameters import LAYOUT, PARAMETER_COUNT
 from spejbl_gait_planner.gait.spline import duration_derivative, spline_basis
 
 _POSE = LAYOUT["pose"]
@@ -191,17 +191,18 @@ class DerivativeEvaluator:
     Work arrays (knot derivatives, per-sample RNEA derivatives, products) are allocated
     once; the identity blocks of dK/dx are written once.
 
-    With ``free_duration`` the variables are the 43 parameters and Ts (index
-    DURATION_INDEX): the grid stretches with Ts (module ``evaluation``), so the samples'
-    derivative w.r.t. Ts is dB/dTs K (``spline.duration_derivative``); the knots, the impact
-    and the step do not depend on Ts.
+    With ``free_duration`` the variables are the 43 parameters and Ts (the last one:
+    DURATION_INDEX in the cyclic layout): the grid stretches with Ts (module
+    ``evaluation``), so the samples' derivative w.r.t. Ts is dB/dTs K
+    (``spline.duration_derivative``); the knots, the impact and the step do not depend on Ts.
 
     Args:
         robot: the biped.
         evaluator: the value pass whose evaluations this differentiates.
-        free_duration: Ts is the 44th variable.
-        knot_jacobian: a constant dK/dx (6, 12, n) of another parametrisation (Ts fixed);
-            its n variables replace the 43 parameters (``transition_derivatives``).
+        free_duration: Ts is the last variable (the 44th of the cyclic layout).
+        knot_jacobian: the constant part of dK/dx (6, 12, n) of another parametrisation;
+            its n variables replace the 43 parameters (``transition_derivatives``,
+            ``stride_derivatives``).
     """
 
     def __init__(self, robot: RobotModel, evaluator: GridEvaluator,
@@ -213,11 +214,13 @@ class DerivativeEvaluator:
         self.free_duration = free_duration
         n = PARAMETER_COUNT + 1 if free_duration else PARAMETER_COUNT
         if knot_jacobian is not None:  # another parametrisation: a constant dK/dx
-            if free_duration or knot_jacobian.ndim != 3 or knot_jacobian.shape[:2] != (6, 12):
-                raise ValueError(f"a constant knot Jacobian is (6, 12, n) with Ts fixed, got "
-                                 f"{knot_jacobian.shape} ({free_duration=})")
+            if knot_jacobian.ndim != 3 or knot_jacobian.shape[:2] != (6, 12):
+                raise ValueError(f"a constant knot Jacobian is (6, 12, n), got "
+                                 f"{knot_jacobian.shape}")
             n = knot_jacobian.shape[2]
         self.variables = n
+        #: Index of Ts in the variables (the last one) when it is free, else None.
+        self.duration_index: int | None = n - 1 if free_duration else None
         self._basis_duration: float | None = None
         self._data = robot.model.createData()
         self._impact_data = robot.model.createData()
@@ -235,7 +238,7 @@ class DerivativeEvaluator:
         self.duration_unit: np.ndarray | None = None
         if free_duration:
             self.duration_unit = np.zeros(n)
-            self.duration_unit[DURATION_INDEX] = 1.0
+            self.duration_unit[self.duration_index] = 1.0
         self.generation = 0
         self._samples = np.empty((3 * count, 12 * n))
         self._dynamics = np.empty((count, 18, 36))
@@ -301,8 +304,9 @@ class DerivativeEvaluator:
         np.matmul(self._interleaved, knots.reshape(6, -1), out=self._samples)
         samples = self._samples.reshape(count, 36, n)
         if self.free_duration:
-            samples[:, :, DURATION_INDEX] = (self._interleaved_duration
-                                             @ ev.half_step.knots).reshape(count, 36)
+            # dB/dTs K, added to the knots' own Ts column (a stride's yaw follows Ts)
+            samples[:, :, self.duration_index] += (self._interleaved_duration
+                                                   @ ev.half_step.knots).reshape(count, 36)
         return samples
 
     def dynamics_derivatives(self, ev: GridEvaluation, samples: np.ndarray

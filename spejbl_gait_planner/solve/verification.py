@@ -102,12 +102,18 @@ def cyclic_residual(robot: RobotModel, half_step: HalfStep) -> float:
     residuals.append(np.abs(sole[:3, 2] - [0, 0, 1]).max())  # flat
     foot_velocity = half_step.impact.stance_foot_velocity_after
     # the new stance sole is at rest: velocity of l_sole corners from the whole-body state
-    residuals.append(_left_sole_speed_after_impact(robot, half_step, foot_velocity))
+    residuals.append(left_sole_speed_after_impact(robot, half_step, foot_velocity))
     return float(max(residuals))
 
 
-def _left_sole_speed_after_impact(robot: RobotModel, half_step: HalfStep,
-                                  foot_velocity: np.ndarray) -> float:
+def left_sole_speed_after_impact(robot: RobotModel, half_step: HalfStep,
+                                 foot_velocity: np.ndarray) -> float:
+    """Return the largest speed [m/s] of a left-sole corner right after the impact.
+
+    From the whole-body state after the impact: the old stance foot moving with
+    ``foot_velocity`` (r_sole axes), the joints with q_dot^+; 0 when the new stance sole is
+    at rest, as the impact model demands.
+    """
     import pinocchio as pin
 
     from spejbl_gait_planner.robot.frames import R_REP_FROM_PAPER
