@@ -12,6 +12,7 @@ import sys
 import time
 from typing import Sequence
 
+from spejbl_gait_planner.cli.stride import add_stride_arguments, run_stride_plan, wants_stride
 from spejbl_gait_planner.cli.walk import add_walk_parser
 from spejbl_gait_planner.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK, GaitPlannerError
 
@@ -23,6 +24,16 @@ def _positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not value > 0 or value == float("inf"):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def _non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0.0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
     return value
 
 
@@ -59,14 +70,17 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_argument("--gradient", choices=("exact", "finite-difference"))
         sub.add_argument("--out", type=Path, required=True, help="output directory")
 
-    plan = commands.add_parser("plan", help="plan one optimal half step")
+    plan = commands.add_parser("plan", help="plan one optimal half step (or a stride: "
+                                            "--turn-rate, --lateral-velocity, --velocity 0)")
     common(plan)
     plan.add_argument("--step-duration", type=_positive_float,
                       help="Ts [s] (with --step-duration-bounds: the initial Ts)")
     plan.add_argument("--step-duration-bounds", type=_duration_bounds, metavar="MIN,MAX",
                       help="optimise Ts in [MIN, MAX] s (the 44th variable)")
-    plan.add_argument("--velocity", type=_positive_float,
-                      help="prescribe the average velocity [m/s] (default: free)")
+    plan.add_argument("--velocity", type=_non_negative_float,
+                      help="prescribe the average velocity [m/s] (default: free; 0: step in "
+                           "place, a stride)")
+    add_stride_arguments(plan)
     plan.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     plan.add_argument("--no-bag", action="store_true", help="skip the MCAP bag")
     plan.add_argument("--quiet", action="store_true", help="no progress display")
@@ -175,6 +189,9 @@ def _run_plan(args: argparse.Namespace) -> int:
     from spejbl_gait_planner.robot.urdf_export import write_urdf
 
     config, robot, options = _load(args)
+    if wants_stride(args):
+        return run_stride_plan(args, robot, options,
+                               None if args.quiet else _progress_printer(sys.stderr))
     bounds = args.step_duration_bounds or (0.0, 0.0)
     request = PlanRequest(step_duration=args.step_duration or 0.0,
                           step_duration_min=bounds[0], step_duration_max=bounds[1],
