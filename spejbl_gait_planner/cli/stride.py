@@ -81,7 +81,9 @@ def run_stride_plan(args: argparse.Namespace, robot: RobotModel, options: GaitOp
     print(f"planning a stride of SPEJBL: wz = {command.turn_rate:g} rad/s, "
           f"vy = {command.lateral_velocity:g} m/s, vx "
           f"{'free' if command.forward_velocity is None else '= %g m/s' % args.velocity}, "
-          f"Ts = {options.step_duration:g} s", file=sys.stderr)
+          f"Ts = {options.step_duration:g} s"
+          + (" in [%g, %g] s" % options.step_duration_bounds if options.free_step_duration
+             else ""), file=sys.stderr)
     started = time.monotonic()
     solution = solve_stride(robot, options, command, progress=progress, raise_on_failure=False)
     if progress is not None:
