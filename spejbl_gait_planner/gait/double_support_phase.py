@@ -4,7 +4,7 @@ Frames: the right sole frame ``r_sole`` is the world (REP 103 axes, ground z = 0
 sole is fixed at ``left_sole`` (4x4, flat on the ground). The pelvis follows
 :class:`~spejbl_gait_planner.gait.pose_spline.PelvisSpline` between two boundary states; at
 every sample both legs come from the IK (so both soles sit exactly where they are fixed) and
-(q, q_dot, q_ddot) from :func:`~spejbl_gait_planner.robot.double_support.closed_chain_state`;
+(q_dot, q_ddot) from :func:`~spejbl_gait_planner.robot.double_support.closed_chain_rates`;
 torques and both feet's wrenches from the minimum-torque load split of
 :func:`~spejbl_gait_planner.robot.double_support.double_support_dynamics`.
 
@@ -27,9 +27,10 @@ import pinocchio as pin
 
 from spejbl_gait_planner.errors import GaitPlannerError, InverseKinematicsError
 from spejbl_gait_planner.gait.pose_spline import PelvisSpline, PelvisState
-from spejbl_gait_planner.robot.double_support import (closed_chain_state, ContactRule,
+from spejbl_gait_planner.robot.double_support import (closed_chain_rates, ContactRule,
                                                       double_support_dynamics,
                                                       DoubleSupportDynamics, FEET)
+from spejbl_gait_planner.robot.kinematics import whole_body_configuration
 from spejbl_gait_planner.robot.model import RobotModel
 
 #: Rate of the dense verification grid [Hz] (the judge of every plan: >= 1 kHz).
@@ -188,14 +189,13 @@ def sample_double_support(robot: RobotModel, phase: DoubleSupportPhase, rule: Co
     data = data if data is not None else robot.new_data()
     pelvis = phase.spline().evaluate(times)
     count = times.size
-    q, dq, ddq = (np.empty((count, 12)) for _ in range(3))
+    q = np.empty((count, 12))
     for i in range(count):
         try:
-            q[i], dq[i], ddq[i] = closed_chain_state(robot, pelvis.poses[i], phase.left_sole,
-                                                     pelvis.twists[i], pelvis.accelerations[i],
-                                                     data)
+            q[i] = whole_body_configuration(robot, pelvis.poses[i], phase.left_sole, data=data)
         except InverseKinematicsError as error:
             raise PhaseError(phase.name, "leg reach", str(error), float(times[i])) from None
+    dq, ddq = closed_chain_rates(robot, q, pelvis.twists, pelvis.accelerations, data)
     limits = (np.full((count, 2), np.inf) if phase.ramp is None
               else phase.ramp.limits(robot, times, phase.duration))
     dynamics = double_support_dynamics(robot, q, dq, ddq, rule, times=times,

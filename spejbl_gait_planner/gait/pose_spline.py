@@ -26,39 +26,70 @@ import pinocchio as pin
 SMALL_ANGLE = 1e-2
 
 
-def _skew(vector: np.ndarray) -> np.ndarray:
-    x, y, z = vector
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+def _skew(vectors: np.ndarray) -> np.ndarray:
+    """Return the skew matrices (..., 3, 3) of vectors (..., 3)."""
+    x, y, z = np.moveaxis(np.asarray(vectors, dtype=float), -1, 0)
+    zero = np.zeros_like(x)
+    return np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1),
+                     np.stack([-y, x, zero], -1)], -2)
 
 
-def _coefficients(angle: float) -> tuple[float, float, float, float]:
-    """Return a, b of J_r = I - a [phi]x + b [phi]x^2 and a'(theta)/theta, b'(theta)/theta."""
+def _coefficients(angles: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Return a, b of J_r = I - a [phi]x + b [phi]x^2 and a'(theta)/theta, b'(theta)/theta.
+
+    Elementwise over ``angles`` [rad] (any shape); Taylor series below SMALL_ANGLE.
+    """
+    angle = np.asarray(angles, dtype=float)
+    small = angle < SMALL_ANGLE
     t2 = angle * angle
-    if angle < SMALL_ANGLE:
-        return (0.5 - t2 / 24.0 + t2 * t2 / 720.0, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0,
-                -1.0 / 12.0 + t2 / 180.0, -1.0 / 60.0 + t2 / 1260.0)
-    c, s = math.cos(angle), math.sin(angle)
-    a, b = (1.0 - c) / t2, (angle - s) / (t2 * angle)
-    return a, b, (angle * s - 2.0 * (1.0 - c)) / (t2 * t2), \
-        ((1.0 - c) * angle - 3.0 * (angle - s)) / (t2 * t2 * angle)
+    series = (0.5 - t2 / 24.0 + t2 * t2 / 720.0, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0,
+              -1.0 / 12.0 + t2 / 180.0, -1.0 / 60.0 + t2 / 1260.0)
+    safe = np.where(small, 1.0, angle)
+    s2 = safe * safe
+    c, s = np.cos(safe), np.sin(safe)
+    exact = ((1.0 - c) / s2, (safe - s) / (s2 * safe),
+             (safe * s - 2.0 * (1.0 - c)) / (s2 * s2),
+             ((1.0 - c) * safe - 3.0 * (safe - s)) / (s2 * s2 * safe))
+    return tuple(np.where(small, near, far) for near, far in zip(series, exact))
+
+
+def _right_jacobians(phi: np.ndarray) -> np.ndarray:
+    """Right Jacobians (N, 3, 3) of exp on SO(3) at rotation vectors phi (N, 3)."""
+    a, b, _, _ = _coefficients(np.linalg.norm(phi, axis=-1))
+    skew = _skew(phi)
+    return np.eye(3) - a[:, None, None] * skew + b[:, None, None] * (skew @ skew)
+
+
+def _right_jacobian_rates(phi: np.ndarray, phi_dot: np.ndarray) -> np.ndarray:
+    """Time derivatives (N, 3, 3) of J_r(phi(t)) for phi, phi_dot (N, 3) [rad, rad/s]."""
+    a, b, da, db = (v[:, None, None] for v in _coefficients(np.linalg.norm(phi, axis=-1)))
+    rate = np.einsum("ij,ij->i", phi, phi_dot)[:, None, None]  # theta * theta_dot
+    skew, skew_dot = _skew(phi), _skew(phi_dot)
+    return (-da * rate * skew - a * skew_dot + db * rate * (skew @ skew)
+            + b * (skew_dot @ skew + skew @ skew_dot))
+
+
+def _exp3(phi: np.ndarray) -> np.ndarray:
+    """Rotations (N, 3, 3) exp([phi]x) of rotation vectors phi (N, 3) (Rodrigues).
+
+    sin(theta) / theta = 1 - theta^2 b and (1 - cos theta) / theta^2 = a, with the a, b of
+    :func:`_coefficients` (so the small-angle series are shared).
+    """
+    a, b, _, _ = _coefficients(np.linalg.norm(phi, axis=-1))
+    skew = _skew(phi)
+    sinc = 1.0 - np.einsum("ij,ij->i", phi, phi) * b
+    return np.eye(3) + sinc[:, None, None] * skew + a[:, None, None] * (skew @ skew)
 
 
 def right_jacobian(phi: np.ndarray) -> np.ndarray:
     """Right Jacobian (3, 3) of exp on SO(3): exp(phi + d) ~ exp(phi) exp(J_r(phi) d)."""
-    phi = np.asarray(phi, dtype=float)
-    a, b, _, _ = _coefficients(float(np.linalg.norm(phi)))
-    skew = _skew(phi)
-    return np.eye(3) - a * skew + b * skew @ skew
+    return _right_jacobians(np.asarray(phi, dtype=float)[None])[0]
 
 
 def right_jacobian_rate(phi: np.ndarray, phi_dot: np.ndarray) -> np.ndarray:
     """Time derivative (3, 3) of J_r(phi(t)) for phi_dot = d phi / dt [rad/s]."""
-    phi, phi_dot = np.asarray(phi, dtype=float), np.asarray(phi_dot, dtype=float)
-    a, b, da, db = _coefficients(float(np.linalg.norm(phi)))
-    rate = float(phi @ phi_dot)  # theta * theta_dot
-    skew, skew_dot = _skew(phi), _skew(phi_dot)
-    return (-da * rate * skew - a * skew_dot + db * rate * skew @ skew
-            + b * (skew_dot @ skew + skew @ skew_dot))
+    return _right_jacobian_rates(np.asarray(phi, dtype=float)[None],
+                                 np.asarray(phi_dot, dtype=float)[None])[0]
 
 
 def _quintic(duration: float, start: np.ndarray, end: np.ndarray) -> np.ndarray:
@@ -163,19 +194,19 @@ class PelvisSpline:
         p, p_dot, p_ddot = _evaluate(self._position, self.duration, times)
         phi, phi_dot, phi_ddot = _evaluate(self._rotation, self.duration, times)
         count = times.size
+        rotations = self.start.pose[:3, :3] @ _exp3(phi)
+        jacobians = _right_jacobians(phi)
+        omega = np.einsum("nij,nj->ni", jacobians, phi_dot)
+        velocity = np.einsum("nji,nj->ni", rotations, p_dot)  # R^T p_dot
         poses = np.tile(np.eye(4), (count, 1, 1))
+        poses[:, :3, :3], poses[:, :3, 3] = rotations, p
         twists, accelerations = np.empty((count, 6)), np.empty((count, 6))
-        r0 = self.start.pose[:3, :3]
-        for i in range(count):
-            rotation = r0 @ pin.exp3(phi[i])
-            jacobian = right_jacobian(phi[i])
-            omega = jacobian @ phi_dot[i]
-            velocity = rotation.T @ p_dot[i]
-            poses[i, :3, :3], poses[i, :3, 3] = rotation, p[i]
-            twists[i] = np.concatenate([velocity, omega])
-            accelerations[i, 3:] = (jacobian @ phi_ddot[i]
-                                    + right_jacobian_rate(phi[i], phi_dot[i]) @ phi_dot[i])
-            accelerations[i, :3] = rotation.T @ p_ddot[i] - np.cross(omega, velocity)
+        twists[:, :3], twists[:, 3:] = velocity, omega
+        accelerations[:, 3:] = (np.einsum("nij,nj->ni", jacobians, phi_ddot)
+                                + np.einsum("nij,nj->ni",
+                                            _right_jacobian_rates(phi, phi_dot), phi_dot))
+        accelerations[:, :3] = (np.einsum("nji,nj->ni", rotations, p_ddot)
+                                - np.cross(omega, velocity))
         return PoseSamples(poses=poses, twists=twists, accelerations=accelerations)
 
 

@@ -25,15 +25,17 @@ foot's contact wrench cone, a QP in w_l (6 variables) solved by DAQP:
   lift-off); optionally f_z <= a per-sample limit (a ramp to 0 unloads a foot continuously);
 - with ``limit_torques`` (default) |tau_i| <= tau_max_i as well.
 
-A tiny penalty on both wrenches' squared norms (``REGULARISATION`` of the Hessian's trace)
-keeps the QP strictly convex near a stretched leg without favouring either foot. Fallback
-when the QP is infeasible: the split that minimises the largest scaled violation (an elastic
-QP), flagged infeasible, with the tightest row and its amount in ``slack``; ``strict=True``
-raises :class:`DoubleSupportError` naming the sample, its time and the row instead. Every
-contact row is scaled so that its f_z coefficient is -1 for the wrench reduced at the sole
-centre: its slack is the normal force [N] the foot could lose (at an unchanged force and
-moment about the centre otherwise) before the row is violated; margins divide it by the
-weight (0.1 = 10 % of the robot's weight); torque rows are divided by the joint's limit.
+A tiny penalty on both wrenches' squared norms (``load_split.REGULARISATION`` of the
+Hessian's trace) keeps the QP strictly convex near a stretched leg without favouring either
+foot. Fallback when the QP is infeasible: the split that minimises the largest scaled
+violation (an elastic QP), flagged infeasible, with the tightest row and its amount in
+``slack``; ``strict=True`` raises :class:`DoubleSupportError` naming the sample, its time
+and the row instead. Module ``robot.load_split`` builds the N samples' QPs at once and
+solves them. Every contact row is scaled so that its f_z coefficient is -1 for the wrench
+reduced at the sole centre: its slack is the normal force [N] the foot could lose (at an
+unchanged force and moment about the centre otherwise) before the row is violated; margins
+divide it by the weight (0.1 = 10 % of the robot's weight); torque rows are divided by the
+joint's limit.
 """
 
 from __future__ import annotations
@@ -42,7 +44,6 @@ from dataclasses import dataclass
 import math
 from typing import Any
 
-import daqp
 import numpy as np
 import pinocchio as pin
 
@@ -50,6 +51,7 @@ from spejbl_gait_planner.errors import GaitPlannerError
 from spejbl_gait_planner.options import ConstraintOptions
 from spejbl_gait_planner.robot.dynamics import center_of_pressure
 from spejbl_gait_planner.robot.kinematics import whole_body_configuration
+from spejbl_gait_planner.robot.load_split import DAQP_OPTIMAL, solve_splits, split_problems
 from spejbl_gait_planner.robot.model import JOINT_NAMES, RobotModel
 
 #: Name of the phase in messages.
@@ -59,12 +61,6 @@ FEET = ("right", "left")
 CLOSURE_TOLERANCE = 1e-6
 #: Largest accepted height [m] and tilt [rad] of the left sole.
 FLAT_TOLERANCE = 1e-6
-#: Identity added to the QP's Hessian, relative to its trace.
-REGULARISATION = 1e-10
-#: Weight of the elastic variable (largest scaled violation) against the torque cost.
-ELASTIC_WEIGHT = 1e6
-_INFINITY = 1e30
-_DAQP_OPTIMAL = (1, 2)
 
 
 class DoubleSupportError(GaitPlannerError):
@@ -276,84 +272,52 @@ def double_support_dynamics(robot: RobotModel, q: np.ndarray, dq: np.ndarray,
                          f"{limits.shape=}")
     if times is not None and np.shape(times) != (count,):
         raise ValueError(f"times must be ({count},) [s], got {np.shape(times)}")
-    model, data = robot.model, data if data is not None else robot.new_data()
-    frames = robot.frame_ids["r_sole"], robot.frame_ids["l_sole"]
+    c, d, a, b_j = _newton_euler_blocks(robot, q, dq, ddq,
+                                        data if data is not None else robot.new_data())
     rows, bounds, _ = wrench_cone_rows(robot.config.foot_length, robot.config.foot_width,
                                        rule)
     names = row_names(rule)
-    limit_row = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
-    torque_limit = robot.limits.torque
-    weights = 1.0 / torque_limit ** 2
-    weight = robot.weight
-    out = {key: np.empty((count, size)) for key, size in
-           (("torque", 12), ("right", 6), ("left", 6))}
-    feasible, slack = np.empty(count, bool), np.empty((count, len(names)))
-    for i in range(count):
-        configuration = robot.pin_configuration(q[i])
-        velocity = np.concatenate([np.zeros(6), dq[i]])
-        acceleration = np.concatenate([np.zeros(6), ddq[i]])
-        _check_closure(robot, data, configuration, velocity, acceleration, frames[1], i)
-        pin.computeJointJacobians(model, data, configuration)
-        right_j, left_j = (pin.getFrameJacobian(model, data, f, pin.LOCAL) for f in frames)
-        generalized = pin.rnea(model, data, configuration, velocity, acceleration)
-        # w_r = c + D w_l (base rows), tau = b_j - A w_l (joint rows)
-        base_inverse_t = np.linalg.inv(right_j[:, :6].T)
-        c, d = base_inverse_t @ generalized[:6], -base_inverse_t @ left_j[:, :6].T
-        a, b_j = left_j[:, 6:].T, generalized[6:]
-        hessian = a.T @ (weights[:, None] * a)
-        gradient = -a.T @ (weights * b_j)
-        # + eps (|w_l|^2 + |w_r|^2): strictly convex, and symmetric in the two feet
-        epsilon = REGULARISATION * np.trace(hessian)
-        hessian += epsilon * (np.eye(6) + d.T @ d)
-        gradient += epsilon * (d.T @ c)
-        blocks = [rows @ d / weight, rows / weight, limit_row @ d / weight,
-                  limit_row / weight]
-        upper = [(bounds - rows @ c) / weight, bounds / weight,
-                 [(limits[i, 0] - limit_row @ c) / weight], [limits[i, 1] / weight]]
-        if rule.limit_torques:  # -tau_max <= b_j - a x <= tau_max, per unit of the limit
-            signs = np.repeat([[1.0, -1.0]], 12, axis=0).ravel()
-            joint_rows = np.repeat(a / torque_limit[:, None], 2, axis=0)
-            blocks.append(-signs[:, None] * joint_rows)
-            upper.append(1.0 - signs * np.repeat(b_j / torque_limit, 2))
-        matrix = np.vstack([np.atleast_2d(block) for block in blocks])
-        upper = np.concatenate(upper)
-        left, flag = _solve_split(hessian, gradient, matrix, upper)
-        slack[i] = upper - matrix @ left  # inf where a bound is absent
-        worst = int(np.argmin(slack[i]))
-        feasible[i] = flag in _DAQP_OPTIMAL and slack[i, worst] >= -1e-9
-        if strict and not feasible[i]:
-            raise DoubleSupportError(i, None if times is None else float(times[i]),
-                                     names[worst], -float(slack[i, worst]))
-        out["left"][i] = left
-        out["right"][i] = c + d @ left
-        out["torque"][i] = b_j - a @ left
-    return DoubleSupportDynamics(torque=out["torque"], right_wrench=out["right"],
-                                 left_wrench=out["left"], feasible=feasible, slack=slack,
+    problems = split_problems(c, d, a, b_j, (rows, bounds), limits, robot.limits.torque,
+                              robot.weight, rule.limit_torques)
+    left, flags = solve_splits(problems)
+    slack = problems.upper - np.einsum("nrj,nj->nr", problems.matrix, left)  # inf: no bound
+    worst = np.argmin(slack, axis=1)
+    feasible = np.isin(flags, DAQP_OPTIMAL) & (slack[np.arange(count), worst] >= -1e-9)
+    if strict and not feasible.all():
+        i = int(np.argmin(feasible))
+        raise DoubleSupportError(i, None if times is None else float(times[i]),
+                                 names[worst[i]], -float(slack[i, worst[i]]))
+    return DoubleSupportDynamics(torque=b_j - np.einsum("nij,nj->ni", a, left),
+                                 right_wrench=c + np.einsum("nij,nj->ni", d, left),
+                                 left_wrench=left, feasible=feasible, slack=slack,
                                  row_names=names)
 
 
-def _solve_split(hessian: np.ndarray, gradient: np.ndarray, matrix: np.ndarray,
-                 upper: np.ndarray) -> tuple[np.ndarray, int]:
-    """Solve the split QP; when infeasible, the elastic QP (module docstring)."""
-    finite = np.isfinite(upper)
-    matrix, upper = matrix[finite], upper[finite]
-    lower = np.full(upper.size, -_INFINITY)
-    sense = np.zeros(upper.size, dtype=np.int32)
-    x, _, flag, _ = daqp.solve(hessian, gradient, matrix, upper, lower, sense,
-                               primal_tol=1e-12)
-    if flag in _DAQP_OPTIMAL:
-        return np.asarray(x), int(flag)
-    scale = max(1.0, float(np.abs(np.diag(hessian)).max()))
-    full = np.zeros((7, 7))
-    full[:6, :6] = hessian
-    full[6, 6] = 1e-9 * scale
-    elastic = np.vstack([np.hstack([matrix, -np.ones((upper.size, 1))]),
-                         np.eye(1, 7, 6) * -1.0])
-    bounds = np.concatenate([upper, [0.0]])
-    x, _, _, _ = daqp.solve(full, np.concatenate([gradient, [ELASTIC_WEIGHT * scale]]),
-                            elastic, bounds, np.full(bounds.size, -_INFINITY),
-                            np.zeros(bounds.size, dtype=np.int32), primal_tol=1e-12)
-    return np.asarray(x)[:6], -1
+def _newton_euler_blocks(robot: RobotModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray,
+                         data: pin.Data) -> tuple[np.ndarray, ...]:
+    """Return c (N, 6), D (N, 6, 6), A (N, 12, 6), b_j (N, 12) of the samples' balance.
+
+    w_r = c + D w_l from the base rows and tau = b_j - A w_l from the joint rows of
+    b = J_r^T w_r + J_l^T w_l + [0_6; tau] (module docstring); each sample's closure is
+    checked first (ValueError naming the sample).
+    """
+    model, count = robot.model, q.shape[0]
+    frames = robot.frame_ids["r_sole"], robot.frame_ids["l_sole"]
+    right_j, left_j = np.empty((count, 6, 18)), np.empty((count, 6, 18))
+    generalized = np.empty((count, 18))
+    configuration = robot.pin_configuration(np.zeros(12))
+    velocity, acceleration = np.zeros(18), np.zeros(18)
+    for i in range(count):
+        configuration[7:], velocity[6:], acceleration[6:] = q[i], dq[i], ddq[i]
+        _check_closure(robot, data, configuration, velocity, acceleration, frames[1], i)
+        pin.computeJointJacobians(model, data, configuration)
+        right_j[i] = pin.getFrameJacobian(model, data, frames[0], pin.LOCAL)
+        left_j[i] = pin.getFrameJacobian(model, data, frames[1], pin.LOCAL)
+        generalized[i] = pin.rnea(model, data, configuration, velocity, acceleration)
+    base_inverse_t = np.linalg.inv(np.swapaxes(right_j[:, :, :6], 1, 2))
+    c = np.einsum("nij,nj->ni", base_inverse_t, generalized[:, :6])
+    d = -base_inverse_t @ np.swapaxes(left_j[:, :, :6], 1, 2)
+    return c, d, np.swapaxes(left_j[:, :, 6:], 1, 2), generalized[:, 6:]
 
 
 def _check_closure(robot: RobotModel, data: pin.Data, configuration: np.ndarray,
@@ -408,19 +372,47 @@ def closed_chain_state(robot: RobotModel, pelvis: np.ndarray, left_sole: np.ndar
         InverseKinematicsError: when a leg cannot reach.
     """
     data = data if data is not None else robot.new_data()
-    q = whole_body_configuration(robot, pelvis, left_sole)
-    jacobian = closure_jacobian(robot, q, data)
-    dq = np.linalg.solve(jacobian, np.concatenate([pelvis_twist, np.zeros(6)]))
-    configuration = robot.pin_configuration(q)
-    pin.forwardKinematics(robot.model, data, configuration, np.concatenate([np.zeros(6), dq]),
-                          np.zeros(18))
-    drift = np.concatenate([pin.getFrameAcceleration(robot.model, data, robot.frame_ids[name],
-                                                     pin.LOCAL).vector
-                            for name in ("pelvis", "l_sole")])
-    target = np.concatenate([pelvis_acceleration, np.zeros(6)])
-    return q, dq, np.linalg.solve(jacobian, target - drift)
+    q = whole_body_configuration(robot, pelvis, left_sole, data=data)
+    dq, ddq = closed_chain_rates(robot, q[None], np.asarray(pelvis_twist, dtype=float)[None],
+                                 np.asarray(pelvis_acceleration, dtype=float)[None], data)
+    return q, dq[0], ddq[0]
+
+
+def closed_chain_rates(robot: RobotModel, q: np.ndarray, pelvis_twists: np.ndarray,
+                       pelvis_accelerations: np.ndarray, data: pin.Data | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Joint velocities and accelerations (N, 12) of N closed-chain samples.
+
+    q_dot solves J q_dot = [twist; 0] and q_ddot solves J q_ddot = [acceleration; 0] - drift
+    (J the :func:`closure_jacobian`, drift the frames' LOCAL accelerations at q_ddot = 0).
+
+    Args:
+        robot: the biped.
+        q: (N, 12) joint positions [rad] with both soles on the ground.
+        pelvis_twists: (N, 6) LOCAL pelvis twists (as in :func:`closed_chain_state`).
+        pelvis_accelerations: (N, 6) their time derivatives.
+        data: Pinocchio scratch data owned by the caller.
+    """
+    data = data if data is not None else robot.new_data()
+    model, count = robot.model, q.shape[0]
+    frames = robot.frame_ids["pelvis"], robot.frame_ids["l_sole"]
+    jacobians = np.stack([closure_jacobian(robot, q[i], data) for i in range(count)])
+    target = np.zeros((count, 12, 1))
+    target[:, :6, 0] = pelvis_twists
+    dq = np.linalg.solve(jacobians, target)[..., 0]
+    configuration, velocity = robot.pin_configuration(np.zeros(12)), np.zeros(18)
+    zero = np.zeros(18)
+    target = np.zeros((count, 12, 1))
+    target[:, :6, 0] = pelvis_accelerations
+    for i in range(count):
+        configuration[7:], velocity[6:] = q[i], dq[i]
+        pin.forwardKinematics(model, data, configuration, velocity, zero)
+        for row, frame in zip((0, 6), frames):
+            drift = pin.getFrameAcceleration(model, data, frame, pin.LOCAL).vector
+            target[i, row:row + 6, 0] -= drift
+    return dq, np.linalg.solve(jacobians, target)[..., 0]
 
 
 __all__ = ["CLOSURE_TOLERANCE", "ContactRule", "DoubleSupportDynamics", "DoubleSupportError",
-           "FEET", "PHASE", "closed_chain_state", "closure_jacobian", "contact_rule",
-           "double_support_dynamics", "row_names", "wrench_cone_rows"]
+           "FEET", "PHASE", "closed_chain_rates", "closed_chain_state", "closure_jacobian",
+           "contact_rule", "double_support_dynamics", "row_names", "wrench_cone_rows"]

@@ -171,7 +171,8 @@ def leg_constants(robot: RobotModel) -> LegConstants:
 
 
 def whole_body_configuration(robot: RobotModel, pelvis: np.ndarray, left_sole: np.ndarray,
-                             check: bool = True, clamp: bool = False) -> np.ndarray:
+                             check: bool = True, clamp: bool = False,
+                             data: pin.Data | None = None) -> np.ndarray:
     """Joint values q (12,) [rad] placing the pelvis and the left sole at the given poses.
 
     The right sole is the world frame. The right leg is solved directly; the left leg is
@@ -183,6 +184,7 @@ def whole_body_configuration(robot: RobotModel, pelvis: np.ndarray, left_sole: n
         left_sole: 4x4 pose of the left sole frame in r_sole (on the ground or in the air).
         check: verify the solution by forward kinematics.
         clamp: return a stretched leg instead of raising when a hip is out of reach.
+        data: Pinocchio scratch data owned by the caller (default: a new one).
 
     Raises:
         InverseKinematicsError: when either leg cannot reach, or (with ``check``) the
@@ -200,10 +202,10 @@ def whole_body_configuration(robot: RobotModel, pelvis: np.ndarray, left_sole: n
         raise InverseKinematicsError(f"left (swing) leg: {error}") from None
     q[6:] = (EXCHANGE_SIGNS[:6] * mirrored)[::-1]
     if robot.config.l4 != 0.0:
-        q = _refine_whole_body(robot, q, pelvis, left_sole, clamp)
+        q = _refine_whole_body(robot, q, pelvis, left_sole, clamp, data)
     q = (q + np.pi) % (2.0 * np.pi) - np.pi
     if check:
-        placements = frame_placements(robot, q, ["pelvis", "l_sole"])
+        placements = frame_placements(robot, q, ["pelvis", "l_sole"], data)
         error = max(np.abs(placements["pelvis"] - pelvis).max(),
                     np.abs(placements["l_sole"] - left_sole).max())
         if error > 1e-9:
@@ -217,7 +219,8 @@ REFINE_ITERATIONS, REFINE_TOLERANCE = 30, 1e-13
 
 
 def _refine_whole_body(robot: RobotModel, q: np.ndarray, pelvis: np.ndarray,
-                       left_sole: np.ndarray, clamp: bool) -> np.ndarray:
+                       left_sole: np.ndarray, clamp: bool,
+                       data: pin.Data | None = None) -> np.ndarray:
     """Newton's method on both legs from the closed form (for l4 != 0).
 
     The errors are the LOCAL 6-D logs of the pelvis and left-sole poses against their
@@ -228,7 +231,7 @@ def _refine_whole_body(robot: RobotModel, q: np.ndarray, pelvis: np.ndarray,
         InverseKinematicsError: when it does not converge and ``clamp`` is False (with
             ``clamp`` the last iterate is returned, as for an out-of-reach leg).
     """
-    model, data = robot.model, robot.new_data()
+    model, data = robot.model, data if data is not None else robot.new_data()
     targets = ((robot.frame_ids["pelvis"], pin.SE3(pelvis)),
                (robot.frame_ids["l_sole"], pin.SE3(left_sole)))
     error = np.empty(12)

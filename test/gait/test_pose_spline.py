@@ -61,6 +61,20 @@ def test_the_curve_is_c2_and_rest_to_rest_stays_on_the_straight_line() -> None:
     np.testing.assert_allclose(pitch, 0.1 * fraction, atol=1e-12)
 
 
+def test_a_rest_to_rest_turn_about_any_axis_is_pinocchios_exp_along_it() -> None:
+    """R(t) = exp(s(t) phi1) for the fraction s of the way, small angles included."""
+    phi1 = np.array([0.3, -0.2, 0.5])
+    end = np.eye(4)
+    end[:3, :3] = pin.exp3(phi1)
+    end[:3, 3] = [0.1, 0.0, 0.0]
+    spline = PelvisSpline(0.6, PelvisState.at_rest(np.eye(4)), PelvisState.at_rest(end))
+    times = np.concatenate([np.linspace(0.0, 0.02, 50), np.linspace(0.02, 0.6, 50)])
+    samples = spline.evaluate(times)
+    fraction = samples.poses[:, 0, 3] / 0.1
+    for pose, s in zip(samples.poses, fraction):
+        np.testing.assert_allclose(pose[:3, :3], pin.exp3(s * phi1), atol=1e-14)
+
+
 @pytest.mark.parametrize("angle", [0.0, 1e-4, 5e-3, 0.02, 0.8, 2.0])
 def test_right_jacobian_is_pinocchios_and_its_rate_its_derivative(angle: float) -> None:
     rng = np.random.default_rng(3)

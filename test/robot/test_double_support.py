@@ -11,7 +11,8 @@ import pytest
 from helpers import pinocchio_both_soles, spejbl
 from scipy.optimize import linprog, minimize
 from spejbl_gait_planner.options import load_gait_options
-from spejbl_gait_planner.robot.double_support import (closed_chain_state, closure_jacobian,
+from spejbl_gait_planner.robot.double_support import (closed_chain_rates, closed_chain_state,
+                                                      closure_jacobian,
                                                       contact_rule, ContactRule,
                                                       double_support_dynamics,
                                                       DoubleSupportError, wrench_cone_rows)
@@ -161,6 +162,32 @@ def test_closed_chain_velocities_and_accelerations_match_finite_differences() ->
         (q_plus, dq_plus, _), (q_minus, dq_minus, _) = joints(t + h), joints(t - h)
         np.testing.assert_allclose((q_plus - q_minus) / (2 * h), dq, atol=1e-7)
         np.testing.assert_allclose((dq_plus - dq_minus) / (2 * h), ddq, atol=1e-6)
+
+
+def test_a_batch_of_samples_gives_what_each_sample_gives_alone() -> None:
+    """The rates and the load splits are computed for N samples at once: no sample mixes in."""
+    robot = spejbl()
+    q, dq, ddq = random_samples(6, seed=21)
+    data, pelvis = robot.new_data(), robot.frame_ids["pelvis"]
+    twists, accelerations = np.empty((6, 6)), np.empty((6, 6))
+    for i in range(6):  # the pelvis motion of each sample, from Pinocchio
+        pin.forwardKinematics(robot.model, data, robot.pin_configuration(q[i]),
+                              np.r_[np.zeros(6), dq[i]], np.r_[np.zeros(6), ddq[i]])
+        twists[i] = pin.getFrameVelocity(robot.model, data, pelvis, pin.LOCAL).vector
+        accelerations[i] = pin.getFrameAcceleration(robot.model, data, pelvis,
+                                                    pin.LOCAL).vector
+    batch_dq, batch_ddq = closed_chain_rates(robot, q, twists, accelerations)
+    np.testing.assert_allclose(batch_dq, dq, atol=1e-12)
+    np.testing.assert_allclose(batch_ddq, ddq, atol=1e-10)
+    limits = np.column_stack([np.full(6, np.inf), np.linspace(5.0, 40.0, 6)])
+    batch = double_support_dynamics(robot, q, dq, ddq, RULE, normal_force_limits=limits)
+    for i in range(6):
+        alone = double_support_dynamics(robot, q[i], dq[i], ddq[i], RULE,
+                                        normal_force_limits=limits[i:i + 1])
+        for field in ("torque", "right_wrench", "left_wrench", "slack"):
+            np.testing.assert_allclose(getattr(batch, field)[i], getattr(alone, field)[0],
+                                       rtol=0.0, atol=1e-9)
+        assert batch.feasible[i] == alone.feasible[0]
 
 
 def test_the_split_is_the_minimum_torque_norm_one() -> None:
