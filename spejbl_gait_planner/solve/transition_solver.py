@@ -63,6 +63,10 @@ class Allowed(InequalityFamily):
         """Return the family's Jacobian (the shift is constant)."""
         return self.family.jacobian(ev, ctx, d, out)
 
+    def jacobian_rows(self, ev, ctx, d, rows):
+        """Return the family's selected Jacobian rows (only those rows are computed)."""
+        return self.family.jacobian_rows(ev, ctx, d, rows)
+
 
 def optimiser_terms(families: Sequence[InequalityFamily | EqualityFamily]
                     ) -> list[InequalityFamily | EqualityFamily]:
