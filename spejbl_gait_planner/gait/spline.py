@@ -8,6 +8,7 @@ values (q0, q1, q2, q3, v0, v3), so for a fixed time grid they are ``basis @ kno
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -69,6 +70,22 @@ def spline_basis(duration: float, times: np.ndarray) -> SplineBasis:
         + (a10[col] * v_start + a11[col] * v_end) / h
     return SplineBasis(times=times, position=position, velocity=velocity,
                        acceleration=acceleration)
+
+
+@lru_cache(maxsize=32)
+def _end_rows(duration: float) -> np.ndarray:
+    rows = spline_basis(duration, np.array([0.0, duration])).acceleration
+    rows.setflags(write=False)
+    return rows
+
+
+def end_acceleration_rows(duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rows (6,) of q_ddot(0) and q_ddot(T) [rad/s^2 per knot unit] of ``spline_basis``.
+
+    Read-only and cached per duration [s] (the transitions need them at every candidate).
+    """
+    rows = _end_rows(float(duration))
+    return rows[0], rows[1]
 
 
 def knot_matrix(q_start: np.ndarray, q_int1: np.ndarray, q_int2: np.ndarray,

@@ -23,12 +23,13 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 
+from spejbl_gait_planner.gait.spline import end_acceleration_rows
 from spejbl_gait_planner.nlp.derivatives import CandidateDerivatives, DerivativeEvaluator
 from spejbl_gait_planner.nlp.evaluation import GridEvaluation, GridEvaluator
 from spejbl_gait_planner.robot.double_support_impact import (double_support_impact,
                                                              DoubleSupportImpact, FEET,
                                                              IMPACT_DURATION,
-                                                             impulse_margins)
+                                                             impulse_margin_arrays)
 from spejbl_gait_planner.robot.dynamics import inverse_dynamics
 from spejbl_gait_planner.robot.frames import R_REP_FROM_PAPER
 from spejbl_gait_planner.robot.model import RobotModel
@@ -76,13 +77,19 @@ class LandingModel:
 
     def impulse_margins(self, right: np.ndarray, left: np.ndarray) -> dict[str, float]:
         """Return the margins ``<foot> <kind>`` of the (pre-loaded) right and left impulses."""
+        return {name: float(value) for name, value in
+                self.impulse_margin_arrays(right, left).items()}
+
+    def impulse_margin_arrays(self, right: np.ndarray, left: np.ndarray
+                              ) -> dict[str, np.ndarray]:
+        """Return :meth:`impulse_margins` of impulses (..., 6), elementwise."""
         config = self.robot.config
         margins = {}
         for foot, impulse in zip(FEET, (right, left)):
-            for name, value in impulse_margins(impulse, self.friction, config.foot_length,
-                                               config.foot_width, self.cop_margin,
-                                               self.min_normal_impulse).items():
-                margins[f"{foot} {name}"] = float(value)
+            for name, value in impulse_margin_arrays(
+                    impulse, self.friction, config.foot_length, config.foot_width,
+                    self.cop_margin, self.min_normal_impulse).items():
+                margins[f"{foot} {name}"] = value
         return margins
 
     def impulse_jacobian(self, dq_minus: np.ndarray, ddq_before: np.ndarray
@@ -182,17 +189,13 @@ class TransitionDerivatives(CandidateDerivatives):
         impulses, impulse_jacobian, _ = evaluator.landing.impulse_jacobian(
             step.dq_before_impact, ddq)
         names = list(step.impact.margins)
-        slopes = np.empty((len(names), impulses.size))
-        for i in range(impulses.size):
-            h = MARGIN_STEP * max(1.0, abs(impulses[i]))
-            rows = []
-            for sign in (1.0, -1.0):
-                moved = impulses.copy()
-                moved[i] += sign * h
-                margins = evaluator.landing.impulse_margins(moved[:6], moved[6:])
-                rows.append(np.array([margins[name] for name in names]))
-            with np.errstate(invalid="ignore"):
-                slopes[:, i] = (rows[0] - rows[1]) / (2.0 * h)
+        steps = MARGIN_STEP * np.maximum(1.0, np.abs(impulses))
+        # moved[k, i]: the impulses with component i moved by +h_i (k = 0) or -h_i (k = 1)
+        moved = impulses + np.stack([np.diag(steps), -np.diag(steps)])
+        margins = evaluator.landing.impulse_margin_arrays(moved[..., :6], moved[..., 6:])
+        with np.errstate(invalid="ignore"):
+            slopes = np.stack([(margins[name][0] - margins[name][1]) / (2.0 * steps)
+                               for name in names])
         slopes[~np.isfinite(slopes)] = 0.0  # an undefined (non-pushing) CoP: no slope
         d_inputs = np.vstack([self.knots[5],
                               np.einsum("k,kjx->jx", evaluator.end_acceleration, self.knots)])
@@ -226,9 +229,7 @@ class TransitionDerivativeEvaluator(DerivativeEvaluator):
 
     @staticmethod
     def _end_row(duration: float) -> np.ndarray:
-        from spejbl_gait_planner.gait.spline import spline_basis
-
-        return spline_basis(duration, np.array([duration])).acceleration[0]
+        return end_acceleration_rows(duration)[1]
 
 
 __all__ = ["LandingModel", "MARGIN_STEP", "TransitionDerivativeEvaluator", "TransitionDerivatives"]

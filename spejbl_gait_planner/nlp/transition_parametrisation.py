@@ -29,7 +29,7 @@ import pinocchio as pin
 
 from spejbl_gait_planner.gait.half_step import HalfStep
 from spejbl_gait_planner.gait.parameters import GaitParameters
-from spejbl_gait_planner.gait.spline import knot_matrix, spline_basis
+from spejbl_gait_planner.gait.spline import end_acceleration_rows, knot_matrix
 from spejbl_gait_planner.nlp.evaluation import GridEvaluator
 from spejbl_gait_planner.nlp.parametrisation import Parametrisation
 from spejbl_gait_planner.nlp.transition_derivatives import (LandingModel,
@@ -127,7 +127,7 @@ class InitiationParametrisation(_TransitionParametrisation):
 
     def q_int1(self, q_int2: np.ndarray, duration: float) -> np.ndarray:
         """Return the first intermediate knot (12,) [rad] that makes ddq(0) = 0."""
-        row = spline_basis(duration, np.zeros(1)).acceleration[0]
+        row, _ = end_acceleration_rows(duration)
         fixed = row[0] * self.start + row[2] * q_int2 + row[3] * self.cyclic.q_final \
             + row[5] * self.cyclic.dq_before_impact
         return -fixed / row[1]
@@ -138,7 +138,7 @@ class InitiationParametrisation(_TransitionParametrisation):
         jacobian = np.zeros((6, JOINTS, count))
         eye = np.eye(JOINTS)
         if self.zero_start_acceleration:
-            row = spline_basis(self.nominal_duration, np.zeros(1)).acceleration[0]
+            row, _ = end_acceleration_rows(self.nominal_duration)
             jacobian[1] = -row[2] / row[1] * eye
             jacobian[2] = eye
         else:
@@ -216,7 +216,7 @@ class TerminationParametrisation(_TransitionParametrisation):
 
     def end_acceleration(self, half_step: HalfStep) -> np.ndarray:
         """Return ddq(Ts) (12,) [rad/s^2] of a half step of this parametrisation."""
-        row = spline_basis(half_step.duration, np.array([half_step.duration])).acceleration[0]
+        _, row = end_acceleration_rows(half_step.duration)
         return row @ half_step.knots
 
     def knot_jacobian(self) -> np.ndarray:
@@ -244,7 +244,7 @@ class TerminationParametrisation(_TransitionParametrisation):
         cyclic = self.cyclic
         matrix = knot_matrix(cyclic.q_initial, q_int1, q_int2, self.end, cyclic.dq_initial,
                              dq_minus)
-        ddq_before = spline_basis(duration, np.array([duration])).acceleration[0] @ matrix
+        ddq_before = end_acceleration_rows(duration)[1] @ matrix
         impact = self.landing(dq_minus, ddq_before, data)
         parameters = GaitParameters(q_int1=q_int1.copy(), q_int2=q_int2.copy(),
                                     dq_minus=dq_minus.copy(), pose=self.end_pose)

@@ -120,17 +120,28 @@ def impulse_margins(impulse: np.ndarray, friction: float, length: float, width: 
         cop_margin: required distance [m] of the impulse's CoP inside the sole.
         min_normal_impulse: smallest admissible normal impulse [N s].
     """
-    impulse = np.asarray(impulse, dtype=float)
-    normal = float(impulse[2])
-    margins = {"impulse friction": friction * normal - math.hypot(impulse[0], impulse[1]),
-               "impulse unilateral": normal - min_normal_impulse}
-    if normal > 0.0:
-        cop_x, cop_y = -impulse[4] / normal, impulse[3] / normal
-        margins["impulse CoP"] = float(min(0.5 * length - abs(cop_x + 0.5 * length),
-                                           0.5 * width - abs(cop_y)) - cop_margin)
-    else:
-        margins["impulse CoP"] = -math.inf
-    return margins
+    return {name: float(value) for name, value in impulse_margin_arrays(
+        impulse, friction, length, width, cop_margin, min_normal_impulse).items()}
+
+
+def impulse_margin_arrays(impulses: np.ndarray, friction: float, length: float,
+                          width: float, cop_margin: float = 0.0,
+                          min_normal_impulse: float = 0.0) -> dict[str, np.ndarray]:
+    """:func:`impulse_margins` of impulses (..., 6), elementwise over the leading axes.
+
+    Friction [N s], unilateral [N s] and CoP [m] margins; the CoP margin is -inf where the
+    normal impulse is not positive (no CoP).
+    """
+    impulses = np.asarray(impulses, dtype=float)
+    normal = impulses[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cop_x, cop_y = -impulses[..., 4] / normal, impulses[..., 3] / normal
+        cop = np.minimum(0.5 * length - np.abs(cop_x + 0.5 * length),
+                         0.5 * width - np.abs(cop_y)) - cop_margin
+    return {"impulse friction": friction * normal - np.hypot(impulses[..., 0],
+                                                             impulses[..., 1]),
+            "impulse unilateral": normal - min_normal_impulse,
+            "impulse CoP": np.where(normal > 0.0, cop, -np.inf)}
 
 
 def double_support_impact(robot: RobotModel, q: np.ndarray, dq_before: np.ndarray,
@@ -201,4 +212,4 @@ def double_support_impact(robot: RobotModel, q: np.ndarray, dq_before: np.ndarra
 
 
 __all__ = ["DoubleSupportImpact", "FEET", "IMPACT_DURATION", "ImpactError", "PHASE", "UNITS",
-           "double_support_impact", "impulse_margins"]
+           "double_support_impact", "impulse_margin_arrays", "impulse_margins"]
