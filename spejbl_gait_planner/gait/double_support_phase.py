@@ -3,9 +3,10 @@
 Frames: the right sole frame ``r_sole`` is the world (REP 103 axes, ground z = 0); the left
 sole is fixed at ``left_sole`` (4x4, flat on the ground). The pelvis follows
 :class:`~spejbl_gait_planner.gait.pose_spline.PelvisSpline` between two boundary states; at
-every sample both legs come from the IK (so both soles sit exactly where they are fixed) and
-(q_dot, q_ddot) from :func:`~spejbl_gait_planner.robot.double_support.closed_chain_rates`;
-torques and both feet's wrenches from the minimum-torque load split of
+every sample both legs come from the IK (``robot.batch_kinematics``, all samples at once;
+both soles sit exactly where they are fixed), (q_dot, q_ddot) from
+:func:`~spejbl_gait_planner.robot.double_support.closed_chain_rates`; torques and both feet's
+wrenches from the minimum-torque load split of
 :func:`~spejbl_gait_planner.robot.double_support.double_support_dynamics`.
 
 Load transfer: a phase may cap one foot's normal force by a ramp (:class:`NormalForceRamp`).
@@ -30,6 +31,7 @@ from spejbl_gait_planner.gait.pose_spline import PelvisSpline, PelvisState
 from spejbl_gait_planner.robot.double_support import (closed_chain_rates, ContactRule,
                                                       double_support_dynamics,
                                                       DoubleSupportDynamics, FEET)
+from spejbl_gait_planner.robot.batch_kinematics import whole_body_configurations
 from spejbl_gait_planner.robot.kinematics import whole_body_configuration
 from spejbl_gait_planner.robot.model import RobotModel
 
@@ -189,8 +191,8 @@ def sample_double_support(robot: RobotModel, phase: DoubleSupportPhase, rule: Co
     data = data if data is not None else robot.new_data()
     pelvis = phase.spline().evaluate(times)
     count = times.size
-    q = np.empty((count, 12))
-    for i in range(count):
+    q, solved = whole_body_configurations(robot, pelvis.poses, phase.left_sole, data)
+    for i in np.flatnonzero(~solved):  # the scalar IK solves them or names the failure
         try:
             q[i] = whole_body_configuration(robot, pelvis.poses[i], phase.left_sole, data=data)
         except InverseKinematicsError as error:

@@ -304,38 +304,48 @@ def _newton_euler_blocks(robot: RobotModel, q: np.ndarray, dq: np.ndarray, ddq: 
     model, count = robot.model, q.shape[0]
     frames = robot.frame_ids["r_sole"], robot.frame_ids["l_sole"]
     right_j, left_j = np.empty((count, 6, 18)), np.empty((count, 6, 18))
-    generalized = np.empty((count, 18))
+    generalized, closure = np.empty((count, 18)), np.empty((count, 14))
     configuration = robot.pin_configuration(np.zeros(12))
     velocity, acceleration = np.zeros(18), np.zeros(18)
     for i in range(count):
         configuration[7:], velocity[6:], acceleration[6:] = q[i], dq[i], ddq[i]
-        _check_closure(robot, data, configuration, velocity, acceleration, frames[1], i)
+        pin.forwardKinematics(model, data, configuration, velocity, acceleration)
+        placement = pin.updateFramePlacement(model, data, frames[1])
+        closure[i, 0], closure[i, 1] = placement.translation[2], placement.rotation[2, 2]
+        closure[i, 2:8] = pin.getFrameVelocity(model, data, frames[1], pin.LOCAL).vector
+        closure[i, 8:] = pin.getFrameAcceleration(model, data, frames[1], pin.LOCAL).vector
         pin.computeJointJacobians(model, data, configuration)
         right_j[i] = pin.getFrameJacobian(model, data, frames[0], pin.LOCAL)
         left_j[i] = pin.getFrameJacobian(model, data, frames[1], pin.LOCAL)
         generalized[i] = pin.rnea(model, data, configuration, velocity, acceleration)
+    _check_closure(closure)
     base_inverse_t = np.linalg.inv(np.swapaxes(right_j[:, :, :6], 1, 2))
     c = np.einsum("nij,nj->ni", base_inverse_t, generalized[:, :6])
     d = -base_inverse_t @ np.swapaxes(left_j[:, :, :6], 1, 2)
     return c, d, np.swapaxes(left_j[:, :, 6:], 1, 2), generalized[:, 6:]
 
 
-def _check_closure(robot: RobotModel, data: pin.Data, configuration: np.ndarray,
-                   velocity: np.ndarray, acceleration: np.ndarray, frame: int,
-                   sample: int) -> None:
-    """Raise ValueError unless the left sole lies flat on z = 0 and does not move."""
-    pin.forwardKinematics(robot.model, data, configuration, velocity, acceleration)
-    placement = pin.updateFramePlacement(robot.model, data, frame)
-    height, tilt = abs(placement.translation[2]), math.acos(min(1.0, placement.rotation[2, 2]))
-    if height > FLAT_TOLERANCE or tilt > FLAT_TOLERANCE:
+def _check_closure(closure: np.ndarray) -> None:
+    """Raise ValueError unless every left sole lies flat on z = 0 and does not move.
+
+    ``closure`` (N, 14): per sample the left sole's height [m], its z axis' vertical
+    component, LOCAL velocity (6,) and acceleration (6,); the first bad sample is named.
+    """
+    height = np.abs(closure[:, 0])
+    tilt = np.arccos(np.minimum(1.0, closure[:, 1]))
+    residuals = (np.abs(closure[:, 2:8]).max(axis=1), np.abs(closure[:, 8:]).max(axis=1))
+    flat = (height <= FLAT_TOLERANCE) & (tilt <= FLAT_TOLERANCE)
+    still = (residuals[0] <= CLOSURE_TOLERANCE) & (residuals[1] <= CLOSURE_TOLERANCE)
+    if (flat & still).all():
+        return
+    sample = int(np.argmin(flat & still))
+    if not flat[sample]:
         raise ValueError(f"{PHASE}: sample {sample}: the left sole is not flat on the ground "
-                         f"(height {height:.3e} m, tilt {tilt:.3e} rad)")
-    for name, motion in (("velocity", pin.getFrameVelocity), ("acceleration",
-                                                              pin.getFrameAcceleration)):
-        residual = float(np.abs(motion(robot.model, data, frame, pin.LOCAL).vector).max())
-        if residual > CLOSURE_TOLERANCE:
+                         f"(height {height[sample]:.3e} m, tilt {tilt[sample]:.3e} rad)")
+    for name, residual in zip(("velocity", "acceleration"), residuals):
+        if not residual[sample] <= CLOSURE_TOLERANCE:
             raise ValueError(f"{PHASE}: sample {sample}: the left sole {name} is "
-                             f"{residual:.3e} (SI), not 0: the chain is not closed")
+                             f"{residual[sample]:.3e} (SI), not 0: the chain is not closed")
 
 
 def closure_jacobian(robot: RobotModel, q: np.ndarray, data: pin.Data | None = None

@@ -89,12 +89,15 @@ def solve_split(hessian: np.ndarray, gradient: np.ndarray, matrix: np.ndarray,
                 upper: np.ndarray) -> tuple[np.ndarray, int]:
     """Solve one split QP; when infeasible, the elastic QP (flag -1).
 
+    Rows whose bound is inf are left out.
+
     Returns:
         w_l (6,) and DAQP's exit flag (``DAQP_OPTIMAL``), or -1 for the elastic fallback
         (the split that minimises the largest scaled violation).
     """
     finite = np.isfinite(upper)
-    matrix, upper = matrix[finite], upper[finite]
+    if not finite.all():
+        matrix, upper = matrix[finite], upper[finite]
     lower = np.full(upper.size, -_INFINITY)
     sense = np.zeros(upper.size, dtype=np.int32)
     x, _, flag, _ = daqp.solve(hessian, gradient, matrix, upper, lower, sense,
