@@ -16,6 +16,12 @@ writes ``bench/results.json``. Figures:
   Ts = 0.58 s, default initial guess) with our SQP (``solver.method: sqp``) and with SLSQP
   (``slsqp``), median of ``--repeats`` solves each (alternating), with iterations, J and the
   dense verification of each; speedup = plan_reference_s / plan_s.
+* ``start_plan_s`` / ``stop_plan_s`` / ``start_ratio`` / ``stop_ratio``: the whole
+  ``walk.transitions.plan_initiation`` (standing pose, weight shift sampled and verified at
+  1 kHz, initiation half step) and ``plan_termination`` (termination half step, landing
+  impact, settle) of the cycle that our SQP just planned for ``plan_s``, timed in the same
+  repeats, alternating with it (sqp, initiation, termination, slsqp, ...); medians of
+  ``--repeats``, and their ratios to ``plan_s`` (target of issue 21: <= 2 each).
 * ``sweep_s``: ``sweep.run_sweep`` over 10 prescribed velocities (0.15 .. 0.6 m/s) at the
   configured Ts (0.58 s), and the number of worker processes it used.
 * ``max_feasible_velocity``: the highest verified feasible speed of a sweep from 0.15 to
@@ -50,24 +56,29 @@ import numpy as np
 import pinocchio as pin
 import scipy
 
+from spejbl_gait_planner.errors import PlanningError
 from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.gait.guess import initial_parameters
 from spejbl_gait_planner.robot.model import build_robot_model, RobotModel
 from spejbl_gait_planner.options import GaitOptions, load_gait_options
 from spejbl_gait_planner.gait.parameters import LAYOUT
 from spejbl_gait_planner.nlp.problem import build_problem, GaitProblem
-from spejbl_gait_planner.solve.solver import solve
+from spejbl_gait_planner.solve.solver import GaitSolution, solve
 from spejbl_gait_planner.studies.sweep import highest_feasible_velocity, run_sweep
+from spejbl_gait_planner.walk.transitions import plan_initiation, plan_termination
 
 BENCH_DIR = Path(__file__).resolve().parent
 SWEEP_VELOCITIES = tuple(round(float(v), 10) for v in np.linspace(0.15, 0.6, 10))
 #: The speed-range sweep: 0.15 .. 0.8 m/s in steps of 0.05 with Ts free in FREE_STEP_DURATION.
 MAX_SPEED_SWEEP = tuple(round(0.15 + 0.05 * k, 10) for k in range(14))
 FREE_STEP_DURATION = (0.3, 0.8)
-#: Targets of issues 6 and 11 (reported next to the measurements; no test depends on them).
+#: Targets of issues 6, 11 and 21 (reported next to the measurements; no test depends on them).
 TARGETS = {"plan_s": ("<=", 0.25), "speedup": (">=", 8.0), "eval_ratio": ("<=", 3.0),
            "grad_speedup": (">=", 10.0), "sweep_s": ("<=", 5.0),
-           "max_feasible_velocity": (">=", 0.73), "plan_peak_rss_mb": ("<=", 300.0)}
+           "max_feasible_velocity": (">=", 0.73), "plan_peak_rss_mb": ("<=", 300.0),
+           "start_ratio": ("<=", 2.0), "stop_ratio": ("<=", 2.0)}
+#: The transitions timed after each SQP plan: key prefix and planning function.
+TRANSITIONS = (("start_plan", plan_initiation), ("stop_plan", plan_termination))
 
 
 def best_time(function: Callable[[], Any], number: int, repeat: int = 7) -> float:
@@ -197,16 +208,23 @@ def measure_gradients(robot: RobotModel, problem: GaitProblem) -> dict[str, floa
 def measure_plans(robot: RobotModel, options: GaitOptions, repeats: int) -> dict[str, Any]:
     """Return the median wall time of the nominal plan with our SQP and with SLSQP.
 
-    The two solvers alternate (sqp, slsqp, sqp, ...) so that both see the same load.
+    The two solvers alternate (sqp, slsqp, sqp, ...) so that both see the same load; after
+    each SQP plan, the initiation and the termination of that cycle are timed too
+    (``time_transitions``), so that ``start_ratio`` and ``stop_ratio`` compare times taken
+    under the same load.
     """
     times: dict[str, list[float]] = {"sqp": [], "slsqp": []}
     runs: dict[str, list[Any]] = {"sqp": [], "slsqp": []}
+    transitions: list[dict[str, Any]] = []
     for _ in range(repeats):
         for method in ("sqp", "slsqp"):
             started = time.perf_counter()
             solution = solve(robot, options.with_solver(method=method), raise_on_failure=False)
             times[method].append(time.perf_counter() - started)
             runs[method].append(solution)
+            if method == "sqp":
+                transitions.append(time_transitions(robot, options.with_solver(method=method),
+                                                    solution))
     results: dict[str, Any] = {}
     for method, prefix in (("sqp", "plan"), ("slsqp", "plan_reference")):
         last = runs[method][-1]
@@ -219,7 +237,44 @@ def measure_plans(robot: RobotModel, options: GaitOptions, repeats: int) -> dict
             f"{prefix}_feasible": bool(last.success), f"{prefix}_message": last.solver_message,
             f"{prefix}_grid_intervals": int(last.options.grid_intervals)})
     results["speedup"] = results["plan_reference_s"] / results["plan_s"]
+    for prefix, _ in TRANSITIONS:
+        samples = [run[prefix] for run in transitions]
+        results.update({
+            f"{prefix}_s": statistics.median(s["time_s"] for s in samples),
+            f"{prefix}_times_s": [s["time_s"] for s in samples],
+            f"{prefix}_iterations": [s["iterations"] for s in samples],
+            f"{prefix}_cost": samples[-1]["cost"],
+            f"{prefix}_feasible": all(s["feasible"] for s in samples),
+            f"{prefix}_message": samples[-1]["message"]})
+    for name, prefix in (("start_ratio", "start_plan"), ("stop_ratio", "stop_plan")):
+        results[name] = results[f"{prefix}_s"] / results["plan_s"]
+        results[f"{name}_per_repeat"] = [t / p for t, p in
+                                         zip(results[f"{prefix}_times_s"], times["sqp"])]
     return results
+
+
+def time_transitions(robot: RobotModel, options: GaitOptions, cyclic: GaitSolution
+                     ) -> dict[str, dict[str, Any]]:
+    """Return the wall time [s], iterations, J and outcome of each of ``TRANSITIONS``.
+
+    A transition that raises ``PlanningError`` is recorded as infeasible with its message
+    (its time is then that of the failing call).
+    """
+    out = {}
+    for prefix, plan in TRANSITIONS:
+        started = time.perf_counter()
+        try:
+            transition = plan(robot, options, cyclic)
+        except PlanningError as error:
+            out[prefix] = {"time_s": time.perf_counter() - started, "iterations": 0,
+                           "cost": float("nan"), "feasible": False, "message": str(error)}
+            continue
+        out[prefix] = {"time_s": time.perf_counter() - started,
+                       "iterations": int(transition.solution.iterations),
+                       "cost": float(transition.cost),
+                       "feasible": bool(transition.report.feasible),
+                       "message": transition.solution.message}
+    return out
 
 
 def measure_sweep(options: GaitOptions) -> dict[str, Any]:
@@ -299,6 +354,15 @@ def table(results: dict[str, Any]) -> str:
              "verified feasible" if results[prefix + "_feasible"] else "NOT FEASIBLE")]
     rows.append(("speedup (plan_reference_s / plan_s)", f"{results['speedup']:.1f}",
                  _target("speedup", results)))
+    for prefix, ratio, name in (("start_plan", "start_ratio", "initiation"),
+                                ("stop_plan", "stop_ratio", "termination")):
+        rows += [
+            (f"{prefix}_s ({name}, median of {len(results[prefix + '_times_s'])})",
+             f"{results[prefix + '_s']:.3f} s, J {results[prefix + '_cost']:.4f}",
+             "verified feasible" if results[prefix + "_feasible"] else "NOT FEASIBLE"),
+            (f"{ratio} ({prefix}_s / plan_s)",
+             f"{results[ratio]:.2f} ({min(results[ratio + '_per_repeat']):.2f}-"
+             f"{max(results[ratio + '_per_repeat']):.2f})", _target(ratio, results))]
     if "sweep_s" in results:
         rows.append((f"sweep_s (10 velocities, {results['sweep_workers']} workers)",
                      f"{results['sweep_s']:.1f} s", _target("sweep_s", results)))
