@@ -84,13 +84,11 @@ class LandingModel:
                               ) -> dict[str, np.ndarray]:
         """Return :meth:`impulse_margins` of impulses (..., 6), elementwise."""
         config = self.robot.config
-        margins = {}
-        for foot, impulse in zip(FEET, (right, left)):
-            for name, value in impulse_margin_arrays(
-                    impulse, self.friction, config.foot_length, config.foot_width,
-                    self.cop_margin, self.min_normal_impulse).items():
-                margins[f"{foot} {name}"] = value
-        return margins
+        both = impulse_margin_arrays(np.stack([right, left], axis=-2), self.friction,
+                                     config.foot_length, config.foot_width, self.cop_margin,
+                                     self.min_normal_impulse)
+        return {f"{foot} {name}": value[..., k] for k, foot in enumerate(FEET)
+                for name, value in both.items()}
 
     def impulse_jacobian(self, dq_minus: np.ndarray, ddq_before: np.ndarray
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
