@@ -406,11 +406,18 @@ def closed_chain_rates(robot: RobotModel, q: np.ndarray, pelvis_twists: np.ndarr
     data = data if data is not None else robot.new_data()
     model, count = robot.model, q.shape[0]
     frames = robot.frame_ids["pelvis"], robot.frame_ids["l_sole"]
-    jacobians = np.stack([closure_jacobian(robot, q[i], data) for i in range(count)])
+    configuration, velocity = robot.pin_configuration(np.zeros(12)), np.zeros(18)
+    jacobians = np.empty((count, 12, 12))
+    for i in range(count):  # closure_jacobian of every sample
+        configuration[7:] = q[i]
+        pin.computeJointJacobians(model, data, configuration)
+        pin.updateFramePlacements(model, data)
+        for row, frame in zip((0, 6), frames):
+            jacobians[i, row:row + 6] = pin.getFrameJacobian(model, data, frame,
+                                                             pin.LOCAL)[:, 6:]
     target = np.zeros((count, 12, 1))
     target[:, :6, 0] = pelvis_twists
     dq = np.linalg.solve(jacobians, target)[..., 0]
-    configuration, velocity = robot.pin_configuration(np.zeros(12)), np.zeros(18)
     zero = np.zeros(18)
     target = np.zeros((count, 12, 1))
     target[:, :6, 0] = pelvis_accelerations

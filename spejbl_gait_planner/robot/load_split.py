@@ -87,17 +87,12 @@ def split_problems(c: np.ndarray, d: np.ndarray, a: np.ndarray, b_j: np.ndarray,
 
 def solve_split(hessian: np.ndarray, gradient: np.ndarray, matrix: np.ndarray,
                 upper: np.ndarray) -> tuple[np.ndarray, int]:
-    """Solve one split QP; when infeasible, the elastic QP (flag -1).
-
-    Rows whose bound is inf are left out.
+    """Solve one split QP, its rows' bounds all finite; when infeasible, the elastic QP.
 
     Returns:
         w_l (6,) and DAQP's exit flag (``DAQP_OPTIMAL``), or -1 for the elastic fallback
         (the split that minimises the largest scaled violation).
     """
-    finite = np.isfinite(upper)
-    if not finite.all():
-        matrix, upper = matrix[finite], upper[finite]
     lower = np.full(upper.size, -_INFINITY)
     sense = np.zeros(upper.size, dtype=np.int32)
     x, _, flag, _ = daqp.solve(hessian, gradient, matrix, upper, lower, sense,
@@ -118,13 +113,23 @@ def solve_split(hessian: np.ndarray, gradient: np.ndarray, matrix: np.ndarray,
 
 
 def solve_splits(problems: SplitProblems) -> tuple[np.ndarray, np.ndarray]:
-    """Solve every QP of ``problems``: w_l (N, 6) and the exit flags (N,) (``solve_split``)."""
+    """Solve every QP of ``problems``: w_l (N, 6) and the exit flags (N,) (``solve_split``).
+
+    Rows whose bound is inf are left out; when the first sample's finite rows are every
+    sample's (as usual), they are taken out of all samples at once.
+    """
     count = problems.gradient.shape[0]
     left, flags = np.empty((count, 6)), np.empty(count, dtype=int)
+    finite = np.isfinite(problems.upper)
+    if count and (finite == finite[0]).all():  # DAQP reads C-contiguous rows
+        matrix = np.ascontiguousarray(problems.matrix[:, finite[0]])
+        upper = np.ascontiguousarray(problems.upper[:, finite[0]])
+    else:
+        matrix = [np.ascontiguousarray(m[f]) for m, f in zip(problems.matrix, finite)]
+        upper = [u[f] for u, f in zip(problems.upper, finite)]
     for i in range(count):
-        left[i], flags[i] = solve_split(problems.hessian[i], problems.gradient[i],
-                                        np.ascontiguousarray(problems.matrix[i]),
-                                        problems.upper[i])
+        left[i], flags[i] = solve_split(problems.hessian[i], problems.gradient[i], matrix[i],
+                                        upper[i])
     return left, flags
 
 

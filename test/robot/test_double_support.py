@@ -180,6 +180,14 @@ def test_a_batch_of_samples_gives_what_each_sample_gives_alone() -> None:
     np.testing.assert_allclose(batch_dq, dq, atol=1e-12)
     np.testing.assert_allclose(batch_ddq, ddq, atol=1e-10)
     limits = np.column_stack([np.full(6, np.inf), np.linspace(5.0, 40.0, 6)])
+    for capped in (None, 2):  # then one sample caps the right foot too: its rows differ
+        if capped is not None:
+            limits[capped, 0] = 300.0
+        _check_batch_against_samples(robot, q, dq, ddq, limits)
+
+
+def _check_batch_against_samples(robot, q, dq, ddq, limits) -> None:
+    """Assert that every sample of the batch's split is the sample's split alone."""
     batch = double_support_dynamics(robot, q, dq, ddq, RULE, normal_force_limits=limits)
     for i in range(6):
         alone = double_support_dynamics(robot, q[i], dq[i], ddq[i], RULE,
