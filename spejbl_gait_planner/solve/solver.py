@@ -217,18 +217,20 @@ def _solve_once(robot: RobotModel, options: GaitOptions, x0: np.ndarray | None,
 
 def optimise(problem: GaitProblem, x0: np.ndarray,
              progress: Callable[[Progress], None] | None = None, iteration_offset: int = 0,
-             started: float | None = None) -> OptimiserRun:
+             started: float | None = None, hessian: np.ndarray | None = None) -> OptimiserRun:
     """Run the optimiser of ``problem.options.solver.method`` on any problem from x0.
 
-    The time limit ``max_solve_time`` counts from ``started`` (default: now).
+    The time limit ``max_solve_time`` counts from ``started`` (default: now). ``hessian``
+    starts our SQP's BFGS estimate (``sqp.run_sqp(initial_hessian=...)``); SLSQP has none.
     """
-    optimiser = _run_slsqp if problem.options.solver.method == "slsqp" else _run_sqp
-    return optimiser(problem, x0, progress, iteration_offset, started)
+    if problem.options.solver.method == "slsqp":
+        return _run_slsqp(problem, x0, progress, iteration_offset, started)
+    return _run_sqp(problem, x0, progress, iteration_offset, started, hessian)
 
 
 def _run_sqp(problem: GaitProblem, x0: np.ndarray,
              progress: Callable[[Progress], None] | None, iteration_offset: int = 0,
-             started: float | None = None) -> OptimiserRun:
+             started: float | None = None, hessian: np.ndarray | None = None) -> OptimiserRun:
     """Run our SQP (module ``sqp``) with the time limit of the options (from ``started``)."""
     options = problem.options.solver
     start = time.monotonic() if started is None else started
@@ -246,7 +248,7 @@ def _run_sqp(problem: GaitProblem, x0: np.ndarray,
 
     result = run_sqp(problem, x0, options.max_iterations, options.tolerance,
                      options.feasibility_tolerance, check_time, on_iteration,
-                     gauss_newton=options.hessian == "gauss-newton")
+                     gauss_newton=options.hessian == "gauss-newton", initial_hessian=hessian)
     message = result.message
     if result.status is SolveStatus.TIME_LIMIT:
         message = f"{TIME_LIMIT_MESSAGE} of {options.max_solve_time:g} s"

@@ -103,6 +103,8 @@ class SqpResult:
         hessian_resets: how often B was reset.
         elastic_steps: QPs solved in elastic mode.
         status: why the solve ended (:class:`~spejbl_gait_planner.solve.status.SolveStatus`).
+        hessian: the last BFGS estimate B (n, n) on the bound-scaled variables (a start for
+            a solve of the same problem refined, ``run_sqp(initial_hessian=...)``).
     """
 
     x: np.ndarray
@@ -113,6 +115,7 @@ class SqpResult:
     hessian_resets: int
     elastic_steps: int
     status: SolveStatus = SolveStatus.FAILED
+    hessian: np.ndarray | None = None
 
 
 class SqpTimeout(Exception):
@@ -259,7 +262,8 @@ def _initial_hessian(point: _Point, n: int, gauss_newton: bool) -> np.ndarray:
 def run_sqp(problem: GaitProblem, x0: np.ndarray, max_iterations: int, tolerance: float,
             feasibility_tolerance: float, check_time: Callable[[], None] | None = None,
             on_iteration: Callable[[SqpIteration], None] | None = None,
-            gauss_newton: bool = True) -> SqpResult:
+            gauss_newton: bool = True,
+            initial_hessian: np.ndarray | None = None) -> SqpResult:
     """Minimise the problem's scaled cost from x0 (see the module docstring).
 
     Args:
@@ -274,6 +278,8 @@ def run_sqp(problem: GaitProblem, x0: np.ndarray, max_iterations: int, tolerance
         on_iteration: called after every accepted step.
         gauss_newton: start and reset the BFGS estimate from the Gauss-Newton Hessian of
             the cost (else from the identity, as SLSQP does).
+        initial_hessian: (n, n) start of the BFGS estimate instead (e.g. a previous solve's
+            ``SqpResult.hessian``); resets still use the start above.
     """
     if tolerance <= 0 and check_time is None:
         raise ValueError(f"{tolerance=} (no convergence test) needs a check_time limit: a "
@@ -284,7 +290,13 @@ def run_sqp(problem: GaitProblem, x0: np.ndarray, max_iterations: int, tolerance
     n = scale.size
     point = _Point(problem, scale, np.clip(np.asarray(x0, dtype=float) / scale, lower, upper))
     point.differentiate(_screen(point.c, np.zeros(0, dtype=int)))
-    b = _initial_hessian(point, n, gauss_newton)
+    if initial_hessian is None:
+        b = _initial_hessian(point, n, gauss_newton)
+    elif np.shape(initial_hessian) == (n, n) and np.all(np.isfinite(initial_hessian)):
+        b = np.array(initial_hessian, dtype=float)
+    else:
+        raise ValueError(f"initial_hessian must be a finite ({n}, {n}) matrix, got "
+                         f"{np.shape(initial_hessian)}")
     rho_c = np.zeros(point.c.size)
     rho_h = np.zeros(point.h.size)
     active = np.zeros(0, dtype=int)
@@ -366,5 +378,5 @@ def run_sqp(problem: GaitProblem, x0: np.ndarray, max_iterations: int, tolerance
             result.status = SolveStatus.ITERATION_LIMIT
     except SqpTimeout:
         result.message, result.status = TIME_LIMIT_MESSAGE, SolveStatus.TIME_LIMIT
-    result.x = point.x
+    result.x, result.hessian = point.x, b
     return result

@@ -83,6 +83,20 @@ def test_sqp_converges_on_screened_rows_with_all_rows_feasible(nominal_run):
     assert costs[-1] < 0.5 * costs[0]
 
 
+def test_a_solve_hands_on_its_bfgs_estimate_and_can_start_from_one(nominal_run):
+    """``SqpResult.hessian`` is positive definite; a refined grid's solve may start from it."""
+    problem, result, _ = nominal_run
+    n = result.x.size
+    assert result.hessian.shape == (n, n) and np.linalg.eigvalsh(result.hessian).min() > 0
+    refined = build_problem(spejbl(), problem.options.with_overrides(
+        grid_intervals=2 * problem.options.grid_intervals))
+    warm = sqp.run_sqp(refined, result.x, 400, 1e-8, 1e-6, initial_hessian=result.hessian)
+    assert warm.converged, warm.message
+    assert refined.max_violation(warm.x) <= 1e-6
+    with pytest.raises(ValueError, match="initial_hessian"):
+        sqp.run_sqp(refined, result.x, 5, 1e-8, 1e-6, initial_hessian=np.eye(n - 1))
+
+
 def test_line_search_failure_resets_the_hessian_then_stops(monkeypatch):
     robot = spejbl()
     options = GaitOptions(grid_intervals=12)
