@@ -1,0 +1,1 @@
+"""The gait library: a grid of commanded strides and the transitions between neighbours."""
