@@ -87,7 +87,10 @@ def _margins(row: dict[str, Any], margins: dict[str, float]) -> None:
 
 def plan_gait(spec: LibrarySpec, command: TurningCommand,
               parent: Entry | None = None) -> Entry:
-    """Plan the stride of ``command``, warm-started from its parent's (or a feasible one's).
+    """Plan the stride of ``command``, warm-started from its parent's feasible stride.
+
+    When that start does not lead to a verified stride, the solve is repeated from the
+    straight gait's initial walk (``StrideParametrisation.initial``).
 
     The arrays: ``x`` (the stride variables), ``t`` [s] over [0, 2 Ts], ``stance`` (0 right,
     1 left), ``q``, ``dq``, ``tau`` (N, 12) of the URDF joints (``joint_names``) at 1 kHz.
@@ -98,6 +101,10 @@ def plan_gait(spec: LibrarySpec, command: TurningCommand,
     started = time.monotonic()
     try:
         solution = solve_stride(robot, options, command, x0=x0, raise_on_failure=False)
+        if not solution.success and x0 is not None:  # the parent's start did not lead there
+            cold = solve_stride(robot, options, command, raise_on_failure=False)
+            if cold.success:
+                solution = cold
     except GaitPlannerError as error:
         row.update(status=INFEASIBLE, reason=str(error), solve_time=time.monotonic() - started)
         return Entry(row, {} if x0 is None else {"warm_start": x0})
@@ -108,7 +115,7 @@ def plan_gait(spec: LibrarySpec, command: TurningCommand,
                achieved_vy=float(report.twist[1]), achieved_wz=float(report.twist[2]),
                reason="" if solution.success else
                f"{solution.solver_message}; {report.verdict()}",
-               iterations=solution.iterations, solve_time=solution.solve_time)
+               iterations=solution.iterations, solve_time=time.monotonic() - started)
     _margins(row, report.margins)
     samples = stride_rows(solution)
     values = np.array([sample[2:] for sample in samples], dtype=float)

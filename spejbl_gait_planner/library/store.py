@@ -83,12 +83,10 @@ class IndexWriter:
                                       lineterminator="\n")
 
     def write(self, entry: Entry) -> dict[str, str]:
-        """Write the entry's file (if it has arrays), then its row; return the row."""
+        """Write the entry's file (if it has its arrays), then its row; return the row."""
         row = dict(entry.row)
-        arrays = {k: v for k, v in entry.arrays.items() if k != "warm_start"}
-        if "warm_start" in entry.arrays:
-            arrays["warm_start"] = entry.arrays["warm_start"]
-        if arrays:
+        arrays = entry.arrays
+        if all(key in arrays for key in REQUIRED_ARRAYS):  # else a failed solve: no file
             relative = entry_path(row["kind"], row["name"])
             buffer = io.BytesIO()
             np.savez_compressed(buffer, **arrays)
