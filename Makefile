@@ -15,7 +15,7 @@ TESTS ?= test
 TEST_ROS_DOMAIN_ID ?= 57
 ENV := scripts/venv-env.sh
 
-.PHONY: setup test plan bench study clean
+.PHONY: setup test plan bench study library clean
 
 setup:
 	@scripts/bootstrap.sh
@@ -47,6 +47,15 @@ STUDY_ARGS ?=
 
 study: setup
 	$(ENV) $(VENV)/bin/spejbl-gait study $(STUDY) --out $(STUDY_OUT) $(STUDY_ARGS)
+
+# The gait library (README "Gait library", docs/library.md) on a LocalCluster or a running
+# scheduler: make library LIBRARY_ARGS='--workers 2' (or '--scheduler tcp://host:8786 --resume').
+LIBRARY ?= config/library.yaml
+LIBRARY_OUT ?= out/library
+LIBRARY_ARGS ?=
+
+library: setup
+	$(ENV) $(VENV)/bin/spejbl-gait library $(LIBRARY) --out $(LIBRARY_OUT) $(LIBRARY_ARGS)
 
 bench: setup
 	$(ENV) $(PY) bench/benchmark.py

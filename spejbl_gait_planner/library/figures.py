@@ -27,7 +27,7 @@ def plot_region(entries: Sequence[Entry], directory: Path) -> Path:
     import matplotlib.pyplot as plt
 
     gaits = [e for e in entries if e.row["kind"] == "gait"]
-    figure, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    figure, axes = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
     feasible_costs = [float(e.row["cost"]) for e in gaits if e.row["status"] == FEASIBLE]
     limits = (min(feasible_costs), max(feasible_costs)) if feasible_costs else (0.0, 1.0)
     scatter = None
@@ -50,7 +50,7 @@ def plot_region(entries: Sequence[Entry], directory: Path) -> Path:
         axis.set_title(f"{fixed} = 0")
         axis.grid(True, alpha=0.3)
     if scatter is not None:
-        figure.colorbar(scatter, ax=axes, label="J (N^2 m s; in place N^2 m^2)")
+        figure.colorbar(scatter, ax=list(axes), label="J (N^2 m s; in place N^2 m^2)")
     path = Path(directory) / FIGURE_NAME
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=100)
