@@ -43,7 +43,7 @@ def run_library_command(args: argparse.Namespace) -> int:
     print(f"library {spec.name}: {'x'.join(map(str, spec.shape))} gaits (vx, vy, wz) and "
           f"{len(spec.neighbour_pairs())} transitions, on {where}", file=sys.stderr)
     run = run_library(spec, args.out, scheduler=args.scheduler, workers=args.workers,
-                      resume=args.resume)
+                      resume=args.resume, progress=sys.stderr)
     figure = plot_region(run.entries, args.out / "figures")
     report = write_report(run.entries, args.out)
     print(coverage_report(run.entries), end="")
