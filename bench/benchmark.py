@@ -20,6 +20,9 @@ writes ``bench/results.json``. Figures:
   configured Ts (0.58 s), and the number of worker processes it used.
 * ``max_feasible_velocity``: the highest verified feasible speed of a sweep from 0.15 to
   0.8 m/s in steps of 0.05 with Ts a variable in [0.3, 0.8] s.
+* ``library_s`` / ``transition_plan_s`` / ``lookup_s`` (issue 22 item 5, ``measure_library``):
+  the default gait library on 2 local workers (``--no-library`` skips it), one transition
+  between neighbouring gaits (median of 5), the choice of the next gait and transition.
 * ``plan_peak_rss_mb``: peak resident memory of ``spejbl-gait plan --quiet`` (figures and bag
   included) run as a child process (``ru_maxrss`` of the children; measured first, before
   any other child process exists).
@@ -325,6 +328,73 @@ def _target(key: str, results: dict[str, Any]) -> str:
     return f"{sense} {bound:g} ({'met' if met else 'not met'})"
 
 
+#: Targets of issue 22 item 5 (the gait library).
+TARGETS.update({"library_s": ("<=", 600.0), "transition_plan_s": ("<=", 0.2),
+                "lookup_s": ("<=", 1e-3)})
+
+
+def measure_library(plan_library: bool) -> dict[str, Any]:
+    """Return library_s, transition_plan_s and lookup_s (issue 22 item 5).
+
+    ``library_s``: the default library (``config/library.yaml``) on 2 local workers (only
+    when ``plan_library``; else the two strides of the transition are solved here).
+    ``transition_plan_s``: the median of 5 plans of the transition between the straight
+    gait and its turning neighbour (vx 0.3 m/s; wz 0 -> 0.2 rad/s), started from the two
+    gaits' knots. ``lookup_s``: the best mean time of ``GaitLibrary.next_step`` (the next
+    gait and transition for a command) over 200 random commands.
+    """
+    from spejbl_gait_planner.gait.stride import TurningCommand
+    from spejbl_gait_planner.library.entries import library_setup, plan_gait, stride_of
+    from spejbl_gait_planner.library.lookup import GaitLibrary
+    from spejbl_gait_planner.library.runner import run_library
+    from spejbl_gait_planner.library.spec import gait_name, load_library_spec
+    from spejbl_gait_planner.solve.gait_transition_solver import solve_gait_transition
+
+    spec = load_library_spec(BENCH_DIR.parent / "config" / "library.yaml")
+    results: dict[str, Any] = {}
+    commands = (TurningCommand(0.3, 0.0, 0.0), TurningCommand(0.3, 0.0, 0.2))
+    with tempfile.TemporaryDirectory() as directory:
+        if plan_library:
+            started = time.perf_counter()
+            run = run_library(spec, Path(directory), workers=2, progress=None)
+            results["library_s"] = time.perf_counter() - started
+            entries = run.entries
+            results["library_feasible"] = sum(e.row["status"] == "feasible" for e in entries)
+            results["library_entries"] = len(entries)
+            named = {e.row["name"]: e for e in entries}
+            pair = [named[gait_name(c)] for c in commands]
+        else:
+            first = plan_gait(spec, commands[0])
+            pair = [first, plan_gait(spec, commands[1], first)]
+            entries = pair
+    robot, options = library_setup(spec)
+    strides = [stride_of(spec, entry)[0] for entry in pair]
+    times = []
+    for _ in range(5):
+        started = time.perf_counter()
+        solve_gait_transition(robot, options, strides[0], strides[1], commands)
+        times.append(time.perf_counter() - started)
+    results["transition_plan_s"] = statistics.median(times)
+    library = GaitLibrary(entries)
+    generator = np.random.default_rng(3)
+    asked = generator.uniform([0.0, -0.15, -0.8], [0.8, 0.15, 0.8], size=(200, 3))
+    current = library.names[0]
+    results["lookup_s"] = best_time(
+        lambda: [library.next_step(current, tuple(c)) for c in asked], 1) / len(asked)
+    return results
+
+
+def library_lines(results: dict[str, Any]) -> str:
+    """Format the library figures (issue 22 item 5) with their targets."""
+    lines = []
+    for key, unit, scale in (("library_s", "s", 1.0), ("transition_plan_s", "s", 1.0),
+                             ("lookup_s", "us", 1e6)):
+        if key in results:
+            lines.append(f"{key}: {results[key] * scale:.3f} {unit}, target "
+                         f"{_target(key, results)}")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; returns the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -333,6 +403,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-memory", action="store_true", help="skip the CLI memory run")
     parser.add_argument("--no-speed-range", action="store_true",
                         help="skip the free-Ts sweep for the highest feasible speed")
+    parser.add_argument("--no-library", action="store_true",
+                        help="skip planning the default library (library_s, ~15 min)")
     parser.add_argument("--out", type=Path, default=BENCH_DIR / "results.json")
     args = parser.parse_args(argv)
 
@@ -351,12 +423,14 @@ def main(argv: list[str] | None = None) -> int:
         results.update(measure_sweep(options))
     if not args.no_speed_range:
         results.update(measure_speed_range(options))
+    results.update(measure_library(not args.no_library))
     results["machine"] = {
         "cores": os.cpu_count(), "load_average": os.getloadavg(),
         "python": platform.python_version(), "numpy": np.__version__,
         "scipy": scipy.__version__, "pinocchio": pin.__version__,
         "date": datetime.now(timezone.utc).isoformat(timespec="seconds")}
     print(table(results))
+    print(library_lines(results))
     args.out.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
     shown = args.out.relative_to(Path.cwd()) if args.out.is_relative_to(Path.cwd()) else args.out
     print(f"wrote {shown}")
