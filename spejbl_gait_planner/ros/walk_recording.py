@@ -4,8 +4,9 @@ The bag (written by :func:`~spejbl_gait_planner.ros.recording.write_plan_bag`: a
 older bag replaced) holds at the walk's stamp ``/robot_description`` (URDF), the status
 (``std_msgs/msg/String``: one line on the walk) and ``/gait_planner/joint_trajectory``
 (latched): the whole walk from the standing pose at rest to the standing pose at rest, one
-point per row at :data:`TRAJECTORY_RATE` (rows on that grid, plus every phase's first and
-last row); an impact instant is one point, the pre-impact state, as in a plan's trajectory.
+point per row that :func:`~spejbl_gait_planner.walk.walk_points.walk_rows` keeps at
+:data:`TRAJECTORY_RATE` (rows on that grid, plus every phase's first and last row); an impact
+instant is one point, the pre-impact state, as in a plan's trajectory.
 Along the walk, at ``stamp + t``, ``/joint_states`` (with the planned torques as efforts) and
 ``/tf`` (odom -> pelvis) at the same points. Frames: odom = the right sole of the standing
 robot at the start (REP 103); SI units.
@@ -31,24 +32,11 @@ from spejbl_gait_planner.ros.bag_records import (LATCHED, TOPIC_JOINT_STATES,
 from spejbl_gait_planner.ros.messages import duration_message, time_message, transform_message
 from spejbl_gait_planner.ros.recording import tf_message, write_plan_bag
 from spejbl_gait_planner.walk.walk_csv import WalkTable
+from spejbl_gait_planner.walk.walk_points import walk_rows
 
 #: Rate [Hz] of the recorded trajectory points, joint states and transforms.
 TRAJECTORY_RATE = 100.0
 _NS_PER_S = 1_000_000_000
-
-
-def trajectory_rows(table: WalkTable, rate: float = TRAJECTORY_RATE) -> np.ndarray:
-    """Return the indices of the rows recorded (module docstring), times strictly increasing."""
-    t = table.t
-    on_grid = np.abs(t * rate - np.round(t * rate)) < 1e-6
-    changes = np.flatnonzero(np.array(table.phase[1:]) != np.array(table.phase[:-1]))
-    keep = on_grid.copy()
-    keep[[0, len(table) - 1]] = True
-    keep[changes] = True
-    keep[changes + 1] = True
-    post = np.flatnonzero(np.diff(t) == 0.0) + 1  # the post-impact rows: one point per instant
-    keep[post] = False
-    return np.flatnonzero(keep)
 
 
 def walk_trajectory(table: WalkTable, ddq: np.ndarray, rows: np.ndarray,
@@ -80,7 +68,7 @@ def record_walk(bag_dir: Path, table: WalkTable, ddq: np.ndarray, robot: RobotMo
     """
     stamp = time.time_ns() if stamp_ns is None else int(stamp_ns)
     try:
-        rows = trajectory_rows(table)
+        rows = walk_rows(table, TRAJECTORY_RATE)
         records = [(stamp, TOPIC_ROBOT_DESCRIPTION, String(data=robot_to_urdf(robot)), LATCHED),
                    (stamp, TOPIC_STATUS, String(data=status), LATCHED),
                    (stamp, TOPIC_TRAJECTORY, walk_trajectory(table, ddq, rows, odom_frame_id),
@@ -102,4 +90,4 @@ def record_walk(bag_dir: Path, table: WalkTable, ddq: np.ndarray, robot: RobotMo
     return write_plan_bag(Path(bag_dir), records, custom)
 
 
-__all__ = ["TRAJECTORY_RATE", "record_walk", "trajectory_rows", "walk_trajectory"]
+__all__ = ["TRAJECTORY_RATE", "record_walk", "walk_trajectory"]

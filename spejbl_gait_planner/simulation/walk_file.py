@@ -23,11 +23,12 @@ from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
+import threading
 
 import mujoco
 import numpy as np
 
-from spejbl_gait_planner.errors import ConfigError
+from spejbl_gait_planner.errors import Cancelled, ConfigError
 from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.robot.model import build_robot_model, RobotModel
 from spejbl_gait_planner.simulation.controller import control_step
@@ -190,7 +191,8 @@ def _pose(data: mujoco.MjData, body: int) -> np.ndarray:
 
 def simulate_walk_table(robot: RobotModel, table: WalkTable, urdf: str,
                         settings: SimulationSettings | None = None,
-                        hold_s: float = HOLD_S) -> WalkSimulationResult:
+                        hold_s: float = HOLD_S,
+                        cancel: threading.Event | None = None) -> WalkSimulationResult:
     """Simulate the walk ``table`` in MuJoCo from its first row, then hold its last row.
 
     Args:
@@ -199,10 +201,12 @@ def simulate_walk_table(robot: RobotModel, table: WalkTable, urdf: str,
         urdf: URDF text of the same robot, with the sole collision boxes.
         settings: controller, contact and fall settings (default: SimulationSettings()).
         hold_s: how long the last row is held after the walk [s].
+        cancel: checked before every time step; when set, the simulation stops.
 
     Raises:
         ConfigError: invalid settings or ``hold_s``, or a URDF whose mass differs from the
             robot's.
+        Cancelled: ``cancel`` was set.
     """
     settings = settings if settings is not None else SimulationSettings()
     settings.validate()
@@ -229,6 +233,8 @@ def simulate_walk_table(robot: RobotModel, table: WalkTable, urdf: str,
     record(0)
     last, fell_at = count - 1, None
     for i in range(count - 1):
+        if cancel is not None and cancel.is_set():
+            raise Cancelled(f"walk simulation cancelled at {reference.times[i]:.3f} s")
         torque[i], saturated[i] = control_step(
             model, data, qpos_index, dof_index, reference.tau[i], reference.q[i],
             reference.dq[i], settings.kp, settings.kd, limit)

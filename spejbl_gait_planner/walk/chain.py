@@ -195,6 +195,17 @@ def walk_samples(solution: GaitSolution, half_steps: int, rate: float,
                 half_step=half_step, step_duration=float(duration))
 
 
+def next_walk(solution: GaitSolution, walk: Walk, rate: float) -> Walk:
+    """Return the walk that continues ``walk``: as many half steps, from the next one on.
+
+    It starts at the next half step's index and stance sole (``walk.end_sole``), at
+    ``rate`` [Hz]; its first sample is the same instant as ``walk``'s last one.
+    """
+    return walk_samples(solution, walk.half_steps, rate,
+                        first_half_step=int(walk.half_step_index[-1]) + 1,
+                        start_sole=walk.end_sole)
+
+
 @dataclass(frozen=True)
 class WalkSamples:
     """The planned walk sampled at given times.
@@ -280,5 +291,5 @@ def walk_at_times(robot: RobotModel, half_step: HalfStep, steps: int,
 
 
 __all__ = ['END_MERGE_TOLERANCE', 'MAX_HALF_STEPS', 'MAX_SAMPLE_RATE', 'Walk',
-           'WalkSamples', 'check_half_steps', 'check_rate', 'sample_half_step',
+           'WalkSamples', 'check_half_steps', 'check_rate', 'next_walk', 'sample_half_step',
            'sample_times', 'stance_sole_poses', 'walk_at_times', 'walk_samples']

@@ -37,7 +37,8 @@ from spejbl_gait_planner.walk.chain import MAX_HALF_STEPS
 from spejbl_gait_planner.walk.phase_chain import (chain_phases, ChainedWalk, SingleSupportPhase,
                                                   StillPhase)
 from spejbl_gait_planner.walk.walk_csv import PHASE_CYCLIC, WALK_RATE, WalkTable
-from spejbl_gait_planner.walk.transitions import plan_initiation, plan_termination
+from spejbl_gait_planner.walk.transitions import (LANDING_IMPACT, plan_initiation,
+                                                  plan_termination)
 
 #: Phase names of the transition half steps.
 INITIATION, TERMINATION = "initiation", "termination"
@@ -181,17 +182,52 @@ def _double_support_margins(robot: RobotModel, samples: Any) -> dict[str, Any]:
             f"violated: {', '.join(m.constraint for m in report.violated())}"}
 
 
+def cyclic_margins(cyclic: GaitSolution) -> dict[str, Any]:
+    """Return the verified margins of the cyclic half step as a phase summary holds them."""
+    verified = cyclic.report
+    return {"duration_s": cyclic.half_step.duration, "feasible": verified.feasible,
+            "margins": dict(verified.margins), "margin_units": dict(verified.units),
+            "cost": verified.cost, "verdict": verified.verdict()}
+
+
+def cyclic_walk_phases(cyclic: GaitSolution, half_steps: int) -> tuple[PhaseSummary, ...]:
+    """Return the phases of a walk of ``half_steps`` bare cyclic half steps (chain.py).
+
+    Half step k starts at k Ts, has the right foot in stance for even k, and the cyclic half
+    step's margins and J.
+    """
+    duration = float(cyclic.half_step.duration)
+    margins = cyclic_margins(cyclic)
+    return tuple(PhaseSummary(PHASE_CYCLIC, "l" if k % 2 else "r", k * duration, duration,
+                              margins, float(cyclic.report.cost)) for k in range(half_steps))
+
+
+def reported_phases(walk: PlannedWalk) -> tuple[PhaseSummary, ...]:
+    """Return the walk's phases with the termination's landing impact after its half step.
+
+    The landing impact (both soles down, an instant: duration 0, stance ``both``) is not a
+    phase of the walk table; its margins are those of the termination's report. A walk whose
+    termination report has no landing impact gets its phases unchanged.
+    """
+    report = walk.transitions.get(TERMINATION, {}).get("report", {})
+    landing = (report.get("phases") or {}).get(LANDING_IMPACT)
+    result = []
+    for phase in walk.phases:
+        result.append(phase)
+        if phase.name == TERMINATION and landing is not None:
+            result.append(PhaseSummary(LANDING_IMPACT, "both",
+                                       phase.start_time + phase.duration, 0.0, landing, None))
+    return tuple(result)
+
+
 def _summaries(robot: RobotModel, chained: ChainedWalk, phases: list, cyclic: GaitSolution,
                reports: dict[str, Any], costs: dict[str, float]) -> tuple[PhaseSummary, ...]:
     result = []
-    verified = cyclic.report
-    cyclic_margins = {"duration_s": cyclic.half_step.duration, "feasible": verified.feasible,
-                      "margins": dict(verified.margins), "margin_units": dict(verified.units),
-                      "cost": verified.cost, "verdict": verified.verdict()}
+    margins_of_cycle = cyclic_margins(cyclic)
     for span, phase in zip(chained.spans, phases):
         margins, cost = None, None
         if isinstance(phase, SingleSupportPhase) and span.name == PHASE_CYCLIC:
-            margins, cost = cyclic_margins, verified.cost
+            margins, cost = margins_of_cycle, cyclic.report.cost
         elif isinstance(phase, SingleSupportPhase):
             margins = _phase_report(reports, span.name) or reports.get(span.name)
             cost = costs.get(span.name)
@@ -253,4 +289,5 @@ def plan_walk(robot: RobotModel, options: GaitOptions, half_steps: int,
 
 __all__ = ["INITIATION", "MIN_HALF_STEPS", "PhaseSummary", "PlannedWalk", "STAND_S",
            "TERMINATION", "assemble_walk", "check_walk_half_steps", "cyclic_gait",
-           "plan_walk", "walk_phases"]
+           "cyclic_margins", "cyclic_walk_phases", "plan_walk", "reported_phases",
+           "walk_phases"]
