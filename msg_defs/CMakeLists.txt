@@ -10,6 +10,7 @@ find_package(trajectory_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GroundReaction.msg"
+  "msg/PhaseMetrics.msg"
   "msg/GroundReactionProfile.msg"
   "msg/GaitMetrics.msg"
   "msg/GaitRequest.msg"

@@ -1,10 +1,12 @@
-# Headline figures and verified margins of one planned cyclic half step. SI units.
+# Headline figures and verified margins of a plan: its cyclic half step (the fields from
+# step_duration to cyclic_residual) and every phase of its walk (phases). SI units.
 # Every margin is verified on a dense (1 kHz) time grid independent of the optimiser's grid;
 # a margin is >= 0 when the constraint holds and < 0 when it is violated (by that amount).
 # header.stamp: when the plan was made (always, whatever the trajectory's stamp).
 std_msgs/Header header
 
-# True when the solver converged and the dense verification found no violation.
+# True when the solver converged and the dense verification found no violation (for a
+# walk from rest to rest: in the cyclic half step and in every phase of the walk).
 bool feasible
 
 # Duration of the half step (single support) [s].
@@ -45,8 +47,18 @@ float64 solve_time_s
 
 # Check in the physics simulation (MuJoCo; requested by GaitRequest.validate_in_simulation):
 # simulated: the plan was simulated (false when not requested or when the gait was not
-# verified feasible); simulation_walked: the simulated robot walked the plan without falling;
-# simulation_message: what the simulation found ('' when not simulated).
+# verified feasible); simulation_walked: the simulated robot walked the plan without falling
+# (a walk from rest to rest: and ended standing); simulation_message: what the simulation
+# found ('' when not simulated).
 bool simulated
 bool simulation_walked
 string simulation_message
+
+# The walk that the plan's trajectory and these phases describe: 'rest_to_rest' or 'cyclic'
+# ('' without a walk: a refused or cancelled request, or a failed plan not recorded; a failed
+# plan is recorded, for review, with the cyclic walk of its solution), its single-support
+# half steps (0 without a walk) and its phases in time order (empty without a walk; a cyclic
+# walk has one 'cyclic' phase per half step, each with the cyclic half step's margins).
+string walk
+int32 half_steps
+PhaseMetrics[] phases

@@ -21,12 +21,21 @@ float64 friction_coefficient
 # Solver limits: maximum SQP iterations (0 = default) and wall-clock time [s] (0 = default).
 int32 max_iterations
 float64 max_solve_time
-# Half steps of the published walk (right stance, then left stance mirrored, ...);
-# 0 = the node's default_half_steps.
+# The walk to plan: '' = the node's default_walk parameter ('rest_to_rest' unless set);
+# 'rest_to_rest': from the standing pose at rest to the standing pose at rest (standing,
+# weight shift, initiation half step, cyclic half steps, termination half step, landing,
+# settle, standing); 'cyclic': the bare cyclic half steps, from the cycle's post-impact
+# state to a pre-impact state, at full speed at both ends. Other values are refused.
+string walk
+# Single-support half steps of the walk (right stance first, then left stance mirrored,
+# ...); 0 = the node's default_half_steps. A walk from rest to rest counts its initiation
+# and termination half steps too, so it needs at least 2; a cyclic walk at least 1.
 int32 half_steps
-# Walk a verified gait 6 half steps in the MuJoCo physics simulation before it is accepted
-# (or always, with the node's validate_in_simulation parameter); a gait that falls there is
-# not a success. The verdict is in the metrics (simulated, simulation_walked, ...).
+# Check a verified plan in the MuJoCo physics simulation before it is accepted (or always,
+# with the node's validate_in_simulation parameter): a walk from rest to rest is simulated
+# whole from its first row, then held for 1 s, and must end standing; a cyclic gait is
+# walked 6 half steps. A plan that falls there is not a success. The verdict is in the
+# metrics (simulated, simulation_walked, simulation_message).
 bool validate_in_simulation
 # Publish the plan on the node's topics (trajectory, ground reaction, metrics).
 bool publish

@@ -4,7 +4,8 @@ from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, Vector3, Wrench
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
-from spejbl_gait_msgs.msg import GaitMetrics, GaitRequest, GroundReaction, GroundReactionProfile
+from spejbl_gait_msgs.msg import (GaitMetrics, GaitRequest, GroundReaction,
+                                  GroundReactionProfile, PhaseMetrics)
 from spejbl_gait_msgs.srv import PlanGait
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -34,6 +35,12 @@ def _profile():
                                  samples=[_ground_reaction(i) for i in range(5)])
 
 
+def _phase(name='initiation'):
+    return PhaseMetrics(name=name, stance='r', start_time=1.2, duration=0.58, feasible=True,
+                        cost=7.87, constraints=['torque', 'cop'], margins=[0.44, 0.021],
+                        margin_units=['N m', 'm'])
+
+
 def _metrics():
     return GaitMetrics(
         header=_header('odom'), feasible=True, step_duration=0.58, step_length=0.081,
@@ -42,7 +49,8 @@ def _metrics():
         min_joint_limit_margin=0.2, min_cop_margin=0.004, min_friction_margin=1.5,
         min_impact_friction_margin=0.01, min_clearance=0.002, cyclic_residual=1e-9,
         iterations=42, solve_time_s=3.25, simulated=True, simulation_walked=True,
-        simulation_message='walked 6 half steps')
+        simulation_message='walked 6 half steps', walk='rest_to_rest', half_steps=2,
+        phases=[_phase('weight_shift'), _phase()])
 
 
 def _trajectory():
@@ -63,7 +71,8 @@ def _gait_request():
     return GaitRequest(step_duration=0.58, step_duration_min=0.4, step_duration_max=0.7,
                        constrain_velocity=True, target_velocity=0.2, friction_coefficient=0.7,
                        max_iterations=200, max_solve_time=60.0, half_steps=6,
-                       validate_in_simulation=True, publish=True, record=True)
+                       validate_in_simulation=True, publish=True, record=True,
+                       walk='rest_to_rest')
 
 
 def _request():
@@ -80,6 +89,7 @@ CASES = {
     'GroundReaction': (GroundReaction, lambda: _ground_reaction(3)),
     'GroundReactionProfile': (GroundReactionProfile, _profile),
     'GaitMetrics': (GaitMetrics, _metrics),
+    'PhaseMetrics': (PhaseMetrics, _phase),
     'GaitRequest': (GaitRequest, _gait_request),
     'PlanGait.Request': (PlanGait.Request, _request),
     'PlanGait.Response': (PlanGait.Response, _response),
@@ -109,6 +119,8 @@ def test_nested_arrays_survive():
     assert [s.wrench.force.x for s in restored.ground_reaction.samples] == pytest.approx(
         [0.5, 1.5, 2.5, 3.5, 4.5])
     assert restored.metrics.iterations == 42
+    assert [p.name for p in restored.metrics.phases] == ['weight_shift', 'initiation']
+    assert list(restored.metrics.phases[1].margins) == pytest.approx([0.44, 0.021])
 
 
 def test_service_type_names():
@@ -121,10 +133,12 @@ def test_service_type_names():
         'request': 'spejbl_gait_msgs/GaitRequest'}
     assert {'step_duration', 'step_duration_min', 'step_duration_max', 'constrain_velocity',
             'target_velocity', 'friction_coefficient', 'max_iterations', 'max_solve_time',
-            'half_steps', 'validate_in_simulation', 'publish', 'record'} == set(
+            'half_steps', 'validate_in_simulation', 'publish', 'record', 'walk'} == set(
                 GaitRequest.get_fields_and_field_types())
-    assert {'simulated', 'simulation_walked', 'simulation_message'} <= set(
-        GaitMetrics.get_fields_and_field_types())
+    assert {'simulated', 'simulation_walked', 'simulation_message', 'walk', 'half_steps',
+            'phases'} <= set(GaitMetrics.get_fields_and_field_types())
+    assert GaitMetrics.get_fields_and_field_types()['phases'] == (
+        'sequence<spejbl_gait_msgs/PhaseMetrics>')
     assert set(PlanGait.Response.get_fields_and_field_types()) == {
         'success', 'message', 'trajectory', 'ground_reaction', 'metrics', 'bag_path'}
 
