@@ -1,20 +1,23 @@
 """One planning request, ROS-free: validate the request, solve, and report the outcome.
 
 The CLI and the ROS node both go through :func:`plan`, so they accept and reject the same
-requests with the same messages and produce the same solutions.
+requests with the same messages and produce the same solutions. A request also names its walk
+(:data:`WALKS`): :func:`resolve_walk` and :func:`resolve_half_steps` say which and how long;
+:func:`validate_walk_in_simulation` checks a planned walk from rest to rest in MuJoCo.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import threading
-from typing import Callable
+from typing import Any, Callable
 
 from spejbl_gait_planner.errors import GaitPlannerError, PlanningError, RequestError
 from spejbl_gait_planner.ranges import check_number, Range, RANGES
 from spejbl_gait_planner.robot.model import RobotModel
 from spejbl_gait_planner.options import GaitOptions
 from spejbl_gait_planner.solve.solver import GaitSolution, Progress, solve
+from spejbl_gait_planner.walk.plan_walk import MIN_HALF_STEPS, PlannedWalk
 
 
 #: The numeric request fields and their quantities in :data:`~spejbl_gait_planner.ranges.RANGES`
@@ -40,7 +43,8 @@ class PlanRequest:
     ``step_duration`` alone fixes Ts. ``validate_in_simulation`` walks a verified gait
     :data:`VALIDATION_HALF_STEPS` half steps in the physics simulation before it is
     accepted. ``half_steps`` is the length of the walk made of the plan (0 = the caller's
-    default); it does not change the plan.
+    default) and ``walk`` its kind (:data:`WALKS`; '' = the caller's default); neither
+    changes the plan of the cyclic half step.
     """
 
     step_duration: float = 0.0
@@ -55,6 +59,17 @@ class PlanRequest:
     record: bool = True
     half_steps: int = 0
     validate_in_simulation: bool = False
+    walk: str = ""
+
+
+#: The walks a request can ask for: from the standing pose at rest to the standing pose at
+#: rest (the initiation and termination half steps around the cyclic ones), or the bare
+#: cyclic half steps (from the cycle's post-impact state, at full speed at both ends).
+REST_TO_REST, CYCLIC = "rest_to_rest", "cyclic"
+WALKS = (REST_TO_REST, CYCLIC)
+#: The fewest single-support half steps of each walk (from rest to rest: the initiation and
+#: the termination).
+FEWEST_HALF_STEPS = {REST_TO_REST: MIN_HALF_STEPS, CYCLIC: 1}
 
 
 #: Half steps a verified gait is walked in the physics simulation when a request asks for it.
@@ -139,17 +154,55 @@ def check_field(name: str, value: float) -> float | None:
     return None if number == 0 else number
 
 
-def resolve_half_steps(request: PlanRequest, default: int) -> int:
-    """Return the request's number of half steps, ``default`` when it is 0.
+def check_walk(value: Any, field: str = "walk") -> str:
+    """Return ``value`` when it is '' or one of :data:`WALKS`, else raise naming ``field``.
 
     Raises:
-        RequestError: the field (or ``default``) is out of range.
+        RequestError: any other value.
     """
+    if not isinstance(value, str) or value not in ("",) + WALKS:
+        raise RequestError(field, value, "must be '' (the default walk), "
+                           + " or ".join(repr(walk) for walk in WALKS))
+    return value
+
+
+def resolve_walk(request: PlanRequest, default: str) -> str:
+    """Return the request's walk (one of :data:`WALKS`), ``default`` when it is ''.
+
+    Raises:
+        RequestError: ``walk`` (or ``default``) is not a walk.
+    """
+    walk = check_walk(request.walk) or check_walk(default, "walk (the default)")
+    if not walk:
+        raise RequestError("walk", request.walk, "the default must not be ''")
+    return walk
+
+
+def resolve_half_steps(request: PlanRequest, default: int, walk: str = CYCLIC) -> int:
+    """Return the request's number of half steps, ``default`` when it is 0.
+
+    A walk from rest to rest needs at least :data:`FEWEST_HALF_STEPS` half steps (its
+    initiation and termination); the range's upper end is that of ``RANGES``.
+
+    Raises:
+        RequestError: the field (or ``default``) is out of range, or too few for ``walk``.
+    """
+    fewest = FEWEST_HALF_STEPS[walk]
+    high = int(request_range("half_steps").high)
+    why = (f"a cyclic walk needs [{fewest}, {high}] half steps" if walk == CYCLIC else
+           f"a walk from rest to rest needs [{fewest}, {high}] half steps (its initiation and "
+           "termination count)")
     half_steps = check_field("half_steps", request.half_steps)
+    if half_steps is not None and half_steps < fewest:
+        raise RequestError("half_steps", request.half_steps, f"too few: {why}")
     if half_steps is None:
         half_steps = check_field("half_steps", default)
-    if half_steps is None:
-        raise RequestError("half_steps", default, "the default must not be 0")
+        if half_steps is None:
+            raise RequestError("half_steps", default, "the default must not be 0")
+        if half_steps < fewest:
+            raise RequestError("half_steps", request.half_steps,
+                               f"0 means default_half_steps = {default}, too few: {why}; "
+                               "set half_steps or default_half_steps")
     return int(half_steps)
 
 
@@ -189,6 +242,7 @@ def resolve_options(request: PlanRequest, defaults: GaitOptions) -> GaitOptions:
     iterations = check_field("max_iterations", request.max_iterations)
     solve_time = check_field("max_solve_time", request.max_solve_time)
     check_field("half_steps", request.half_steps)
+    check_walk(request.walk)
     bounds = _duration_bounds(request)
     options = defaults.with_overrides(
         step_duration=duration if duration is not None else defaults.step_duration,
@@ -209,19 +263,65 @@ def resolve_options(request: PlanRequest, defaults: GaitOptions) -> GaitOptions:
         max_solve_time=solve_time if solve_time is not None else defaults.solver.max_solve_time)
 
 
-def simulate_outcome(outcome: PlanOutcome, cancel: threading.Event | None = None
-                     ) -> PlanOutcome:
+def validate_walk_in_simulation(walk: PlannedWalk, settings: object | None = None,
+                                cancel: threading.Event | None = None) -> SimulationVerdict:
+    """Simulate a planned walk from rest in MuJoCo from its first row, then hold its last one.
+
+    As ``spejbl-gait simulate DIR`` does with a walk directory
+    (:func:`~spejbl_gait_planner.simulation.walk_file.simulate_walk_table`, a 1 s hold): the
+    walk passes when the robot ends standing (it did not fall, both soles loaded, the pelvis
+    still). ``metrics`` is the simulation's report (drifts, slip, impact peaks, torso
+    attitude; SI units, ``*_deg`` in degrees, ``*_mm`` in millimetres).
+
+    Raises:
+        Cancelled: ``cancel`` was set during the simulation.
+    """
+    # MuJoCo is loaded only when asked for
+    from spejbl_gait_planner.robot.urdf_export import robot_to_urdf
+    from spejbl_gait_planner.simulation.walk_file import simulate_walk_table
+
+    robot = walk.cyclic.robot
+    report = simulate_walk_table(robot, walk.table, robot_to_urdf(robot), settings,
+                                 cancel=cancel).report
+    peak = max(report.impact_peak_body_weights, default=0.0)
+    if report.ended_standing:
+        message = (f"walks {walk.half_steps} half steps from rest to rest in simulation and "
+                   f"ends standing: {report.distance_m:.3f} m (planned "
+                   f"{report.planned_distance_m:.3f} m), heading drift "
+                   f"{report.heading_drift_deg:+.2f} deg, lateral drift "
+                   f"{1e3 * report.lateral_drift_m:+.1f} mm, slip "
+                   f"{report.max_walk_slip_mm:.2f} mm, impact peak {peak:.1f} x body weight, "
+                   f"torso roll {report.max_torso_roll_deg:.1f} deg, pitch "
+                   f"{report.max_torso_pitch_deg:.1f} deg")
+    elif report.fell:
+        message = (f"falls in simulation at {report.fell_at_s:.2f} s of the "
+                   f"{report.walk_duration_s:.2f} s walk from rest to rest")
+    else:
+        message = (f"does not end standing in simulation: pelvis speed "
+                   f"{report.final_max_pelvis_speed_m_s:.3f} m/s, sole loads "
+                   + ", ".join(f"{f:.2f}" for f in report.final_normal_force_body_weights)
+                   + " x body weight at the end")
+    return SimulationVerdict(bool(report.ended_standing), int(walk.half_steps), message,
+                             report.to_dict())
+
+
+def simulate_outcome(outcome: PlanOutcome, cancel: threading.Event | None = None,
+                     walk: PlannedWalk | None = None) -> PlanOutcome:
     """Return a successful outcome checked in the simulation (a fall is not a success).
 
     Args:
         outcome: a success of :func:`plan` (its solution verified feasible).
         cancel: checked at every simulation step.
+        walk: the planned walk from rest to rest to simulate whole
+            (:func:`validate_walk_in_simulation`); None: the cyclic gait is walked
+            :data:`VALIDATION_HALF_STEPS` half steps (:func:`validate_in_simulation`).
 
     Raises:
         Cancelled: ``cancel`` was set during the simulation.
     """
     try:
-        verdict = validate_in_simulation(outcome.solution, cancel=cancel)
+        verdict = (validate_in_simulation(outcome.solution, cancel=cancel) if walk is None
+                   else validate_walk_in_simulation(walk, cancel=cancel))
     except GaitPlannerError as error:
         return PlanOutcome(False, f"{outcome.message}; simulation failed: {error}",
                            outcome.solution, outcome.options)
