@@ -37,8 +37,9 @@ leg_controller:
       - velocity
     allow_partial_joints_goal: false
     allow_integration_in_goal_trajectories: false
-    # A walk does not stop at the end of a trajectory: every half step ends at the impact,
-    # where the joints still move (the pre-impact velocity), and the next walk goes on from
-    # there. A controller that requires zero velocity at the end would reject every plan.
-    allow_nonzero_velocity_at_trajectory_end: true
+    # The planner's walks start and end at rest by default (walk: rest_to_rest): the last
+    # point is the standing pose with every joint velocity zero, so the controller may
+    # require it. A bare cyclic walk (walk: cyclic) ends at full speed, at an impact, and is
+    # rejected by this setting; set it true to send those.
+    allow_nonzero_velocity_at_trajectory_end: false
     interpolation_method: splines

@@ -11,7 +11,8 @@ gait_planner:
     max_iterations: 0                # SQP iterations when a request has 0; 0 = gait config
     max_solve_time: 0.0              # solve time limit [s] when a request has 0; 0 = gait config
     gradient: ""                     # exact | finite-difference; "" = gait config
-    default_half_steps: 1            # half steps of the walk when a request has half_steps 0
+    default_walk: "rest_to_rest"     # walk when a request has walk "": rest_to_rest | cyclic
+    default_half_steps: 2            # half steps when a request has 0 (rest to rest: >= 2)
     validate_in_simulation: false    # walk every verified gait in MuJoCo before publishing it
     trajectory_effort: false         # efforts in ~/joint_trajectory (effort-commanded joints only)
     trajectory_plan_stamp: false     # stamp ~/joint_trajectory with the plan time (false: 0 = now)

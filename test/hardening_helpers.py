@@ -126,6 +126,9 @@ class NodeProcess:
             arguments = list(command)
         elif stub_planner:
             arguments = [sys.executable, str(STUB_LAUNCHER), '--ros-args']
+            # the stub's solution is the unsolved initial walk: no transitions can be planned
+            # from it, so the stub node serves bare cyclic walks unless told otherwise
+            parameters = {'default_walk': 'cyclic', **parameters}
         else:
             arguments = [sys.executable, '-m', 'spejbl_gait_planner.ros.node', '--ros-args']
         arguments += ['-r', f'__ns:={self.namespace}']

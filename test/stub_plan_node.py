@@ -6,7 +6,9 @@ with a stub planner injected: the request is validated as usual
 message), and a valid one is answered at once with ``success`` true and the deterministic
 initial walk as its solution (see ``ros_helpers.guess_solution``). That exercises the whole
 service, conversion and recording path of a successful plan in milliseconds instead of the
-seconds a real feasible solve takes. Not collected by pytest (no ``test_`` prefix).
+seconds a real feasible solve takes. ``hardening_helpers.NodeProcess`` starts it with
+``default_walk: cyclic`` (no transitions can be planned from the unsolved initial walk). Not
+collected by pytest (no ``test_`` prefix).
 """
 
 from __future__ import annotations

@@ -1,10 +1,11 @@
-"""ROS 2 messages of a planned gait (and the QoS profiles of the node's topics).
+"""ROS 2 messages of a planned gait (the QoS profiles of the node's topics: ``qos.py``).
 
 Everything here follows REP 103 (x forward, y left, z up), SI units and radians. Joint values
 are the paper's q1..q12 under the URDF joint names
 :data:`~spejbl_gait_planner.robot.model.JOINT_NAMES`, so messages carry q unchanged. The walks
-(several half steps chained by the leg exchange E) come from
-:mod:`spejbl_gait_planner.walk.chain`; this module only converts them.
+come from the core: the bare cyclic half steps from :mod:`spejbl_gait_planner.walk.chain`
+(:class:`Walk`), a walk from rest to rest from :mod:`spejbl_gait_planner.walk.walk_points`
+(:class:`WalkPoints`); this module only converts them.
 
 :func:`plan_messages` builds the messages of one plan once; the node answers, publishes and
 records those very objects (:func:`~spejbl_gait_planner.ros.bag_records.bag_records`).
@@ -21,19 +22,21 @@ from geometry_msgs.msg import (Point, Quaternion, Transform, TransformStamped, V
                                Wrench)
 import numpy as np
 import pinocchio as pin
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from spejbl_gait_msgs.msg import GaitMetrics, GaitRequest, GroundReaction, GroundReactionProfile
+from spejbl_gait_msgs.msg import (GaitMetrics, GaitRequest, GroundReaction,
+                                  GroundReactionProfile, PhaseMetrics)
 from std_msgs.msg import Header, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from spejbl_gait_planner.robot.dynamics import center_of_pressure
 from spejbl_gait_planner.nlp.evaluation import GridEvaluation
 from spejbl_gait_planner.robot.model import JOINT_NAMES
-from spejbl_gait_planner.planning import PlanOutcome, PlanRequest
+from spejbl_gait_planner.planning import CYCLIC, PlanOutcome, PlanRequest, REST_TO_REST
 from spejbl_gait_planner.walk.results import summary
 from spejbl_gait_planner.solve.solver import GaitSolution
 from spejbl_gait_planner.walk.chain import Walk
+from spejbl_gait_planner.walk.plan_walk import cyclic_walk_phases, PhaseSummary
+from spejbl_gait_planner.walk.walk_points import WalkPoints
 
 try:  # tf2_msgs is not available as a wheel; use it when a ROS installation provides it
     from tf2_msgs.msg import TFMessage
@@ -41,26 +44,15 @@ except ImportError:  # pragma: no cover - depends on the environment
     TFMessage = None
 
 _NS_PER_S = 1_000_000_000
+#: A foot whose normal force is at most this [N] has no centre of pressure (NaN): a foot
+#: lifting off or touching down in a double-support phase carries 0 N up to round-off.
+COP_MIN_FORCE = 1e-9
 FLOAT_METRICS = (
     'step_duration', 'step_length', 'velocity', 'cost', 'mean_normal_force', 'max_abs_torque',
     'max_abs_joint_velocity', 'min_torque_margin', 'min_velocity_margin',
     'min_joint_limit_margin', 'min_cop_margin', 'min_friction_margin',
     'min_impact_friction_margin', 'min_clearance', 'cyclic_residual', 'solve_time_s')
 """The float fields of GaitMetrics (from :func:`~spejbl_gait_planner.walk.results.summary`)."""
-
-LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""QoS of the plan topics: the last plan is delivered to late subscribers."""
-STREAM_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
-"""QoS of the streamed topics (playback, ground-reaction samples in a bag)."""
-SERVICE_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
-"""QoS of the plan_gait service: keep every waiting request (rclpy's default keeps the last
-10, so that the 11th request waiting behind a solve would silently drop the oldest one)."""
 
 # -- small conversions ------------------------------------------------------------------------
 
@@ -141,7 +133,8 @@ def plan_request_from_message(message: GaitRequest) -> PlanRequest:
                        half_steps=message.half_steps,
                        step_duration_min=message.step_duration_min,
                        step_duration_max=message.step_duration_max,
-                       validate_in_simulation=bool(message.validate_in_simulation))
+                       validate_in_simulation=bool(message.validate_in_simulation),
+                       walk=message.walk)
 
 
 def _int32(name: str, value: Any) -> int:
@@ -171,24 +164,25 @@ def gait_request_message(request: PlanRequest) -> GaitRequest:
                        max_solve_time=float(request.max_solve_time),
                        half_steps=_int32('half_steps', request.half_steps),
                        validate_in_simulation=bool(request.validate_in_simulation),
-                       publish=bool(request.publish), record=bool(request.record))
+                       publish=bool(request.publish), record=bool(request.record),
+                       walk=str(request.walk))
 
 
 # -- a walk -----------------------------------------------------------------------------------
 
 
-def joint_trajectory(walk: Walk, frame_id: str, stamp: int | Time = 0,
+def joint_trajectory(walk: Walk | WalkPoints, frame_id: str, stamp: int | Time = 0,
                      effort: bool = True) -> JointTrajectory:
     """Convert a walk to a ``trajectory_msgs/JointTrajectory``.
 
     One point per walk sample, from time_from_start 0 (the first point; a
     joint_trajectory_controller only requires the following ones to be strictly increasing)
-    to ``half_steps * Ts``. Every point holds positions [rad], velocities [rad/s] and
-    accelerations [rad/s^2] of the 12 joints under the URDF joint names; an impact instant
-    is one point with the pre-impact state.
+    to the walk's end (``half_steps * Ts`` for a cyclic walk). Every point holds positions
+    [rad], velocities [rad/s] and accelerations [rad/s^2] of the 12 joints under the URDF
+    joint names; an impact instant is one point with the pre-impact state.
 
     Args:
-        walk: the sampled walk.
+        walk: the sampled walk (cyclic, or from rest to rest).
         frame_id: header frame, the first stance sole frame (e.g. ``r_sole``).
         stamp: header stamp [ns since the epoch] or a Time. 0 (the default) means "start
             now" to a joint_trajectory_controller, which rejects a stamped trajectory whose
@@ -218,7 +212,7 @@ def without_effort(trajectory: JointTrajectory) -> JointTrajectory:
                                for p in trajectory.points])
 
 
-def joint_state(walk: Walk, index: int, stamp_ns: int) -> JointState:
+def joint_state(walk: Walk | WalkPoints, index: int, stamp_ns: int) -> JointState:
     """``sensor_msgs/JointState`` of walk sample ``index`` with efforts (planned torques)."""
     return JointState(header=Header(stamp=time_message(stamp_ns), frame_id=''),
                       name=list(JOINT_NAMES), position=walk.position[index].tolist(),
@@ -226,8 +220,8 @@ def joint_state(walk: Walk, index: int, stamp_ns: int) -> JointState:
                       effort=walk.effort[index].tolist())
 
 
-def pelvis_pose(walk: Walk, index: int, stamp_ns: int, odom_frame_id: str = 'odom',
-                base_frame_id: str = 'pelvis') -> TransformStamped:
+def pelvis_pose(walk: Walk | WalkPoints, index: int, stamp_ns: int,
+                odom_frame_id: str = 'odom', base_frame_id: str = 'pelvis') -> TransformStamped:
     """``geometry_msgs/TransformStamped`` odom -> pelvis of walk sample ``index``.
 
     The odom frame is the right sole frame at the start of the walk; the robot walks along
@@ -238,13 +232,27 @@ def pelvis_pose(walk: Walk, index: int, stamp_ns: int, odom_frame_id: str = 'odo
                             transform=transform_message(walk.pelvis[index]))
 
 
-def walk_stamps(walk: Walk, start_ns: int) -> list[int]:
+def walk_stamps(walk: Walk | WalkPoints, start_ns: int) -> list[int]:
     """Stamps [ns since the epoch] of the walk samples when the walk starts at ``start_ns``."""
     start_ns = stamp_nanoseconds(start_ns)
     return [start_ns + int(round(t * _NS_PER_S)) for t in walk.times]
 
 
-# -- one half step ----------------------------------------------------------------------------
+# -- ground reactions -------------------------------------------------------------------------
+
+
+def _reactions(times: np.ndarray, wrench: np.ndarray, frame_id: str) -> list[GroundReaction]:
+    """One GroundReaction per row of ``wrench`` (N, 6) at ``times`` [s], in ``frame_id``."""
+    force, moment = wrench[:, :3], wrench[:, 3:]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        cop = center_of_pressure(force, moment)
+    cop = np.where(np.isfinite(cop) & (np.abs(force[:, 2:3]) > COP_MIN_FORCE), cop, np.nan)
+    return [GroundReaction(
+        time_from_start=duration_message(t), stance_frame_id=frame_id,
+        wrench=Wrench(force=Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2])),
+                      torque=Vector3(x=float(m[0]), y=float(m[1]), z=float(m[2]))),
+        center_of_pressure=Point(x=float(c[0]), y=float(c[1]), z=0.0))
+        for t, f, m, c in zip(times, force, moment, cop)]
 
 
 def ground_reactions(samples: GridEvaluation, frame_id: str = 'r_sole'
@@ -253,39 +261,56 @@ def ground_reactions(samples: GridEvaluation, frame_id: str = 'r_sole'
 
     Each holds time_from_start, the wrench of the ground on the foot at the sole-frame
     origin in sole axes [N, N m] and the centre of pressure on the sole plane [m] (z = 0;
-    NaN where the normal force vanishes).
+    NaN where the normal force vanishes: at most :data:`COP_MIN_FORCE`).
     """
-    force, moment = samples.wrench[:, :3], samples.wrench[:, 3:]
-    with np.errstate(divide='ignore', invalid='ignore'):
-        cop = center_of_pressure(force, moment)
-    cop = np.where(np.isfinite(cop), cop, np.nan)
-    reactions = []
-    for i, t in enumerate(samples.times):
-        reactions.append(GroundReaction(
-            time_from_start=duration_message(t), stance_frame_id=frame_id,
-            wrench=Wrench(force=Vector3(x=float(force[i, 0]), y=float(force[i, 1]),
-                                        z=float(force[i, 2])),
-                          torque=Vector3(x=float(moment[i, 0]), y=float(moment[i, 1]),
-                                         z=float(moment[i, 2]))),
-            center_of_pressure=Point(x=float(cop[i, 0]), y=float(cop[i, 1]), z=0.0)))
-    return reactions
+    return _reactions(samples.times, samples.wrench, frame_id)
 
 
-def ground_reaction_profile(samples: GridEvaluation, stamp: int | Time,
+def walk_ground_reactions(walk: WalkPoints, frame_ids: tuple[str, str] = ('r_sole', 'l_sole')
+                          ) -> list[GroundReaction]:
+    """Ground reaction samples on the feet in contact along a walk from rest.
+
+    At every point, one sample per foot whose sole is on the ground (``stance`` r, l or
+    both), the right foot first, in that foot's sole frame (``frame_ids``: right, left).
+    """
+    feet = [_reactions(walk.times, wrench, frame)
+            for wrench, frame in zip((walk.right_wrench, walk.left_wrench), frame_ids)]
+    return [feet[side][i] for i, stance in enumerate(walk.stance)
+            for side in (0, 1) if stance in ('both', 'rl'[side])]
+
+
+def ground_reaction_profile(samples: GridEvaluation | WalkPoints, stamp: int | Time,
                             frame_id: str = 'r_sole') -> GroundReactionProfile:
-    """``spejbl_gait_msgs/GroundReactionProfile`` of a sampled half step.
+    """``spejbl_gait_msgs/GroundReactionProfile`` of a sampled half step or a walk from rest.
 
     Args:
-        samples: the half step sampled in time (e.g. ``walk.half_step``).
+        samples: the half step sampled in time (e.g. ``walk.half_step``; every sample in
+            ``frame_id``), or a walk from rest (:func:`walk_ground_reactions`).
         stamp: header stamp (when the plan was made) [ns since the epoch] or a Time.
-        frame_id: the stance sole frame the samples are expressed in.
+        frame_id: the (first) stance sole frame: the header's frame.
     """
+    reactions = (walk_ground_reactions(samples) if isinstance(samples, WalkPoints)
+                 else ground_reactions(samples, frame_id))
     return GroundReactionProfile(header=Header(stamp=time_message(stamp), frame_id=frame_id),
-                                 samples=ground_reactions(samples, frame_id))
+                                 samples=reactions)
+
+
+def phase_metrics(phase: PhaseSummary) -> PhaseMetrics:
+    """``spejbl_gait_msgs/PhaseMetrics`` of one phase of a walk (its verified margins)."""
+    report = phase.margins or {}
+    margins = report.get('margins', {})
+    units = report.get('margin_units', {})
+    return PhaseMetrics(
+        name=phase.name, stance=phase.stance, start_time=float(phase.start_time),
+        duration=float(phase.duration), feasible=bool(report.get('feasible', True)),
+        cost=math.nan if phase.cost is None else float(phase.cost),
+        constraints=list(margins), margins=[float(v) for v in margins.values()],
+        margin_units=[str(units.get(name, '')) for name in margins])
 
 
 def gait_metrics(source: GaitSolution | PlanOutcome, stamp: int | Time,
-                 frame_id: str = 'r_sole') -> GaitMetrics:
+                 frame_id: str = 'r_sole', walk: str = '', half_steps: int = 0,
+                 phases: tuple[PhaseSummary, ...] = ()) -> GaitMetrics:
     """``spejbl_gait_msgs/GaitMetrics`` of a solution, or of an outcome.
 
     Every field comes from :func:`spejbl_gait_planner.walk.results.summary`. An outcome without a
@@ -298,12 +323,18 @@ def gait_metrics(source: GaitSolution | PlanOutcome, stamp: int | Time,
         source: a :class:`GaitSolution` or a :class:`PlanOutcome`.
         stamp: header stamp, when the plan was made [ns since the epoch] or a Time.
         frame_id: header frame (the stance sole frame).
+        walk: the walk the plan's trajectory holds (``rest_to_rest`` or ``cyclic``; ''
+            without one).
+        half_steps: its single-support half steps (0 without a walk).
+        phases: its phases in order (:func:`phase_metrics`; () without a walk).
     """
     verdict = source.simulation if isinstance(source, PlanOutcome) else None
     message = GaitMetrics(header=Header(stamp=time_message(stamp), frame_id=frame_id),
                           simulated=verdict is not None,
                           simulation_walked=verdict is not None and verdict.walked,
-                          simulation_message=verdict.message if verdict is not None else '')
+                          simulation_message=verdict.message if verdict is not None else '',
+                          walk=walk, half_steps=int(half_steps),
+                          phases=[phase_metrics(phase) for phase in phases])
     solution = source.solution if isinstance(source, PlanOutcome) else source
     if solution is None:
         for name in FLOAT_METRICS:
@@ -349,7 +380,8 @@ class PlanMessages:
         published_trajectory: what ``~/joint_trajectory`` carries: ``trajectory`` itself
             with ``trajectory_effort``, else a copy without efforts; stamped 0 unless
             ``trajectory_plan_stamp``.
-        ground_reaction: the planned half step's ground reaction; None without a solution.
+        ground_reaction: the ground reaction along the walk from rest (a cyclic walk: along
+            the planned half step); None without a solution.
         recorded_walk: the walk of the bag's ``/joint_states`` and ``/tf``; None without a
             solution.
     """
@@ -361,13 +393,17 @@ class PlanMessages:
     trajectory: JointTrajectory | None = None
     published_trajectory: JointTrajectory | None = None
     ground_reaction: GroundReactionProfile | None = None
-    recorded_walk: Walk | None = field(default=None, repr=False)
+    recorded_walk: Walk | WalkPoints | None = field(default=None, repr=False)
 
 
 def plan_messages(request: GaitRequest, outcome: PlanOutcome, stamp_ns: int,
-                  settings: MessageSettings, trajectory_walk: Walk | None = None,
-                  recorded_walk: Walk | None = None) -> PlanMessages:
+                  settings: MessageSettings, trajectory_walk: Walk | WalkPoints | None = None,
+                  recorded_walk: Walk | WalkPoints | None = None) -> PlanMessages:
     """Build the messages of a plan once.
+
+    The metrics' ``walk``, ``half_steps`` and ``phases`` describe ``trajectory_walk``: a
+    :class:`WalkPoints` is a walk from rest to rest (its phases), a :class:`Walk` the bare
+    cyclic half steps (one ``cyclic`` phase each).
 
     Args:
         request: the request message as received.
@@ -377,16 +413,23 @@ def plan_messages(request: GaitRequest, outcome: PlanOutcome, stamp_ns: int,
         trajectory_walk: the walk at the trajectory rate (needed when there is a solution).
         recorded_walk: the walk at the playback rate (default: ``trajectory_walk``).
     """
+    walk = trajectory_walk if outcome.solution is not None else None
+    kind, phases = '', ()
+    if isinstance(walk, WalkPoints):
+        kind, phases = REST_TO_REST, walk.phases
+    elif walk is not None:
+        kind, phases = CYCLIC, cyclic_walk_phases(outcome.solution, walk.half_steps)
     messages = PlanMessages(
         stamp_ns=stamp_ns, request=request, status=String(data=outcome.message),
-        metrics=gait_metrics(outcome, stamp_ns, settings.stance_frame_id))
-    if outcome.solution is None or trajectory_walk is None:
+        metrics=gait_metrics(outcome, stamp_ns, settings.stance_frame_id, kind,
+                             walk.half_steps if walk is not None else 0, phases))
+    if walk is None:
         return messages
     stamp = stamp_ns if settings.trajectory_plan_stamp else 0
-    full = joint_trajectory(trajectory_walk, settings.stance_frame_id, stamp, effort=True)
+    full = joint_trajectory(walk, settings.stance_frame_id, stamp, effort=True)
     messages.trajectory = full
     messages.published_trajectory = full if settings.trajectory_effort else without_effort(full)
-    messages.ground_reaction = ground_reaction_profile(trajectory_walk.half_step, stamp_ns,
-                                                       settings.stance_frame_id)
-    messages.recorded_walk = recorded_walk if recorded_walk is not None else trajectory_walk
+    messages.ground_reaction = ground_reaction_profile(
+        walk if kind == REST_TO_REST else walk.half_step, stamp_ns, settings.stance_frame_id)
+    messages.recorded_walk = recorded_walk if recorded_walk is not None else walk
     return messages

@@ -1,10 +1,10 @@
-"""ROS 2 node ``gait_planner``: plans optimal cyclic half steps on request.
+"""ROS 2 node ``gait_planner``: plans walks (by default from rest to rest) on request.
 
 ``~/plan_gait`` (``spejbl_gait_msgs/srv/PlanGait``; own callback group, requests served in
-arrival order) takes one snapshot of the parameters, calls the ROS-free ``serving.serve``,
-builds the plan's messages once, answers with them, latches them (``~/joint_trajectory``,
-``~/ground_reaction``, ``~/gait_metrics``) and records them to a new bag
-``<bag_directory>/plan_<YYYYmmdd_HHMMSS>_<seq>``; ``playback`` streams published walks.
+arrival order) takes one snapshot of the parameters, calls the ROS-free ``serving.serve``
+(with the node's ``TransitionCache``), builds the plan's messages once, answers with them,
+latches them (``~/joint_trajectory``, ``~/ground_reaction``, ``~/gait_metrics``) and records
+them to a new bag ``<bag_directory>/plan_<YYYYmmdd_HHMMSS>_<seq>``; ``playback`` plays them.
 """
 
 from __future__ import annotations
@@ -30,15 +30,16 @@ from spejbl_gait_planner.robot.model import build_robot_model
 from spejbl_gait_planner.robot.urdf_export import robot_to_urdf
 from spejbl_gait_planner.ros.bag_directory import BagNamer, remove_stale_partials
 from spejbl_gait_planner.ros.bag_records import bag_records
-from spejbl_gait_planner.ros.messages import (gait_metrics, LATCHED_QOS, plan_messages,
-                                              plan_request_from_message, SERVICE_QOS)
+from spejbl_gait_planner.ros.messages import gait_metrics, plan_messages, plan_request_from_message
 from spejbl_gait_planner.ros.parameters import (descriptor, parameter_specs, Settings,
                                                 settings_from_values, validate_parameter)
 from spejbl_gait_planner.ros.playback import NodePlayback
+from spejbl_gait_planner.ros.qos import LATCHED_QOS, SERVICE_QOS
 from spejbl_gait_planner.ros.recording import (bag_metadata, Recorder, tf_message,
                                                write_plan_bag)
 from spejbl_gait_planner.ros.spin import flag_answers, spin_until_signal
 from spejbl_gait_planner.serving import Planner, serve
+from spejbl_gait_planner.walk.transition_cache import TransitionCache
 
 NODE_NAME = 'gait_planner'
 SHUTDOWN_TIMEOUT = 1.2  #: longest wait for a running request to stop at shutdown [s]
@@ -50,16 +51,18 @@ class GaitPlannerNode(Node):
     """The ``gait_planner`` node (see the module docstring).
 
     ``planner`` solves one request (default ``plan``), ``recorder`` writes a plan's records to
-    a new bag (``write_plan_bag``); ``**kwargs`` go to :class:`rclpy.node.Node`.
+    a new bag (``write_plan_bag``), ``transitions`` keeps the transitions of the current cyclic
+    gait (default: a new cache); ``**kwargs`` go to :class:`rclpy.node.Node`.
 
     Raises:
         GaitPlannerError: a configuration file is invalid (ParameterException: a parameter).
     """
 
     def __init__(self, planner: Planner = plan, recorder: Recorder = write_plan_bag,
-                 **kwargs: Any) -> None:
+                 transitions: TransitionCache | None = None, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self._planner, self._recorder = planner, recorder
+        self._transitions = transitions if transitions is not None else TransitionCache()
         self.add_on_set_parameters_callback(lambda parameters: next(
             (SetParametersResult(successful=False, reason=reason) for reason in (
                 validate_parameter(p.name, p.value) for p in parameters) if reason),
@@ -135,10 +138,10 @@ class GaitPlannerNode(Node):
         plan_request = plan_request_from_message(request.request)
         logger.info(f'plan_gait: {plan_request}')
         served = serve(plan_request, settings.serve, self._robot, planner=self._planner,
-                       cancel=self._stopping, log=logger.info, progress=lambda p: (
-                           p.iteration % 25 or logger.debug(
-                               f'iteration {p.iteration}: J = {p.cost:.5g}, max violation '
-                               f'{p.max_violation:.2e}, {p.elapsed:.1f} s')))
+                       transitions=self._transitions, cancel=self._stopping, log=logger.info,
+                       progress=lambda p: p.iteration % 25 or logger.debug(
+                           f'iteration {p.iteration}: J = {p.cost:.5g}, max violation '
+                           f'{p.max_violation:.2e}, {p.elapsed:.1f} s'))
         if served.cancelled:
             logger.warning(f'plan_gait: {served.cancelled} cancelled, the node is shutting down')
         outcome = served.outcome
@@ -147,15 +150,15 @@ class GaitPlannerNode(Node):
         response.success, response.message = bool(outcome.success), outcome.message
         response.metrics, response.bag_path = messages.metrics, ''
         if outcome.success and messages.trajectory is not None:
-            response.trajectory = messages.trajectory
-            response.ground_reaction = messages.ground_reaction
+            response.trajectory, response.ground_reaction = (messages.trajectory,
+                                                             messages.ground_reaction)
             if served.publish:
                 for publisher, message in zip(self._latched, (
                         messages.published_trajectory, messages.ground_reaction,
                         messages.metrics)):
                     publisher.publish(message)
                 if self._playback is not None:
-                    self._playback.play(outcome.solution, served.half_steps)
+                    self._playback.play(served.recorded_walk, served.following, served.half_steps)
         if served.record:
             try:
                 response.bag_path = str(self._recorder(
@@ -188,10 +191,7 @@ class GaitPlannerNode(Node):
 
 def main(args: list[str] | None = None, planner: Planner = plan,
          recorder: Recorder = write_plan_bag, exit_process: bool = True) -> int:
-    """Run the node until SIGINT or SIGTERM; returns the exit code (0 = clean).
-
-    See :func:`~spejbl_gait_planner.ros.spin.spin_until_signal` (``exit_process`` included).
-    """
+    """Run the node until SIGINT or SIGTERM (``spin_until_signal``); return the exit code."""
     return spin_until_signal(lambda: GaitPlannerNode(planner=planner, recorder=recorder),
                              NODE_NAME, args, exit_process)
 

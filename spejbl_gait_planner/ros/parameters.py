@@ -17,7 +17,8 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 
 from spejbl_gait_planner.errors import GaitPlannerError, RequestError
 from spejbl_gait_planner.options import GaitOptions, GRADIENT_MODES
-from spejbl_gait_planner.planning import check_field, PlanRequest, request_range, resolve_options
+from spejbl_gait_planner.planning import (check_field, FEWEST_HALF_STEPS, PlanRequest,
+                                          request_range, resolve_options, REST_TO_REST, WALKS)
 from spejbl_gait_planner.walk.chain import MAX_SAMPLE_RATE
 from spejbl_gait_planner.ros.messages import MessageSettings
 from spejbl_gait_planner.serving import ServeSettings
@@ -38,13 +39,17 @@ class ParameterSpec:
     field: str = ''  # the request field whose range (request_range) the value follows
 
 
-def _request_default(field: str, description: str, allow_zero: bool = True) -> ParameterSpec:
-    """Return the parameter of a request field's default (its range: request_range)."""
+def _request_default(field: str, description: str, allow_zero: bool = True,
+                     default: float | int | None = None) -> ParameterSpec:
+    """Return the parameter of a request field's default (its range: request_range).
+
+    Without ``allow_zero`` its default is ``default`` (None: the range's low end).
+    """
     bounds = request_range(field)
     if not allow_zero:
         low = int(bounds.low) if bounds.integer else bounds.low
-        return ParameterSpec(low, description, bounds.low, bounds.high, field=field,
-                             constraints=bounds.interval())
+        return ParameterSpec(low if default is None else default, description, bounds.low,
+                             bounds.high, field=field, constraints=bounds.interval())
     zero = 0 if bounds.integer else 0.0
     return ParameterSpec(zero, description, zero, bounds.high, field=field,
                          constraints=bounds.describe(zero_is_default=True))
@@ -72,9 +77,15 @@ def parameter_specs() -> dict[str, ParameterSpec]:
         'gradient': spec('', "derivatives of the SQP: exact | finite-difference; '' = the "
                              'gait config value',
                          constraints="'', 'exact' or 'finite-difference'"),
+        'default_walk': spec(REST_TO_REST, "walk of requests with walk '': rest_to_rest "
+                                           '(from the standing pose at rest to it) or cyclic '
+                                           '(the bare cyclic half steps)',
+                             constraints=' or '.join(repr(walk) for walk in WALKS)),
         'default_half_steps': _request_default(
-            'half_steps', 'half steps of the walk of requests with half_steps 0',
-            allow_zero=False),
+            'half_steps', 'half steps of the walk of requests with half_steps 0 (from rest '
+                          f'to rest at least {FEWEST_HALF_STEPS[REST_TO_REST]}: the '
+                          'initiation and the termination count)',
+            allow_zero=False, default=FEWEST_HALF_STEPS[REST_TO_REST]),
         'validate_in_simulation': spec(False, 'walk every verified gait in the physics '
                                               'simulation before it is published (as the '
                                               'request flag does)'),
@@ -127,6 +138,8 @@ def validate_parameter(name: str, value: Any) -> str | None:
                 return f'{name} must be {spec.constraints}, got {value!r}'
         except RequestError as error:
             return f'{name} must be {spec.constraints}, got {value!r} ({error.reason})'
+    if name == 'default_walk' and value not in WALKS:
+        return f"default_walk must be {' or '.join(repr(w) for w in WALKS)}, got {value!r}"
     if name == 'gradient' and value not in ('',) + GRADIENT_MODES:
         return f"gradient must be '', {' or '.join(repr(m) for m in GRADIENT_MODES)}, " \
                f'got {value!r}'
@@ -175,7 +188,8 @@ def settings_from_values(values: dict[str, Any], gait_options: GaitOptions) -> S
             validate_in_simulation=bool(values['validate_in_simulation']),
             record=bool(values['record']),
             trajectory_sample_rate=float(values['trajectory_sample_rate']),
-            playback_rate=float(values['playback_rate'])),
+            playback_rate=float(values['playback_rate']),
+            default_walk=values['default_walk']),
         bag_directory=values['bag_directory'],
         messages=MessageSettings(
             stance_frame_id=values['stance_frame_id'],

@@ -1,9 +1,11 @@
 """The node's playback of published walks: a schedule, and the ROS side that streams it.
 
 :class:`WalkPlayer` (no ROS in it) says which samples of a walk are due when; a looping
-player continues the walk with the same chaining code
-(:func:`~spejbl_gait_planner.walk.chain.walk_samples`, from the next half step and the next
-stance sole on), so the robot keeps walking forward instead of jumping back.
+player continues with the walk its ``following`` function gives: for cyclic half steps the
+same chaining code (:func:`~spejbl_gait_planner.walk.chain.next_walk`, from the next half step
+and the next stance sole on), for a walk from rest to rest the walk again from the standing
+pose where it stopped (:func:`~spejbl_gait_planner.walk.walk_points.repeated_walk`), so the
+robot keeps walking forward instead of jumping back.
 
 :class:`NodePlayback` gives a node ``/joint_states``, the pelvis pose (on ``/tf`` as
 ``tf2_msgs/TFMessage`` when tf2_msgs is available, else ``~/base_pose``), the service
@@ -15,6 +17,7 @@ true restarts a walk that has ended).
 from __future__ import annotations
 
 import threading
+from typing import Any, Callable
 
 from geometry_msgs.msg import TransformStamped
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -22,32 +25,35 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from spejbl_gait_planner.ros.messages import joint_state, pelvis_pose, STREAM_QOS, TFMessage
-from spejbl_gait_planner.solve.solver import GaitSolution
-from spejbl_gait_planner.walk.chain import Walk, walk_samples
+from spejbl_gait_planner.ros.messages import joint_state, pelvis_pose, TFMessage
+from spejbl_gait_planner.ros.qos import STREAM_QOS
+from spejbl_gait_planner.walk.chain import Walk
+from spejbl_gait_planner.walk.walk_points import WalkPoints
 
 _NS_PER_S = 1_000_000_000
 
 
+PlayedWalk = Walk | WalkPoints
+"""A walk to play: cyclic half steps or a walk from rest (``times``, joint values, pelvis)."""
+
+
 class WalkPlayer:
-    """The samples of a walk of ``half_steps`` half steps at ``rate``, from ``start_ns`` on.
+    """The samples of ``walk`` from ``start_ns`` on, then (looping) of the walks after it.
 
     Args:
-        solution: the planned half step.
-        half_steps: half steps of one repetition, >= 1.
-        rate: sampling rate [Hz].
-        start_ns: time of the first sample [ns since the epoch].
+        walk: the first repetition (times from 0 [s]).
+        start_ns: time of its first sample [ns since the epoch].
+        following: ``following(walk)`` is the repetition after ``walk``; its first sample
+            is the same instant as ``walk``'s last one.
     """
 
-    def __init__(self, solution: GaitSolution, half_steps: int, rate: float,
-                 start_ns: int) -> None:
-        self._solution = solution
-        self._half_steps = half_steps
-        self._rate = rate
+    def __init__(self, walk: PlayedWalk, start_ns: int,
+                 following: Callable[[Any], Any]) -> None:
+        self._following = following
         self.repetitions = 1
-        self._start(walk_samples(solution, half_steps, rate), start_ns, 0)
+        self._start(walk, start_ns, 0)
 
-    def _start(self, walk: Walk, start_ns: int, first: int) -> None:
+    def _start(self, walk: PlayedWalk, start_ns: int, first: int) -> None:
         self.walk = walk
         self._stamps = [start_ns + int(round(t * _NS_PER_S)) for t in walk.times]
         self._next = first
@@ -57,23 +63,20 @@ class WalkPlayer:
         """Return True when every sample of the current repetition has been returned."""
         return self._next >= len(self._stamps)
 
-    def due(self, now_ns: int, loop: bool) -> list[tuple[int, Walk, int]]:
+    def due(self, now_ns: int, loop: bool) -> list[tuple[int, PlayedWalk, int]]:
         """Return the samples due by ``now_ns`` as (stamp [ns], walk, sample index).
 
         With ``loop`` a finished repetition is followed by the next one: it starts at the
         last one's end (its first sample, the same instant as that end, is skipped).
         """
-        out: list[tuple[int, Walk, int]] = []
+        out: list[tuple[int, PlayedWalk, int]] = []
         while True:
             while not self.finished and self._stamps[self._next] <= now_ns:
                 out.append((self._stamps[self._next], self.walk, self._next))
                 self._next += 1
             if not self.finished or not loop:
                 return out
-            walk = self.walk
-            self._start(walk_samples(self._solution, self._half_steps, self._rate,
-                                     first_half_step=int(walk.half_step_index[-1]) + 1,
-                                     start_sole=walk.end_sole), self._stamps[-1], 1)
+            self._start(self._following(self.walk), self._stamps[-1], 1)
             self.repetitions += 1
 
 
@@ -88,10 +91,9 @@ class NodePlayback:
 
     def __init__(self, node: Node, rate: float) -> None:
         self._node = node
-        self._rate = rate
         self._lock = threading.Lock()
         self._player: WalkPlayer | None = None
-        self._last_walk: tuple[GaitSolution, int] | None = None
+        self._last_walk: tuple[PlayedWalk, Callable[[Any], Any], int] | None = None
         self._joint_states = node.create_publisher(JointState, '/joint_states', STREAM_QOS)
         pose_type, topic = (TFMessage, '/tf') if TFMessage is not None else (
             TransformStamped, '~/base_pose')
@@ -107,10 +109,16 @@ class NodePlayback:
         """Return the topic of the pelvis pose."""
         return self._poses.topic_name
 
-    def play(self, solution: GaitSolution, half_steps: int) -> None:
-        """Make this walk the last published one and play it from now."""
+    def play(self, walk: PlayedWalk, following: Callable[[Any], Any], half_steps: int) -> None:
+        """Make this walk the last published one and play it from now.
+
+        Args:
+            walk: the walk at the playback rate.
+            following: what a loop plays after it (as :class:`WalkPlayer` takes it).
+            half_steps: its single-support half steps (for the replay's answer).
+        """
         with self._lock:
-            self._last_walk = (solution, half_steps)
+            self._last_walk = (walk, following, half_steps)
         self.restart()
 
     def restart(self) -> bool:
@@ -118,9 +126,9 @@ class NodePlayback:
         with self._lock:
             if self._last_walk is None:
                 return False
-            solution, half_steps = self._last_walk
-            self._player = WalkPlayer(solution, half_steps, self._rate,
-                                      self._node.get_clock().now().nanoseconds)
+            walk, following, _ = self._last_walk
+            self._player = WalkPlayer(walk, self._node.get_clock().now().nanoseconds,
+                                      following)
         self._timer.reset()
         return True
 
@@ -158,7 +166,7 @@ class NodePlayback:
                    ) -> Trigger.Response:
         response.success = self.restart()
         if response.success:
-            _, half_steps = self._last_walk
+            _, _, half_steps = self._last_walk
             response.message = f'playing the last published walk ({half_steps} half steps)'
         else:
             response.message = 'no published plan to play back yet'

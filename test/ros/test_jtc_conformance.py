@@ -5,9 +5,12 @@ The node runs in a child process, started as the README says (the console script
 the real planner. Its latched ``~/joint_trajectory`` is received by a subscriber that exists
 before the plan and by a late one created after it, and checked against the rules of
 ros2_controllers' ``JointTrajectoryController::validate_trajectory_msg`` (Jazzy;
-``jtc_rules.py``) for the controller of ``config/controllers.yaml`` in three configurations:
-command interface ``position``, ``position`` + ``velocity``, and ``effort`` (for which the
-node's ``trajectory_effort`` is on). The rules, in JTC's order:
+``jtc_rules.py``) for the controller of ``config/controllers.yaml`` (its parameters read from
+the file, ``allow_nonzero_velocity_at_trajectory_end: false`` included) in three
+configurations: command interface ``position``, ``position`` + ``velocity``, and ``effort``
+(for which the node's ``trajectory_effort`` is on). The node's default walk, from rest to
+rest, is accepted as it is; a bare cyclic half step (``walk: cyclic``) ends at full speed and
+needs ``allow_nonzero_velocity_at_trajectory_end: true``. The rules, in JTC's order:
 
 1. without ``allow_partial_joints_goal``, the message names as many joints as the controller;
 2. the joint names are not empty;
@@ -115,26 +118,33 @@ def _plan(node: tuple, **fields: Any) -> Received:
 
 @pytest.fixture(scope='module')
 def walk_of_six(node: tuple) -> Received:
-    """Plan a walk of 6 half steps, trajectory_effort off (the default)."""
+    """Plan a walk of 6 half steps (from rest to rest, the default), trajectory_effort off."""
     return _plan(node, half_steps=6)
 
 
 @pytest.fixture(scope='module')
 def half_step_with_efforts(node: tuple, walk_of_six: Received) -> Received:
-    """Then plan 1 half step with trajectory_effort on (for effort-commanded joints)."""
+    """Then plan 1 cyclic half step with trajectory_effort on (effort-commanded joints)."""
     node[1].set_parameters(trajectory_effort=True)
     try:
-        return _plan(node, half_steps=1)
+        return _plan(node, half_steps=1, walk='cyclic')
     finally:
         node[1].set_parameters(trajectory_effort=False)
 
 
-def _assert_accepted(received: Received, configuration: str) -> None:
-    config = controller(configuration)
+def _assert_accepted(received: Received, configuration: str, moving_end: bool = False) -> None:
+    """Both subscribers' messages are accepted (``moving_end``: a nonzero end velocity)."""
+    config = dataclasses.replace(controller(configuration),
+                                 allow_nonzero_velocity_at_trajectory_end=moving_end)
     assert rejection(received.early, config, received.early_ns) is None
     late_now = received.late_ns + int(LATE * _NS_PER_S)
     assert rejection(received.late, config, late_now) is None
     assert received.late == received.early  # the latched message, unchanged
+
+
+def test_the_controller_file_wants_the_joints_still_at_the_end() -> None:
+    for configuration in CONFIGURATIONS:
+        assert not controller(configuration).allow_nonzero_velocity_at_trajectory_end
 
 
 @pytest.mark.slow
@@ -142,9 +152,18 @@ def _assert_accepted(received: Received, configuration: str) -> None:
 def test_walk_of_six_half_steps_is_accepted(walk_of_six: Received, configuration: str) -> None:
     _assert_accepted(walk_of_six, configuration)
     trajectory = walk_of_six.early
-    step_duration = walk_of_six.response.metrics.step_duration
+    metrics = walk_of_six.response.metrics
+    assert (metrics.walk, metrics.half_steps) == ('rest_to_rest', 6)
+    assert sum(p.name in ('initiation', 'cyclic', 'termination') for p in metrics.phases) == 6
     last = trajectory.points[-1].time_from_start
-    assert last.sec * _NS_PER_S + last.nanosec == round(6 * step_duration * _NS_PER_S)
+    end = metrics.phases[-1].start_time + metrics.phases[-1].duration
+    assert abs(last.sec * _NS_PER_S + last.nanosec - end * _NS_PER_S) <= 1.0
+    # from the standing pose at rest to the standing pose at rest
+    first = trajectory.points[0]
+    assert first.time_from_start.sec == first.time_from_start.nanosec == 0
+    assert not any(first.velocities) and not any(first.accelerations)
+    assert not any(trajectory.points[-1].velocities)
+    assert trajectory.points[-1].positions == pytest.approx(first.positions, abs=1e-9)
     assert list(trajectory.joint_names) == list(JOINT_NAMES) == list(controller('effort').joints)
     assert all(len(p.accelerations) == 12 and not p.effort for p in trajectory.points)
     assert trajectory.header.stamp.sec == trajectory.header.stamp.nanosec == 0
@@ -157,7 +176,7 @@ def test_walk_of_six_half_steps_is_accepted(walk_of_six: Received, configuration
 
 @pytest.mark.slow
 def test_the_rules_that_the_defaults_avoid_do_reject(walk_of_six: Received) -> None:
-    """The checks can fail: a plan-time stamp seen 10 s late, a zero end velocity required."""
+    """The checks can fail: a plan-time stamp seen 10 s late, a walk that ends moving."""
     stamped = JointTrajectory(header=walk_of_six.early.header,
                               joint_names=walk_of_six.early.joint_names,
                               points=walk_of_six.early.points)
@@ -166,23 +185,28 @@ def test_the_rules_that_the_defaults_avoid_do_reject(walk_of_six: Received) -> N
     assert rejection(stamped, config, walk_of_six.early_ns) is None  # just in time
     late_now = walk_of_six.late_ns + int(LATE * _NS_PER_S)
     assert 'ends in the past' in rejection(stamped, config, late_now)
-    strict = dataclasses.replace(config, allow_nonzero_velocity_at_trajectory_end=False)
-    assert 'is not zero' in rejection(walk_of_six.early, strict, walk_of_six.early_ns)
+    cut = JointTrajectory(header=walk_of_six.early.header,
+                          joint_names=walk_of_six.early.joint_names,
+                          points=walk_of_six.early.points[:len(walk_of_six.early.points) // 2])
+    assert 'is not zero' in rejection(cut, config, walk_of_six.early_ns)  # stopped mid-walk
 
 
 @pytest.mark.slow
 def test_half_step_with_efforts_suits_only_the_effort_interface(
         half_step_with_efforts: Received) -> None:
     received = half_step_with_efforts
-    _assert_accepted(received, 'effort')
+    _assert_accepted(received, 'effort', moving_end=True)
+    # a cyclic half step ends at full speed: the controller of the file refuses it
+    assert 'is not zero' in rejection(received.early, controller('effort'), received.early_ns)
     trajectory = received.early
     step_duration = received.response.metrics.step_duration
     last = trajectory.points[-1].time_from_start
     assert last.sec * _NS_PER_S + last.nanosec == round(step_duration * _NS_PER_S)
     assert all(len(p.effort) == 12 for p in trajectory.points)
     for configuration in ('position', 'position_velocity'):
-        assert 'effort fields' in rejection(trajectory, controller(configuration),
-                                            received.early_ns)
+        moving = dataclasses.replace(controller(configuration),
+                                     allow_nonzero_velocity_at_trajectory_end=True)
+        assert 'effort fields' in rejection(trajectory, moving, received.early_ns)
 
 
 @pytest.mark.slow

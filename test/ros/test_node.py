@@ -48,21 +48,28 @@ from spejbl_gait_planner.ros.parameters import parameter_specs
 from spejbl_gait_planner.robot.config import load_robot_config
 from spejbl_gait_planner.robot.model import build_robot_model, JOINT_NAMES
 from spejbl_gait_planner.options import load_gait_options
-from spejbl_gait_planner.planning import plan, PlanOutcome, PlanRequest, VALIDATION_HALF_STEPS
+from spejbl_gait_planner.planning import (plan, PlanOutcome, PlanRequest, resolve_options,
+                                          VALIDATION_HALF_STEPS)
 from spejbl_gait_planner.walk.results import summary
 from spejbl_gait_planner.robot.urdf_export import robot_to_urdf
 from spejbl_gait_planner.serving import CANCELLED_MESSAGE
-from spejbl_gait_planner.walk.chain import sample_times, walk_samples
+from spejbl_gait_planner.walk.chain import sample_times
+from spejbl_gait_planner.walk.plan_walk import plan_walk, PlannedWalk
+from spejbl_gait_planner.walk.transition_cache import TransitionCache
+from spejbl_gait_planner.walk.walk_points import walk_points
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
+from walk_helpers import cyclic, synthetic_walk, transitions
 import yaml
 
 SERVICE = '/gait_planner/plan_gait'
 #: Longest wait for one default plan [s] (about 30 s with finite-difference gradients).
 PLAN_TIMEOUT = 300.0
 #: The shared node loops its playback; the test collects two repetitions of the walk.
-PLAYBACK_STEPS, PLAYBACK_RATE = 2, 50.0
+PLAYBACK_REPETITIONS, PLAYBACK_RATE = 2, 50.0
+#: Half steps of a default request: the shortest walk from rest to rest.
+DEFAULT_HALF_STEPS = 2
 #: Three domain ids of this run: the shared node, the signal tests, the in-process node.
 
 
@@ -170,16 +177,25 @@ class NodeProcess:
             assert bad not in stderr, stderr
 
 
-def _playback_length(steps: int) -> int:
-    """Return the sample count of a walk of ``steps`` half steps of 0.58 s (playback)."""
-    return 1 + steps * (len(sample_times(0.58, PLAYBACK_RATE)) - 1)
+def _playback_length(samples: int, repetitions: int) -> int:
+    """Return the sample count of a walk of ``samples`` played ``repetitions`` times."""
+    return 1 + repetitions * (samples - 1)
 
 
-def _reference_outcome() -> PlanOutcome:
+@dataclass
+class Reference:
+    """What the core plans for a default request: the cyclic gait and the walk from rest."""
+
+    outcome: PlanOutcome
+    walk: PlannedWalk
+
+
+def _reference() -> Reference:
     """Plan a default request with the core and the node's default options."""
-    robot = build_robot_model(load_robot_config())
-    return plan(robot, PlanRequest(publish=True, record=True), load_gait_options(),
-                progress=lambda progress: None)
+    robot, options = build_robot_model(load_robot_config()), load_gait_options()
+    outcome = plan(robot, PlanRequest(publish=True, record=True), options,
+                   progress=lambda progress: None)
+    return Reference(outcome, plan_walk(robot, options, DEFAULT_HALF_STEPS, outcome.solution))
 
 
 @dataclass
@@ -202,7 +218,7 @@ def reference() -> Future:
 
     def run() -> None:
         try:
-            future.set_result(_reference_outcome())
+            future.set_result(_reference())
         except BaseException as error:  # noqa: BLE001 - reported by the test
             future.set_exception(error)
 
@@ -235,8 +251,8 @@ def planner(tmp_path_factory: pytest.TempPathFactory):
 def default_plan(reference: Future, ros: RosSide, planner: NodeProcess) -> DefaultPlan:
     """Send a default request (publish and record) while listening to the playback.
 
-    The walk has the node's default of 1 half step; the looping playback continues it, and
-    the first two half steps played are kept.
+    The walk is the node's default: from rest to rest, 2 half steps; the looping playback
+    repeats it from where it stopped, and the first two repetitions played are kept.
     """
     states = ros.collect(JointState, '/joint_states')
     poses = ros.collect(TransformStamped, '/gait_planner/base_pose')
@@ -244,7 +260,8 @@ def default_plan(reference: Future, ros: RosSide, planner: NodeProcess) -> Defau
     ros.wait_for_publisher('/gait_planner/base_pose')
     request = plan_gait_request(publish=True, record=True)
     response = ros.call(request)
-    expected = _playback_length(PLAYBACK_STEPS)
+    played = walk_points(reference.result(timeout=PLAN_TIMEOUT).walk, PLAYBACK_RATE)
+    expected = _playback_length(played.times.size, PLAYBACK_REPETITIONS)
     if response.success:
         wait_for(lambda: len(states) >= expected and len(poses) >= expected, 20.0,
                  'the playback', POLL)
@@ -255,28 +272,34 @@ def default_plan(reference: Future, ros: RosSide, planner: NodeProcess) -> Defau
 
 
 @pytest.mark.slow
-def test_default_request_returns_the_cores_solution(default_plan: DefaultPlan,
-                                                    reference: Future) -> None:
+def test_default_request_returns_the_cores_walk_from_rest(default_plan: DefaultPlan,
+                                                          reference: Future) -> None:
+    """A request with every field 0 gets the core's walk from rest to rest, 2 half steps."""
     response = default_plan.response
     assert response.success, response.message
     assert response.message.startswith('verified feasible gait')
-    outcome = reference.result(timeout=PLAN_TIMEOUT)
-    assert outcome.success, outcome.message
-    solution = outcome.solution
+    assert 'walk from rest to rest: 2 half steps' in response.message
+    core = reference.result(timeout=PLAN_TIMEOUT)
+    assert core.outcome.success, core.outcome.message
+    solution, points = core.outcome.solution, walk_points(core.walk, 100.0)
     trajectory = response.trajectory
     assert list(trajectory.joint_names) == list(JOINT_NAMES)
     assert trajectory.header.frame_id == 'r_sole'
-    expected = rm.joint_trajectory(walk_samples(solution, 1, 100.0), 'r_sole')
-    assert len(trajectory.points) == len(expected.points) == 59
+    expected = rm.joint_trajectory(points, 'r_sole')
+    assert len(trajectory.points) == len(expected.points) == points.times.size
     assert rm.stamp_nanoseconds(trajectory.header.stamp) == 0
     for got, want in zip(trajectory.points, expected.points):
         assert got.time_from_start == want.time_from_start
         for field in ('positions', 'velocities', 'accelerations', 'effort'):
-            # two solves in two processes agree to rounding; q'' (up to ~200 rad/s^2, the
-            # spline's second derivative) amplifies it to a few 1e-9
+            # two solves in two processes agree to rounding (cycle and transitions); q''
+            # (up to ~200 rad/s^2, the spline's second derivative) amplifies it
             np.testing.assert_allclose(getattr(got, field), getattr(want, field), rtol=0,
                                        atol=1e-7 if field == 'accelerations' else 1e-9,
                                        err_msg=field)
+    # the standing pose at rest at both ends
+    first, last = trajectory.points[0], trajectory.points[-1]
+    assert not any(first.velocities) and not any(first.accelerations)
+    assert not any(last.velocities)
     data = summary(solution)
     metrics = response.metrics
     assert metrics.feasible is True
@@ -284,13 +307,25 @@ def test_default_request_returns_the_cores_solution(default_plan: DefaultPlan,
                  'max_abs_torque', 'min_torque_margin', 'min_cop_margin', 'min_clearance'):
         assert getattr(metrics, name) == pytest.approx(data[name], rel=1e-9, abs=1e-12), name
     assert metrics.iterations == solution.iterations
+    assert (metrics.walk, metrics.half_steps) == ('rest_to_rest', DEFAULT_HALF_STEPS)
+    assert [p.name for p in metrics.phases] == [
+        'standing', 'weight_shift', 'initiation', 'termination', 'landing_impact', 'settle',
+        'standing']
+    assert all(p.feasible for p in metrics.phases)
+    for phase, want in zip(metrics.phases, points.phases):
+        assert (phase.start_time, phase.duration) == pytest.approx(
+            (want.start_time, want.duration), abs=1e-12)
     profile = response.ground_reaction
-    want = rm.ground_reaction_profile(walk_samples(solution, 1, 100.0).half_step,
-                                      profile.header.stamp)
-    assert len(profile.samples) == len(want.samples)
+    want = rm.ground_reaction_profile(points, profile.header.stamp)
+    assert [s.stance_frame_id for s in profile.samples] == [
+        s.stance_frame_id for s in want.samples]
     got_force = [s.wrench.force.z for s in profile.samples]
-    np.testing.assert_allclose(got_force, [s.wrench.force.z for s in want.samples], atol=1e-9)
-    assert min(got_force) > 0.0  # the stance foot is pressed on the ground throughout
+    np.testing.assert_allclose(got_force, [s.wrench.force.z for s in want.samples], atol=1e-6)
+    assert min(got_force) > -1e-6  # the ground pushes, never pulls
+    # standing, the two feet carry the weight between them
+    weight = build_robot_model(load_robot_config()).weight
+    assert got_force[0] + got_force[1] == pytest.approx(weight, rel=1e-6)
+    assert got_force[-2] + got_force[-1] == pytest.approx(weight, rel=1e-6)
 
 
 @pytest.mark.slow
@@ -308,12 +343,15 @@ def test_late_subscriber_receives_the_latched_plan(default_plan: DefaultPlan,
     wait_for(lambda: all(late.values()), 20.0, 'the latched messages', POLL)
     received = time.time_ns()
     assert rm.without_effort(response.trajectory) == late['trajectory'][0]
-    # A position-commanded joint_trajectory_controller accepts it, also 10 s later.
+    # A position-commanded joint_trajectory_controller accepts it, also 10 s later (the
+    # controller of config/controllers.yaml wants the joints still at the end).
     controller = ControllerConfig.from_yaml(REPO / 'config' / 'controllers.yaml',
                                             'leg_controller')
+    assert not controller.allow_nonzero_velocity_at_trajectory_end
     assert rejection(late['trajectory'][0], controller, received + 10 * 10**9) is None
-    assert response.ground_reaction == late['ground_reaction'][0]
-    assert response.metrics == late['metrics'][0]
+    # field by field, NaN equal to NaN (the CoP of an unloaded foot, J of a standing phase)
+    assert_same(response.ground_reaction, late['ground_reaction'][0], 'ground_reaction')
+    assert_same(response.metrics, late['metrics'][0], 'metrics')
     robot = build_robot_model(load_robot_config())
     assert late['description'][0].data == robot_to_urdf(robot)
     time.sleep(0.5)
@@ -321,12 +359,18 @@ def test_late_subscriber_receives_the_latched_plan(default_plan: DefaultPlan,
 
 
 @pytest.mark.slow
-def test_playback_streams_joint_states_and_pelvis_pose(default_plan: DefaultPlan) -> None:
+def test_playback_streams_the_walk_and_repeats_it_from_where_it_stopped(
+        default_plan: DefaultPlan, reference: Future) -> None:
     assert default_plan.response.success, default_plan.response.message
     states, poses = default_plan.joint_states, default_plan.base_poses
-    assert len(states) == len(poses) == _playback_length(PLAYBACK_STEPS)
+    core = reference.result(timeout=PLAN_TIMEOUT)
+    played = walk_points(core.walk, PLAYBACK_RATE)
+    expected = _playback_length(played.times.size, PLAYBACK_REPETITIONS)
+    assert len(states) == len(poses) == expected
     stamps = np.array([rm.stamp_nanoseconds(s.header.stamp) for s in states])
-    np.testing.assert_allclose(np.diff(stamps), 1e9 / PLAYBACK_RATE, atol=1.0)
+    assert np.all(np.diff(stamps) > 0)
+    np.testing.assert_allclose(stamps - stamps[0], np.concatenate(
+        [played.times, played.times[-1] + played.times[1:]]) * 1e9, atol=1.0)
     assert [rm.stamp_nanoseconds(p.header.stamp) for p in poses] == stamps.tolist()
     trajectory = default_plan.response.trajectory
     first = np.asarray(trajectory.points[0].positions)
@@ -335,12 +379,18 @@ def test_playback_streams_joint_states_and_pelvis_pose(default_plan: DefaultPlan
         assert len(state.position) == len(state.velocity) == len(state.effort) == 12
     np.testing.assert_allclose(states[0].position, first, atol=1e-12)
     np.testing.assert_allclose(states[0].effort, trajectory.points[0].effort, atol=1e-12)
+    join = played.times.size - 1  # the first walk's end, the second's start: standing still
+    assert not any(states[join].velocity) and not any(states[-1].velocity)
+    np.testing.assert_allclose(states[join].position, first, atol=1e-9)
     assert all(p.header.frame_id == 'odom' and p.child_frame_id == 'pelvis' for p in poses)
     start = rm.transform_matrix(poses[0].transform)
+    middle = rm.transform_matrix(poses[join].transform)
     end = rm.transform_matrix(poses[-1].transform)
     travelled = end[:3, 3] - start[:3, 3]
-    step_length = default_plan.response.metrics.step_length
-    assert np.linalg.norm(travelled) == pytest.approx(2 * step_length, abs=1e-9)
+    # each repetition walks the planned distance on from where the last one stopped
+    first_walk = np.linalg.norm(middle[:2, 3] - start[:2, 3])
+    assert first_walk == pytest.approx(core.walk.distance, rel=1e-6)
+    assert np.linalg.norm(travelled[:2]) == pytest.approx(2 * core.walk.distance, rel=1e-3)
     assert travelled[0] > 0.9 * np.linalg.norm(travelled)
 
 
@@ -355,6 +405,8 @@ BAD_REQUESTS = {
     'nan_solve_time': (dict(max_solve_time=math.nan), 'max_solve_time'),
     'negative_half_steps': (dict(half_steps=-2), 'half_steps'),
     'too_many_half_steps': (dict(half_steps=101), 'half_steps'),
+    'too_few_half_steps_from_rest': (dict(half_steps=1), 'half_steps'),
+    'unknown_walk': (dict(walk='sideways'), 'walk'),
     'one_step_duration_bound': (dict(step_duration_min=0.3), 'step_duration_max'),
     'crossed_step_duration_bounds': (dict(step_duration_min=0.7, step_duration_max=0.3),
                                      'step_duration_max'),
@@ -390,17 +442,26 @@ def test_bad_request_is_refused_naming_the_field(case: str, ros: RosSide,
 @pytest.mark.slow
 def test_validated_plan_carries_the_simulation_verdict(ros: RosSide,
                                                        planner: NodeProcess) -> None:
-    """validate_in_simulation: the gait walks in MuJoCo first; metrics and bag say so."""
+    """validate_in_simulation: the walk from rest is simulated whole and ends standing.
+
+    A cyclic gait is walked VALIDATION_HALF_STEPS half steps instead; metrics and bag say so.
+    """
     response = ros.call(plan_gait_request(validate_in_simulation=True, publish=False,
                                           record=True), timeout=PLAN_TIMEOUT)
     assert response.success, response.message
-    assert f'walks {VALIDATION_HALF_STEPS} half steps in simulation' in response.message
+    assert ('walks 2 half steps from rest to rest in simulation and ends standing'
+            in response.message)
     metrics = response.metrics
     assert metrics.simulated and metrics.simulation_walked and metrics.feasible
     assert metrics.simulation_message in response.message
     recorded = read_bag(Path(response.bag_path))['/gait_planner/gait_metrics'][0][1]
     assert recorded.simulated and recorded.simulation_walked
     assert recorded.simulation_message == metrics.simulation_message
+    cyclic = ros.call(plan_gait_request(validate_in_simulation=True, walk='cyclic'),
+                      timeout=PLAN_TIMEOUT)
+    assert cyclic.success, cyclic.message
+    assert f'walks {VALIDATION_HALF_STEPS} half steps in simulation' in cyclic.message
+    assert cyclic.metrics.simulation_walked
     plain = ros.call(plan_gait_request(publish=False, record=False), timeout=PLAN_TIMEOUT)
     assert plain.success and not plain.metrics.simulated
     assert plain.metrics.simulation_message == ''
@@ -414,7 +475,8 @@ def test_failed_requests_leave_the_latched_plan(default_plan: DefaultPlan,
     metrics = ros.collect(GaitMetrics, '/gait_planner/gait_metrics', LATCHED)
     wait_for(lambda: trajectory and metrics, 20.0, 'the latched plan', POLL)
     assert trajectory[0] == rm.without_effort(default_plan.response.trajectory)
-    assert metrics[0] == default_plan.response.metrics and metrics[0].feasible
+    assert_same(default_plan.response.metrics, metrics[0], 'metrics')
+    assert metrics[0].feasible
 
 
 @pytest.mark.slow
@@ -422,7 +484,8 @@ def test_requests_are_queued_and_all_answered(default_plan: DefaultPlan, ros: Ro
                                               reference: Future) -> None:
     """Two clients at once: both answered, one after the other; the good one is correct.
 
-    It also runs after the bad requests: the node still serves a good request correctly.
+    It also runs after the bad requests: the node still serves a good request correctly, and
+    as it asks for the gait of the default plan again, its transitions come from the cache.
     """
     answers: dict[str, tuple[float, PlanGait.Response]] = {}
     clients = {'good': ros.client(), 'short': ros.client()}
@@ -445,9 +508,10 @@ def test_requests_are_queued_and_all_answered(default_plan: DefaultPlan, ros: Ro
         short.message
     assert short_time >= good_time  # queued behind the running solve, not run alongside
     assert good.success, good.message
+    assert good.message.endswith('(initiation and termination reused)'), good.message
     assert good.bag_path == ''  # record false in the request
-    solution = reference.result(timeout=PLAN_TIMEOUT).solution
-    expected = rm.joint_trajectory(walk_samples(solution, 1, 100.0), 'r_sole')
+    points = walk_points(reference.result(timeout=PLAN_TIMEOUT).walk, 100.0)
+    expected = rm.joint_trajectory(points, 'r_sole')
     for got, want in zip(good.trajectory.points, expected.points, strict=True):
         np.testing.assert_allclose(got.positions, want.positions, rtol=0, atol=1e-9)
         np.testing.assert_allclose(got.velocities, want.velocities, rtol=0, atol=1e-9)
@@ -455,7 +519,8 @@ def test_requests_are_queued_and_all_answered(default_plan: DefaultPlan, ros: Ro
 
 @pytest.mark.slow
 def test_bag_of_the_default_plan_holds_what_was_returned(default_plan: DefaultPlan,
-                                                         planner: NodeProcess) -> None:
+                                                         planner: NodeProcess,
+                                                         reference: Future) -> None:
     response = default_plan.response
     assert response.success, response.message
     bag = Path(response.bag_path)
@@ -474,8 +539,10 @@ def test_bag_of_the_default_plan_holds_what_was_returned(default_plan: DefaultPl
     assert messages['/gait_planner/status'][0][1].data == response.message
     stamp = rm.stamp_nanoseconds(response.metrics.header.stamp)  # the plan time
     assert [s for s, _ in messages['/gait_planner/joint_trajectory']] == [stamp]
-    states = messages['/joint_states']  # the walk of the request: 1 half step
-    assert len(states) == _playback_length(1)
+    states = messages['/joint_states']  # the whole walk of the request, at the playback rate
+    recorded_walk = walk_points(reference.result(timeout=PLAN_TIMEOUT).walk, PLAYBACK_RATE)
+    assert len(states) == _playback_length(recorded_walk.times.size, 1)
+    assert not any(states[0][1].velocity) and not any(states[-1][1].velocity)
     for (log_time, recorded), streamed in zip(states, default_plan.joint_states):
         np.testing.assert_array_equal(recorded.position, streamed.position)
         np.testing.assert_array_equal(recorded.effort, streamed.effort)
@@ -562,11 +629,12 @@ def inprocess():
     spinner.start()
     nodes: list = []
 
-    def make(planner: Any = plan, recorder: Any = None, **overrides: Any
-             ) -> node_module.GaitPlannerNode:
+    def make(planner: Any = plan, recorder: Any = None, transitions: Any = None,
+             **overrides: Any) -> node_module.GaitPlannerNode:
         parameters = [Parameter(name, value=value) for name, value in overrides.items()]
         extra = {} if recorder is None else {'recorder': recorder}
         created = node_module.GaitPlannerNode(planner=planner, context=context,
+                                              transitions=transitions,
                                               parameter_overrides=parameters, **extra)
         nodes.append(created)
         executor.add_node(created)
@@ -654,7 +722,8 @@ def test_parameters_have_descriptors_and_match_planner_yaml(inprocess) -> None:
     assert read_only == {'robot_config', 'gait_config', 'playback', 'playback_rate'}
     for name, bad in (('gradient', 'bogus'), ('default_step_duration', 0.05),
                       ('max_iterations', -5), ('default_half_steps', 0),
-                      ('default_half_steps', 101), ('friction_coefficient', math.nan)):
+                      ('default_half_steps', 101), ('friction_coefficient', math.nan),
+                      ('default_walk', 'sideways'), ('default_walk', '')):
         assert not node.set_parameters([Parameter(name, value=bad)])[0].successful, name
     assert node.set_parameters([Parameter('max_iterations', value=50)])[0].successful
     assert node.default_options().solver.max_iterations == 50
@@ -713,14 +782,14 @@ def test_recording_failure_does_not_fail_the_plan(inprocess, tmp_path: Path) -> 
     blocker = tmp_path / 'a_file'
     blocker.write_text('not a directory')
     node = inprocess(planner=_succeeding(ROBOT), bag_directory=str(blocker / 'bags'))
-    response = _serve(node, record=True, publish=True)
+    response = _serve(node, record=True, publish=True, walk='cyclic', half_steps=1)
     assert response.success
     assert response.message.startswith('verified feasible gait (stub); recording failed: ')
     assert response.bag_path == ''
     assert len(response.trajectory.points) == 59
     assert blocker.read_text() == 'not a directory'
     node.set_parameters([Parameter('bag_directory', value=str(tmp_path / 'bags'))])
-    recorded = _serve(node, record=True)
+    recorded = _serve(node, record=True, walk='cyclic')
     assert recorded.success and Path(recorded.bag_path).parent == tmp_path / 'bags'
     assert recorded.message == 'verified feasible gait (stub)'
 
@@ -749,8 +818,8 @@ def test_one_settings_snapshot_and_one_set_of_messages_per_request(
 
     node = holder['node'] = inprocess(planner=planner, recorder=recorder,
                                       bag_directory=str(tmp_path / 'bags'))
-    response = _serve(node, record=True, publish=True)
-    assert response.success and len(response.trajectory.points) == 59  # 1 half step
+    response = _serve(node, record=True, publish=True, walk='cyclic')
+    assert response.success and len(response.trajectory.points) == 1 + 2 * 58  # default 2
     (bag_dir, records, custom), = bags
     assert custom == {'spejbl_gait_planner.success': 'true',
                       'spejbl_gait_planner.message': 'verified feasible gait (stub)'}
@@ -764,7 +833,7 @@ def test_one_settings_snapshot_and_one_set_of_messages_per_request(
     assert all(not p.effort for p in recorded.points)  # trajectory_effort was off
     assert rm.without_effort(response.trajectory) == recorded
     assert response.bag_path == str(bag_dir)
-    after = _serve(node, record=True)  # the next request sees the new values
+    after = _serve(node, record=True, walk='cyclic')  # the next one sees the new values
     assert after.trajectory.header.frame_id == 'changed'
     assert len(after.trajectory.points) == 1 + 3 * 58
 
@@ -782,6 +851,70 @@ def test_cancelled_request_is_answered_like_a_failure(inprocess, tmp_path: Path)
     assert response.message == CANCELLED_MESSAGE
     assert math.isnan(response.metrics.cost) and not response.metrics.feasible
     assert response.bag_path == '' and not (tmp_path / 'bags').exists()
+
+
+def _cycle_planner(robot: Any, request: PlanRequest, defaults: Any, progress: Any = None
+                   ) -> PlanOutcome:
+    """Answer with the solved nominal cycle (walk_helpers), options resolved as plan does."""
+    return PlanOutcome(True, 'verified feasible gait (solved cycle)', cyclic(),
+                       resolve_options(request, defaults))
+
+
+def _synthetic_transitions(calls: list) -> TransitionCache:
+    """Return a cache whose planners hand out walk_helpers' synthetic transitions (counted)."""
+    def planner(index: int) -> Any:
+        def planned(robot: Any, options: Any, cycle: Any) -> Any:
+            calls.append(('initiation', 'termination')[index])
+            return transitions()[index]
+        return planned
+    return TransitionCache(planner(0), planner(1))
+
+
+def test_a_walk_from_rest_is_served_whole_with_its_transitions_planned_once(
+        inprocess, tmp_path: Path) -> None:
+    """A request with every field 0 gets the walk from rest to rest; the node keeps serving."""
+    bags: list = []
+    calls: list = []
+
+    def recorder(bag_dir: Path, records: list, custom: dict) -> Path:
+        bags.append(records)
+        return bag_dir
+
+    node = inprocess(planner=_cycle_planner, recorder=recorder,
+                     transitions=_synthetic_transitions(calls),
+                     bag_directory=str(tmp_path / 'bags'))
+    response = _serve(node, publish=True, record=True)
+    assert response.success, response.message
+    assert response.message.endswith('(initiation and termination planned)')
+    points = walk_points(synthetic_walk(2), 100.0)
+    trajectory = response.trajectory
+    assert len(trajectory.points) == points.times.size
+    first, last = trajectory.points[0], trajectory.points[-1]
+    assert not any(first.velocities) and not any(first.accelerations)
+    assert not any(last.velocities)
+    np.testing.assert_array_equal(first.positions, points.position[0])
+    metrics = response.metrics
+    assert (metrics.walk, metrics.half_steps) == ('rest_to_rest', 2)
+    assert [p.name for p in metrics.phases] == [p.name for p in points.phases]
+    frames = [s.stance_frame_id for s in response.ground_reaction.samples]
+    assert frames[:2] == ['r_sole', 'l_sole'] and 'l_sole' in frames[2:]  # both feet
+    (records,) = bags
+    states = [m for _, topic, m, _ in records if topic == br.TOPIC_JOINT_STATES]
+    assert len(states) == points.times.size  # the whole walk (playback_rate 100 Hz)
+    assert not any(states[0].velocity) and not any(states[-1].velocity)
+    again = _serve(node, half_steps=3)  # the same gait: only the walk is built
+    assert again.success and again.message.endswith('(initiation and termination reused)')
+    assert again.metrics.half_steps == 3
+    assert calls == ['initiation', 'termination']
+    refused = _serve(node, half_steps=1)
+    assert not refused.success and "request field 'half_steps'" in refused.message
+    assert '[2, 100]' in refused.message and not refused.trajectory.points
+    assert _serve(node).success  # still serving
+    node.set_parameters([Parameter('default_walk', value='cyclic')])
+    bare = _serve(node)
+    assert bare.success and bare.metrics.walk == 'cyclic'
+    assert any(bare.trajectory.points[-1].velocities)  # ends at full speed, at an impact
+    assert calls == ['initiation', 'termination']
 
 
 def _topics_of(node: Any) -> set[str]:
@@ -824,7 +957,7 @@ def test_replay_and_loop_play_the_last_published_walk(inprocess) -> None:
     _, streamed = _playback_listener(node, inprocess)
     walk_length = 1 + (len(sample_times(0.58, 200.0)) - 1)
     assert not _replay(node).success
-    _serve(node, publish=True)  # 1 half step, played once
+    _serve(node, publish=True, walk='cyclic', half_steps=1)  # played once
     _settle(streamed, walk_length)
     assert len(streamed) == walk_length
     reply = _replay(node)
@@ -849,7 +982,7 @@ def test_setting_playback_loop_restarts_a_walk_that_has_ended(inprocess) -> None
     node.set_parameters([Parameter('playback_loop', value=False)])
     time.sleep(0.3)
     assert streamed == []
-    _serve(node, publish=True)
+    _serve(node, publish=True, walk='cyclic', half_steps=1)
     _settle(streamed, walk_length)
     assert len(streamed) == walk_length  # played once, then the playback stopped
     result = node.set_parameters([Parameter('playback_loop', value=True)])[0]

@@ -30,6 +30,7 @@ from spejbl_gait_planner.ros.messages import gait_request_message
 from spejbl_gait_planner.ros.recording import record_plan
 from spejbl_gait_planner.robot.urdf_export import robot_to_urdf
 from spejbl_gait_planner.walk.chain import sample_times, walk_samples
+from spejbl_gait_planner.walk.plan_walk import cyclic_walk_phases
 import yaml
 
 STAMP_NS = 1_700_000_123_000_000_000
@@ -116,7 +117,10 @@ def test_recorded_plan_reads_back_with_its_own_types(tmp_path: Path, robot, solu
                                                                    effort=False)),
             ('/gait_planner/ground_reaction', rm.ground_reaction_profile(walk.half_step,
                                                                          STAMP_NS)),
-            ('/gait_planner/gait_metrics', rm.gait_metrics(outcome, STAMP_NS))):
+            # the metrics describe the recorded walk: 3 bare cyclic half steps
+            ('/gait_planner/gait_metrics', rm.gait_metrics(
+                outcome, STAMP_NS, walk='cyclic', half_steps=3,
+                phases=cyclic_walk_phases(solution, 3)))):
         ((stamp, message),) = messages[topic]
         assert stamp == STAMP_NS
         assert_same(expected, message, topic)

@@ -5,9 +5,11 @@ from __future__ import annotations
 import math
 
 from builtin_interfaces.msg import Time
+from helpers import spejbl
+from jtc_rules import ControllerConfig, rejection
 import numpy as np
 import pytest
-from ros_helpers import guess_solution
+from ros_helpers import assert_same, guess_solution, REPO
 from spejbl_gait_msgs.msg import GaitRequest
 from spejbl_gait_planner.ros import bag_records as br
 from spejbl_gait_planner.ros import messages as rm
@@ -18,7 +20,9 @@ from spejbl_gait_planner.options import load_gait_options
 from spejbl_gait_planner.planning import PlanOutcome, PlanRequest
 from spejbl_gait_planner.walk.results import summary
 from spejbl_gait_planner.walk.chain import sample_times, walk_samples
+from spejbl_gait_planner.walk.walk_points import walk_points
 from std_msgs.msg import String
+from walk_helpers import cyclic, synthetic_walk
 
 STAMP_NS = 1_700_000_000_250_000_000
 
@@ -70,7 +74,7 @@ def test_gait_request_message_round_trip_keeps_bad_values() -> None:
     request = PlanRequest(step_duration=math.nan, constrain_velocity=True, target_velocity=2.5,
                           friction_coefficient=-1.0, max_iterations=-5, max_solve_time=1e9,
                           publish=False, record=True, half_steps=-3, step_duration_min=0.2,
-                          step_duration_max=0.9, validate_in_simulation=True)
+                          step_duration_max=0.9, validate_in_simulation=True, walk='sideways')
     message = rm.gait_request_message(request)
     assert isinstance(message, GaitRequest)
     back = rm.plan_request_from_message(message)
@@ -79,7 +83,8 @@ def test_gait_request_message_round_trip_keeps_bad_values() -> None:
                                target_velocity=2.5, friction_coefficient=-1.0,
                                max_iterations=-5, max_solve_time=1e9, publish=False,
                                record=True, half_steps=-3, step_duration_min=0.2,
-                               step_duration_max=0.9, validate_in_simulation=True)
+                               step_duration_max=0.9, validate_in_simulation=True,
+                               walk='sideways')
     assert set(GaitRequest.get_fields_and_field_types()) == set(PlanRequest.__dataclass_fields__)
     with pytest.raises(ValueError, match='max_iterations'):
         rm.gait_request_message(PlanRequest(max_iterations=2.5))
@@ -166,8 +171,10 @@ def test_gait_metrics_fill_every_field_from_the_summary(solution) -> None:
     assert metrics.header.frame_id == 'r_sole'
     fields = set(metrics.get_fields_and_field_types()) - {'header', 'feasible', 'iterations'}
     assert fields == set(rm.FLOAT_METRICS) | {'simulated', 'simulation_walked',
-                                              'simulation_message'}
+                                              'simulation_message', 'walk', 'half_steps',
+                                              'phases'}
     assert metrics.simulated is False and metrics.simulation_message == ''
+    assert metrics.walk == '' and metrics.half_steps == 0 and not metrics.phases  # no walk
     fields = set(rm.FLOAT_METRICS)
     for name in fields:
         assert getattr(metrics, name) == pytest.approx(float(data[name]), rel=0, abs=0), name
@@ -235,6 +242,14 @@ def test_plan_messages_are_built_once_and_recorded_as_built(solution, effort: bo
     samples = by_topic[br.TOPIC_GROUND_REACTION_SAMPLES]
     assert [m for _, m, _ in samples] == list(messages.ground_reaction.samples)
     assert samples[-1][0] == STAMP_NS + round(solution.half_step.duration * 1e9)
+    # the metrics describe the walk: two cyclic half steps, right then left stance
+    metrics = messages.metrics
+    assert (metrics.walk, metrics.half_steps) == ('cyclic', 2)
+    assert [(p.name, p.stance) for p in metrics.phases] == [('cyclic', 'r'), ('cyclic', 'l')]
+    step = solution.half_step.duration
+    assert [(p.start_time, p.duration) for p in metrics.phases] == [(0.0, step), (step, step)]
+    margins = dict(zip(metrics.phases[1].constraints, metrics.phases[1].margins))
+    assert margins == solution.report.margins and metrics.phases[1].cost == metrics.cost
 
 
 def test_plan_messages_of_a_refused_request() -> None:
@@ -245,3 +260,111 @@ def test_plan_messages_of_a_refused_request() -> None:
     records = br.bag_records(messages, String(data=''), rm.MessageSettings(), _tf)
     assert [topic for _, topic, _, _ in records] == [
         br.TOPIC_ROBOT_DESCRIPTION, br.TOPIC_REQUEST, br.TOPIC_STATUS, br.TOPIC_METRICS]
+
+
+# -- a walk from rest to rest -----------------------------------------------------------------
+
+CONTROLLERS = REPO / 'config' / 'controllers.yaml'
+
+
+@pytest.fixture(scope='module')
+def walk_from_rest():
+    """Return a synthetic walk of 3 half steps from rest to rest and its points at 100 Hz."""
+    walk = synthetic_walk(3)
+    return walk, walk_points(walk, 100.0)
+
+
+def _wrench(sample) -> np.ndarray:
+    f, m = sample.wrench.force, sample.wrench.torque
+    return np.array([f.x, f.y, f.z, m.x, m.y, m.z])
+
+
+def test_the_trajectory_from_rest_starts_and_ends_standing_still(walk_from_rest) -> None:
+    walk, points = walk_from_rest
+    message = rm.joint_trajectory(points, 'r_sole', effort=False)
+    first, last = message.points[0], message.points[-1]
+    assert rm.duration_nanoseconds(first.time_from_start) == 0
+    assert not any(first.velocities) and not any(first.accelerations)
+    assert not any(last.velocities)
+    np.testing.assert_array_equal(first.positions, walk.table.q[0])
+    np.testing.assert_array_equal(last.positions, walk.table.q[-1])
+    assert _times(message)[-1] == pytest.approx(walk.duration, abs=1e-9)
+    # a controller that wants the joints still at the end accepts it, unlike a cyclic walk
+    still = ControllerConfig.from_yaml(CONTROLLERS, 'leg_controller')
+    assert not still.allow_nonzero_velocity_at_trajectory_end
+    assert rejection(message, still, 0) is None
+    cyclic_walk = rm.joint_trajectory(walk_samples(cyclic(), 3, 100.0), 'r_sole', effort=False)
+    assert 'is not zero' in rejection(cyclic_walk, still, 0)
+    # one point per impact instant (the pre-impact row): the velocities jump after it
+    nanoseconds = [rm.duration_nanoseconds(p.time_from_start) for p in message.points]
+    assert np.all(np.diff(nanoseconds) > 0)
+    for row in walk.table.impacts:
+        at = np.flatnonzero(np.isclose(points.times, walk.table.t[row] - walk.table.t[0],
+                                       atol=1e-12))
+        assert at.size == 1, row
+        np.testing.assert_array_equal(points.velocity[at[0]], walk.table.dq[row])
+
+
+def test_the_ground_reaction_from_rest_has_each_foot_in_contact(walk_from_rest) -> None:
+    _, points = walk_from_rest
+    profile = rm.ground_reaction_profile(points, STAMP_NS, 'r_sole')
+    samples = profile.samples
+    assert profile.header.frame_id == 'r_sole'
+    times = [rm.duration_nanoseconds(s.time_from_start) for s in samples]
+    assert times == sorted(times)
+    expected = sum(2 if s == 'both' else 1 for s in points.stance)
+    assert len(samples) == expected
+    weight = spejbl().weight
+    index = 0
+    for i, stance in enumerate(points.stance):
+        feet = {'r': ['r_sole'], 'l': ['l_sole'], 'both': ['r_sole', 'l_sole']}[stance]
+        mine = samples[index:index + len(feet)]
+        index += len(feet)
+        assert [s.stance_frame_id for s in mine] == feet
+        assert len({rm.duration_nanoseconds(s.time_from_start) for s in mine}) == 1
+        for sample, wrench in zip(mine, (points.right_wrench[i] if f == 'r_sole'
+                                         else points.left_wrench[i] for f in feet)):
+            np.testing.assert_array_equal(_wrench(sample), wrench)
+            f, m, c = sample.wrench.force, sample.wrench.torque, sample.center_of_pressure
+            if f.z > 1e-6:  # the moment at the sole origin is the normal force at the CoP
+                assert m.x == pytest.approx(f.z * c.y, abs=1e-9)
+                assert m.y == pytest.approx(-f.z * c.x, abs=1e-9)
+    # the foot that lifts off after the weight shift carries nothing: it has no CoP
+    unloaded = [s for s in samples if abs(s.wrench.force.z) <= rm.COP_MIN_FORCE]
+    assert unloaded and all(math.isnan(s.center_of_pressure.x) for s in unloaded)
+    assert {s.stance_frame_id for s in unloaded} == {'l_sole'}
+    # standing still at both ends: the two soles carry the weight together
+    for k in (0, -1):
+        assert points.stance[k] == 'both'
+    assert samples[0].wrench.force.z + samples[1].wrench.force.z == pytest.approx(
+        weight, rel=1e-6)
+    assert samples[-1].wrench.force.z + samples[-2].wrench.force.z == pytest.approx(
+        weight, rel=1e-6)
+
+
+def test_the_messages_of_a_walk_from_rest_describe_the_whole_walk(walk_from_rest) -> None:
+    walk, points = walk_from_rest
+    outcome = PlanOutcome(True, 'verified feasible gait (test)', walk.cyclic,
+                          walk.cyclic.options)
+    messages = rm.plan_messages(GaitRequest(), outcome, STAMP_NS, rm.MessageSettings(),
+                                points, points)
+    metrics = messages.metrics
+    assert (metrics.walk, metrics.half_steps) == ('rest_to_rest', 3)
+    assert [p.name for p in metrics.phases] == [p.name for p in points.phases]
+    assert len(metrics.phases) == len(walk.phases)  # the synthetic walk has no landing report
+    for message, phase in zip(metrics.phases, walk.phases):
+        assert (message.stance, message.start_time, message.duration) == (
+            phase.stance, phase.start_time, phase.duration)
+        report = phase.margins or {}
+        assert dict(zip(message.constraints, message.margins)) == report.get('margins', {})
+        assert len(message.margin_units) == len(message.margins)
+        assert (math.isnan(message.cost) if phase.cost is None else message.cost == phase.cost)
+        assert message.feasible is bool(report.get('feasible', True))
+    assert sum(p.duration for p in metrics.phases) == pytest.approx(walk.duration)
+    assert_same(rm.ground_reaction_profile(points, STAMP_NS), messages.ground_reaction)
+    records = br.bag_records(messages, String(data='<robot/>'), rm.MessageSettings(), _tf)
+    states = [m for _, topic, m, _ in records if topic == br.TOPIC_JOINT_STATES]
+    assert len(states) == points.times.size  # the whole walk is recorded
+    assert not any(states[0].velocity) and not any(states[-1].velocity)
+    grounds = [m for _, topic, m, _ in records if topic == br.TOPIC_GROUND_REACTION_SAMPLES]
+    assert grounds == list(messages.ground_reaction.samples)

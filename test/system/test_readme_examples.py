@@ -19,7 +19,9 @@ import pytest
 from ros_helpers import REPO
 from spejbl_gait_msgs.srv import PlanGait
 from spejbl_gait_planner.options import load_gait_options
-from spejbl_gait_planner.planning import resolve_half_steps, resolve_options
+from spejbl_gait_planner.planning import (resolve_half_steps, resolve_options, resolve_walk,
+                                          REST_TO_REST)
+from spejbl_gait_planner.ros.parameters import parameter_specs
 from spejbl_gait_planner.ros.messages import plan_request_from_message
 from std_srvs.srv import Trigger
 import yaml
@@ -82,7 +84,17 @@ def test_service_call_example_parses(command: str) -> None:
     if isinstance(request, PlanGait.Request):
         plan_request = plan_request_from_message(request.request)
         resolve_options(plan_request, load_gait_options())  # raises for a refused request
-        assert 1 <= resolve_half_steps(plan_request, 1) <= 100
+        specs = parameter_specs()  # the node's defaults
+        walk = resolve_walk(plan_request, specs['default_walk'].default)
+        assert 1 <= resolve_half_steps(plan_request, specs['default_half_steps'].default,
+                                       walk) <= 100
+
+
+def test_the_readme_shows_the_default_walk_and_the_cyclic_one() -> None:
+    calls = _commands('ros2 service call', [REPO / 'README.md'])
+    assert any(call.endswith("'{}'") for call in calls)  # every field 0: from rest to rest
+    assert any('walk: cyclic' in call for call in calls)
+    assert parameter_specs()['default_walk'].default == REST_TO_REST
 
 
 def _qos_echoes(documents: list[Path] | None = None) -> list[str]:

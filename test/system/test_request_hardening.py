@@ -34,6 +34,7 @@ from spejbl_gait_planner.planning import plan, PlanRequest
 from spejbl_gait_planner.resources import config_file
 from spejbl_gait_planner.ros.messages import gait_metrics
 from spejbl_gait_planner.ros.parameters import validate_parameter
+from spejbl_gait_planner.walk.plan_walk import cyclic_walk_phases
 import yaml
 
 FUZZ_REQUESTS = 1000
@@ -45,8 +46,11 @@ RECORDED_SAMPLE = 12
 CLIENTS, REQUESTS_PER_CLIENT = 8, 5
 WARM_UP_PLANS, MEASURED_PLANS = 10, 200
 MAX_RSS_GROWTH = 20 * 1024 * 1024
-#: A request of the fast node that solves in about 0.25 s (2 SQP iterations).
-GOOD_REQUEST = dict(max_iterations=2)
+#: A request of the fast node that solves in about 0.25 s (2 SQP iterations); a bare cyclic
+#: walk, so that the answer is the core's plan and nothing else (no transitions).
+GOOD_REQUEST = dict(max_iterations=2, walk='cyclic')
+#: Half steps of the good request's walk: the node's default.
+GOOD_HALF_STEPS = 2
 #: Fields whose value differs between two identical plans (stamps, wall-clock time).
 _UNSTABLE_METRICS = ('header', 'solve_time_s')
 _FIELD_NAMED = re.compile(r"request field '(\w+)'")
@@ -94,12 +98,31 @@ def _stable_metrics(metrics: Any) -> dict[str, Any]:
             if name not in _UNSTABLE_METRICS}
 
 
+def _assert_same_phases(got: list, want: list, where: str) -> None:
+    """Assert two PhaseMetrics lists agree: names and units exactly, numbers to rounding."""
+    assert [p.name for p in got] == [p.name for p in want], where
+    for a, b in zip(got, want):
+        assert (a.stance, a.feasible, list(a.constraints), list(a.margin_units)) == (
+            b.stance, b.feasible, list(b.constraints), list(b.margin_units)), where
+        assert [a.start_time, a.duration, a.cost, *a.margins] == pytest.approx(
+            [b.start_time, b.duration, b.cost, *b.margins], rel=1e-9, abs=1e-12), where
+
+
+def _reference_metrics(outcome: Any) -> dict[str, Any]:
+    """Return the stable metrics the node answers for GOOD_REQUEST: the cyclic walk's."""
+    phases = cyclic_walk_phases(outcome.solution, GOOD_HALF_STEPS) if outcome.solution else ()
+    return _stable_metrics(gait_metrics(outcome, 0, walk='cyclic', half_steps=GOOD_HALF_STEPS,
+                                        phases=phases))
+
+
 def _assert_same_metrics(got: dict[str, Any], want: dict[str, Any], where: str) -> None:
     assert got.keys() == want.keys(), where
     for name, value in want.items():
         other = got[name]
         if isinstance(value, float) and math.isnan(value):
             assert math.isnan(other), f'{where}: {name} {other!r} != NaN'
+        elif name == 'phases':
+            _assert_same_phases(other, value, f'{where}: phases')
         elif isinstance(value, (str, bool)):
             assert other == value, f'{where}: {name} {other!r} != {value!r}'
         else:
@@ -209,8 +232,7 @@ def test_generated_requests_are_all_answered(fast_node: NodeProcess, fast_side: 
     # Then a good request is served correctly: exactly what the core answers in-process.
     response = fast_side.call(client, plan_gait_request(**GOOD_REQUEST), timeout=60.0)
     assert response.message == core_reference.message
-    _assert_same_metrics(_stable_metrics(response.metrics),
-                         _stable_metrics(gait_metrics(core_reference, 0)),
+    _assert_same_metrics(_stable_metrics(response.metrics), _reference_metrics(core_reference),
                          'good request after the fuzz')
     assert fast_node.alive()
     record_figures('request_fuzz', requests=FUZZ_REQUESTS, refused=kinds.get('refused', 0),
@@ -271,7 +293,7 @@ def test_concurrent_clients_are_all_answered(fast_node: NodeProcess, fast_side: 
     wait_for(lambda: all(f.done() for _, f in futures), bound,
              f'{sum(not f.done() for _, f in futures)} of {total} answers')
     elapsed = time.monotonic() - started
-    reference = _stable_metrics(gait_metrics(core_reference, 0))
+    reference = _reference_metrics(core_reference)
     for kind, future in futures:
         response = future.result()
         assert 'internal error' not in response.message
