@@ -14,5 +14,5 @@ string stance_frame_id
 geometry_msgs/Wrench wrench
 
 # Centre of pressure on the sole plane, in the sole frame [m] (z is always 0; NaN where the
-# normal force vanishes).
+# normal force vanishes, |force.z| <= 1e-9 N: a foot lifting off or touching down).
 geometry_msgs/Point center_of_pressure
