@@ -109,10 +109,15 @@ def _assert_same_phases(got: list, want: list, where: str) -> None:
 
 
 def _reference_metrics(outcome: Any) -> dict[str, Any]:
-    """Return the stable metrics the node answers for GOOD_REQUEST: the cyclic walk's."""
-    phases = cyclic_walk_phases(outcome.solution, GOOD_HALF_STEPS) if outcome.solution else ()
-    return _stable_metrics(gait_metrics(outcome, 0, walk='cyclic', half_steps=GOOD_HALF_STEPS,
-                                        phases=phases))
+    """Return the stable metrics the node answers for GOOD_REQUEST (not recorded).
+
+    A success describes its cyclic walk; a failure that is not recorded has no walk.
+    """
+    if not outcome.success:
+        return _stable_metrics(gait_metrics(outcome, 0))
+    return _stable_metrics(gait_metrics(
+        outcome, 0, walk='cyclic', half_steps=GOOD_HALF_STEPS,
+        phases=cyclic_walk_phases(outcome.solution, GOOD_HALF_STEPS)))
 
 
 def _assert_same_metrics(got: dict[str, Any], want: dict[str, Any], where: str) -> None:
