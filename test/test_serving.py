@@ -148,9 +148,14 @@ def test_the_settings_turn_the_simulation_on_and_serve_runs_it() -> None:
     assert len(lines) == 1 and 'simulation' in lines[0]
 
 
-@pytest.mark.parametrize('stage', ['solve', 'transitions', 'simulation'])
+@pytest.mark.parametrize('stage', ['solve', 'transitions', 'simulation', 'walk simulation'])
 def test_a_set_cancel_event_stops_the_solve_the_transitions_and_the_simulation(
         stage: str) -> None:
+    """A shutdown during any stage answers the request as cancelled and keeps nothing.
+
+    'simulation' walks the cyclic gait, 'walk simulation' the walk from rest (synthetic
+    transitions).
+    """
     cancel = threading.Event()
     steps: list = []
     counting = CountingTransitions(cancel=cancel if stage == 'transitions' else None)
@@ -171,13 +176,14 @@ def test_a_set_cancel_event_stops_the_solve_the_transitions_and_the_simulation(
                                walk=CYCLIC if stage == 'simulation' else ''),
                    _settings(), ROBOT, planner=planner, transitions=counting.cache,
                    cancel=cancel, log=log)
-    assert served.cancelled == stage
+    assert served.cancelled == stage.removeprefix('walk ')
     assert served.outcome.message == CANCELLED_MESSAGE and not served.outcome.success
     assert served.outcome.solution is None and served.outcome.simulation is None
     assert not served.publish and not served.record and served.walk is None
-    assert len(steps) == (stage == 'simulation')
-    assert counting.calls == (['initiation'] if stage == 'transitions' else [])
-    assert counting.cache.planned == 0  # a cancelled planning is not kept
+    assert len(steps) == stage.endswith('simulation')
+    planned = {'transitions': ['initiation'], 'walk simulation': ['initiation', 'termination']}
+    assert counting.calls == planned.get(stage, [])
+    assert counting.cache.planned == (stage == 'walk simulation')  # a cancelled one is not kept
 
 
 # -- walks from rest to rest ----------------------------------------------------------------
