@@ -154,14 +154,14 @@ def check_field(name: str, value: float) -> float | None:
     return None if number == 0 else number
 
 
-def check_walk(value: Any, field: str = "walk") -> str:
-    """Return ``value`` when it is '' or one of :data:`WALKS`, else raise naming ``field``.
+def check_walk(value: Any) -> str:
+    """Return ``value`` when it is '' or one of :data:`WALKS` (the request field ``walk``).
 
     Raises:
-        RequestError: any other value.
+        RequestError: any other value, naming the field ``walk``.
     """
     if not isinstance(value, str) or value not in ("",) + WALKS:
-        raise RequestError(field, value, "must be '' (the default walk), "
+        raise RequestError("walk", value, "must be '' (the default walk), "
                            + " or ".join(repr(walk) for walk in WALKS))
     return value
 
@@ -172,9 +172,10 @@ def resolve_walk(request: PlanRequest, default: str) -> str:
     Raises:
         RequestError: ``walk`` (or ``default``) is not a walk.
     """
-    walk = check_walk(request.walk) or check_walk(default, "walk (the default)")
-    if not walk:
-        raise RequestError("walk", request.walk, "the default must not be ''")
+    walk = check_walk(request.walk) or default
+    if walk not in WALKS:
+        raise RequestError("walk", request.walk, f"'' means the default walk {default!r}, "
+                           "which is not " + " or ".join(repr(w) for w in WALKS))
     return walk
 
 
