@@ -154,7 +154,7 @@ def serve(request: PlanRequest, settings: ServeSettings, robot: RobotModel, *,
         if request.validate_in_simulation and outcome.success:
             stage = 'simulation'
             if log is not None:
-                log(f'plan_gait: walking the plan in simulation ({outcome.message})')
+                log(f'plan_gait: walking the gait in simulation ({outcome.message})')
             outcome = simulate_outcome(outcome, cancel=cancel, walk=planned)
     except Cancelled:
         served.outcome = PlanOutcome(False, CANCELLED_MESSAGE, None, settings.options)

@@ -200,12 +200,16 @@ def test_metadata_yaml_is_rosbag2_version_9(bag_dir: Path) -> None:
 
 
 def test_type_hashes_are_those_rosidl_generated(bag_dir: Path) -> None:
-    """Each topic's type_description_hash equals the hash in the installed <Type>.json."""
+    """Each topic's type_description_hash equals the hash in the installed <Type>.json.
+
+    The installed package is the one the recorder reads its definitions from
+    (``recording.package_share``: the ament index, else next to the imported package).
+    """
     checked = 0
     for entry in _metadata(bag_dir)['topics_with_message_count']:
         meta = entry['topic_metadata']
         package, _, name = meta['type'].split('/')
-        generated = Path(sys.prefix) / 'share' / package / 'msg' / f'{name}.json'
+        generated = recording.package_share(package) / 'msg' / f'{name}.json'
         if not generated.exists():  # tf2_msgs has no package here; rosbags' hash only
             assert meta['type_description_hash'].startswith('RIHS01_'), meta
             continue

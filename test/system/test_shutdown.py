@@ -109,9 +109,11 @@ def test_signals_end_the_node_quickly_and_cleanly(tmp_path: Path) -> None:
 def test_sigterm_during_the_simulation_check_cancels_it(tmp_path: Path) -> None:
     """A request with validate_in_simulation is cancelled mid-simulation: no success, no bag.
 
-    The packaged gait plans in well under a second; the simulation of the verified gait
-    (6 half steps in MuJoCo) then takes about a second, and checks the cancel event at every
-    time step. The time to the exit goes to the figures, not into an assertion.
+    The request is the node's default walk from rest to rest: the packaged gait plans in well
+    under a second and its transitions in a few; the simulation of the whole walk (2 half
+    steps, about 4 s of MuJoCo time and a 1 s hold) then takes a few seconds, and checks the
+    cancel event at every time step. The time to the exit goes to the figures, not into an
+    assertion.
     """
     bags = tmp_path / 'bags'
     process = NodeProcess(tmp_path, new_domain_id(), {'bag_directory': bags})
