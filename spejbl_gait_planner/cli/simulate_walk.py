@@ -16,6 +16,11 @@ from spejbl_gait_planner.simulation.walk_file import OUTPUT_DIR, simulate_walk_d
 __all__ = ["run_simulate_walk"]
 
 
+def _percent(report) -> str:
+    length = report.planned_path_length_m
+    return f"{100 * report.end_position_error_m / length:.1f} %" if length > 0 else "-"
+
+
 def run_simulate_walk(args: argparse.Namespace, settings: SimulationSettings) -> int:
     """Simulate ``args.plan_dir/walk.csv`` with ``settings``, print the report; exit code."""
     robot = build_robot_model(load_robot_config(args.config))
@@ -34,6 +39,10 @@ def run_simulate_walk(args: argparse.Namespace, settings: SimulationSettings) ->
           f"  distance {r.distance_m:.4f} m (planned {r.planned_distance_m:.4f} m), lateral "
           f"drift {1000 * r.lateral_drift_m:+.1f} mm, heading drift "
           f"{r.heading_drift_deg:+.2f} deg\n"
+          f"  heading change {r.heading_change_deg:+.2f} deg (planned "
+          f"{r.planned_heading_change_deg:+.2f} deg), end position error "
+          f"{r.end_position_error_m:.4f} m ({_percent(r)} of the planned path length "
+          f"{r.planned_path_length_m:.4f} m)\n"
           f"  stance slip {r.max_walk_slip_mm:.2f} mm walking, {r.hold_slip_mm:.2f} mm in the "
           f"hold, impact peak "
           f"{'-' if peak is None else '%.2f' % peak} x body weight, torso roll "

@@ -51,12 +51,33 @@ def _velocity(text: str) -> float:
     return value
 
 
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0.0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0 [s], got {text!r}")
+    return value
+
+
 def add_walk_parser(commands) -> None:
     """Register the ``walk`` command on the ``spejbl-gait`` sub-command parsers."""
     walk = commands.add_parser("walk", help="a walk from standing to standing (walk.csv)")
-    walk.add_argument("--half-steps", type=_half_steps, required=True, metavar="N",
-                      help="single-support half steps, initiation and termination included "
-                           "(N >= 2)")
+    plan = walk.add_mutually_exclusive_group(required=True)
+    plan.add_argument("--half-steps", type=_half_steps, metavar="N",
+                      help="single-support half steps of the straight gait, initiation and "
+                           "termination included (N >= 2)")
+    plan.add_argument("--commands", type=Path, metavar="FILE",
+                      help="command script (CSV t_start,vx,vy,wz; the last row the stop "
+                           "0,0,0): walk through the gaits it commands (docs/walks.md)")
+    walk.add_argument("--library", type=Path, metavar="DIR",
+                      help="with --commands: take the gaits and transitions from this "
+                           "library (default: plan those the script needs with --gait)")
+    walk.add_argument("--step-duration-bounds", type=_positive, nargs=2,
+                      metavar=("MIN", "MAX"),
+                      help="with --commands: let each stride choose Ts in [MIN, MAX] s "
+                           "(default: the gait file's Ts)")
     walk.add_argument("--robot", "--config", dest="robot", type=Path, metavar="FILE",
                       help="robot YAML (default: packaged SPEJBL)")
     walk.add_argument("--gait", "--gait-config", dest="gait", type=Path, metavar="FILE",
@@ -148,10 +169,10 @@ def _write(walk, robot, staging: Path, args: argparse.Namespace) -> dict:
 
 
 def _print(walk, out: Path, elapsed: float) -> None:
-    print(f"{'phase':<14} {'stance':>6} {'start [s]':>10} {'duration [s]':>12} {'J':>10}")
+    print(f"{'phase':<28} {'stance':>6} {'start [s]':>10} {'duration [s]':>12} {'J':>10}")
     for phase in walk.phases:
         cost = "-" if phase.cost is None else f"{phase.cost:.4g}"
-        print(f"{phase.name:<14} {phase.stance:>6} {phase.start_time:10.3f} "
+        print(f"{phase.name:<28} {phase.stance:>6} {phase.start_time:10.3f} "
               f"{phase.duration:12.3f} {cost:>10}")
     print(f"{walk.half_steps} half steps, {walk.distance:.4f} m in {walk.duration:.3f} s "
           f"({len(walk.table)} rows); total {elapsed:.1f} s; files in {out}")
@@ -173,6 +194,15 @@ def run_walk(args: argparse.Namespace) -> int:
     started = time.monotonic()
     robot, options = _load(args)
     out = Path(args.out)
+    if args.commands is not None:
+        from spejbl_gait_planner.cli.command_walk import plan_from_commands
+
+        walk = plan_from_commands(args, robot, options)
+        if walk is None:
+            return EXIT_INFEASIBLE
+        return _install(walk, robot, out, args, started)
+    if args.library is not None or args.step_duration_bounds is not None:
+        raise InputFileError("--library and --step-duration-bounds apply to --commands only")
     print(f"planning a walk of {args.half_steps} half steps from standing to standing "
           f"(velocity {'%g m/s' % args.velocity if args.velocity else 'free'})",
           file=sys.stderr)
@@ -184,6 +214,10 @@ def run_walk(args: argparse.Namespace) -> int:
     except ImportError as error:
         print(f"spejbl-gait walk: transitions unavailable: {error}", file=sys.stderr)
         return EXIT_INFEASIBLE
+    return _install(walk, robot, out, args, started)
+
+
+def _install(walk, robot, out: Path, args: argparse.Namespace, started: float) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = out.parent / f".{out.name}.walk-{secrets.token_hex(4)}"
     staging.mkdir()

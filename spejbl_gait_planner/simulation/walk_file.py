@@ -34,6 +34,7 @@ from spejbl_gait_planner.simulation.controller import control_step
 from spejbl_gait_planner.simulation.mujoco_model import (build_mujoco_biped, foot_normal_forces,
                                                          MujocoBiped)
 from spejbl_gait_planner.simulation.run import SimulationSettings, SimulationTrace
+from spejbl_gait_planner.walk.walk_path import planned_path_length
 from spejbl_gait_planner.simulation.walk_report import walk_report, WalkSimulationReport
 from spejbl_gait_planner.walk.walk_csv import read_walk_csv, WalkTable
 
@@ -252,7 +253,7 @@ def simulate_walk_table(robot: RobotModel, table: WalkTable, urdf: str,
         stance_sole_plan=np.full((last + 1, 3), np.nan))
     report = walk_report(trace, velocity[keep], table, reference.row[keep],
                          reference.holding[keep], robot.weight,
-                         settings, hold_s, fell_at)
+                         settings, hold_s, fell_at, planned_path_length(robot, table))
     return WalkSimulationResult(report=report, settings=settings, trace=trace,
                                 reference=reference)
 

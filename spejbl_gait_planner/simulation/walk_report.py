@@ -1,17 +1,20 @@
 """Verdict and figures of merit of a simulated walk file (issue 21 item 6).
 
 ``ended_standing``: the robot did not fall, and over the last ``STANDING_WINDOW_S`` of the
-simulation both soles carry at least ``CONTACT_FRACTION`` of the body weight on average and
-the pelvis origin moves slower than ``STANDING_SPEED``. Drifts compare the simulated pelvis at
-the end with the file's last row: heading drift is the yaw difference, lateral drift the
-offset across the planned direction of travel (the first row's pelvis heading when the walk
-does not travel). A stance phase is a run of rows with one ``stance`` value between impacts;
-its slip is the largest horizontal displacement of a stance sole frame origin from where it
-is ``slip_settle`` after the phase starts. The hold after the last row is a phase of its own
-(``hold``, the last row's stance): ``max_stance_slip_mm`` is the largest slip of all phases,
-``max_walk_slip_mm`` that of the file's phases and ``hold_slip_mm`` that of the hold. An
-impact peak is the largest normal force on the landing sole in
-``[t - impact_window / 2, t + impact_window]``, divided by the body weight.
+simulation both soles carry at least ``CONTACT_FRACTION`` of the body weight on average and the
+pelvis origin moves slower than ``STANDING_SPEED``. Drifts compare the simulated pelvis at the
+end with the file's last row: heading drift is the yaw difference, lateral drift the offset
+across the planned direction of travel (the first row's pelvis heading when the walk does not
+travel). The heading changes are the unwrapped pelvis yaw changes of the simulation and of the
+file (first to last row); the end position error is the horizontal distance of the simulated
+pelvis at the end from the last row's, next to the planned path length (``walk.walk_path``: the
+sole-midpoint polyline). A stance phase is a run of rows with one ``stance`` value between
+impacts; its slip is the largest horizontal displacement of a stance sole frame origin from
+where it is ``slip_settle`` after the phase starts. The hold after the last row is a phase of
+its own (``hold``, the last row's stance): ``max_stance_slip_mm`` is the largest slip of all
+phases, ``max_walk_slip_mm`` that of the file's phases and ``hold_slip_mm`` that of the hold.
+An impact peak is the largest normal force on the landing sole in ``[t - impact_window / 2, t +
+impact_window]``, divided by the body weight.
 Units: SI; ``*_deg`` in degrees, ``*_mm`` in millimetres.
 """
 
@@ -25,6 +28,7 @@ import numpy as np
 
 from spejbl_gait_planner.simulation.controller import roll_pitch_yaw
 from spejbl_gait_planner.simulation.run import SimulationSettings, SimulationTrace
+from spejbl_gait_planner.walk.walk_path import heading_change
 from spejbl_gait_planner.walk.walk_csv import WalkTable
 
 #: The end of the simulation that decides ``ended_standing`` [s], the pelvis speed limit
@@ -76,6 +80,10 @@ class WalkSimulationReport:
     torque_saturation_fraction: float
     body_weight_N: float
     stance_phases: list[StancePhase] = field(default_factory=list)
+    planned_heading_change_deg: float = 0.0
+    heading_change_deg: float = 0.0
+    planned_path_length_m: float = 0.0
+    end_position_error_m: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """Return the report as plain JSON-ready types."""
@@ -129,7 +137,7 @@ def _impacts(trace: SimulationTrace, table: WalkTable, weight: float,
 def walk_report(trace: SimulationTrace, pelvis_velocity: np.ndarray, table: WalkTable,
                 rows: np.ndarray, holding: np.ndarray, weight: float,
                 settings: SimulationSettings, hold_s: float,
-                fell_at: float | None) -> WalkSimulationReport:
+                fell_at: float | None, path_length: float = 0.0) -> WalkSimulationReport:
     """Compute the report of a simulated walk file.
 
     Args:
@@ -142,6 +150,7 @@ def walk_report(trace: SimulationTrace, pelvis_velocity: np.ndarray, table: Walk
         settings: the settings of the simulation (slip, impact and force windows).
         hold_s: the hold after the last row [s].
         fell_at: time of the fall [s], or None.
+        path_length: the planned path length [m] (``walk_path.planned_path_length``).
     """
     times = trace.times
     start, end = trace.pelvis[0, :2, 3], trace.pelvis[-1, :2, 3]
@@ -184,7 +193,11 @@ def walk_report(trace: SimulationTrace, pelvis_velocity: np.ndarray, table: Walk
         max_tracking_error_rad=float(np.abs(trace.q - trace.q_plan).max()),
         torque_saturation_fraction=float(trace.saturated[:-1].mean())
         if trace.saturated.size > 1 else 0.0,
-        body_weight_N=float(weight), stance_phases=phases)
+        body_weight_N=float(weight), stance_phases=phases,
+        planned_heading_change_deg=math.degrees(heading_change(plan_angles[:, 2])),
+        heading_change_deg=math.degrees(heading_change(angles[:, 2])),
+        planned_path_length_m=float(path_length),
+        end_position_error_m=float(np.linalg.norm(offset)))
 
 
 __all__ = ["CONTACT_FRACTION", "HOLD_PHASE", "STANDING_SPEED", "STANDING_WINDOW_S", "StancePhase",
