@@ -71,7 +71,8 @@ class CommandWalk:
         gaits: the gaits walked, in order of first use (name -> summary).
         join_error: the worst joint position [rad] or velocity [rad/s] mismatch at a join
             of two phases (``walk_joins.check_joins``; impacts mapped).
-        schedule: per stride boundary: walk time [s], the script row, what was walked.
+        schedule: per stride boundary: walk time [s], the script row and its command, the
+            gait chosen for it and what was walked.
         notes: how commands were mapped (e.g. a library's clamping), in order.
     """
 
@@ -188,6 +189,7 @@ def plan_command_walk(robot: RobotModel, options: GaitOptions, commands: Sequenc
             schedule.append({**entry, "walked": TERMINATION})
             break
         target = gaits.gait(command.turning())
+        entry["gait"] = target.name
         if target.name == current.name:
             for half_step in current.stride.half_steps:
                 build.add(SingleSupportPhase(current.name, half_step))

@@ -166,9 +166,9 @@ class LibraryGaits:
         return Gait(name, command, self._strides[name], note)
 
     def gait(self, command: TurningCommand) -> Gait:
-        """Return the library's feasible gait nearest to ``command`` (note: the choice)."""
+        """Return the library's feasible gait nearest to ``command`` (note: why clamped)."""
         choice = self.library.nearest(command)
-        return self._gait(choice.entry.row["name"], choice.message)
+        return self._gait(choice.entry.row["name"], choice.message if choice.clamped else "")
 
     def route(self, source: Gait, target: Gait) -> list[Hop]:
         """Return the library's transitions from ``source`` towards ``target``, in order.
