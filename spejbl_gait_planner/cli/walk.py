@@ -5,6 +5,9 @@ plans the cyclic gait, its initiation and termination
 (:func:`~spejbl_gait_planner.walk.plan_walk.plan_walk`) and writes ``DIR/walk.csv`` (1 kHz),
 ``DIR/robot.urdf``, ``DIR/summary.json`` (per phase: duration, margins, J; the walk's distance
 and duration), ``DIR/figures/*.png`` and the bag ``DIR/bag``.
+``spejbl-gait walk --commands FILE [--library DIR] [--step-duration-bounds MIN MAX] --out DIR``
+writes the same files for a walk through the gaits of a command script
+(:mod:`spejbl_gait_planner.cli.command_walk`).
 
 Exit codes as ``plan``: 0 a walk was written; 1 no feasible walk (the cyclic gait or a
 transition phase violates a constraint; the message names the phase and the constraint);
@@ -15,6 +18,7 @@ moved into DIR only when complete, so a failed run leaves an existing DIR as it 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 from pathlib import Path
 import secrets
@@ -174,6 +178,9 @@ def _print(walk, out: Path, elapsed: float) -> None:
         cost = "-" if phase.cost is None else f"{phase.cost:.4g}"
         print(f"{phase.name:<28} {phase.stance:>6} {phase.start_time:10.3f} "
               f"{phase.duration:12.3f} {cost:>10}")
+    if hasattr(walk, "heading_change"):  # a command walk
+        print(f"heading change {math.degrees(walk.heading_change):+.2f} deg, path length "
+              f"{walk.path_length:.4f} m, worst join error {walk.join_error:.1e}")
     print(f"{walk.half_steps} half steps, {walk.distance:.4f} m in {walk.duration:.3f} s "
           f"({len(walk.table)} rows); total {elapsed:.1f} s; files in {out}")
 
