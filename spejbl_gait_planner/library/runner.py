@@ -3,7 +3,7 @@
 One Dask task per gait and per transition. A gait's task takes its continuation parent's
 result as an argument (``LibrarySpec.parent``: the warm start), a transition's the results of
 its two gaits, so Dask runs them as soon as those are done, on a ``LocalCluster`` of worker
-processes (default) or on the scheduler at an address (``studies.runner.make_client``). The
+processes (default) or on the scheduler at an address (``studies.runner.dask_client``). The
 client writes each entry as it arrives (``store.IndexWriter``), so a killed run loses no
 finished entry and ``resume`` plans only what is missing. A worker that dies loses only the
 tasks it held: the scheduler runs them again (each named on the progress stream); a task
@@ -25,7 +25,7 @@ from spejbl_gait_planner.library.spec import gait_name, LibrarySpec, transition_
 from spejbl_gait_planner.library.store import (INDEX_NAME, IndexWriter, MANIFEST_NAME,
                                                read_entries, write_manifest)
 from spejbl_gait_planner.studies.runner import (check_scheduler_address, check_workers,
-                                                make_client, ProgressBar, RetryNotices)
+                                                dask_client, ProgressBar, RetryNotices)
 
 
 @dataclass
@@ -97,61 +97,50 @@ def run_library(spec: LibrarySpec, out: Path, *, scheduler: str | None = None,
             progress.write(f"nothing left to plan: all {total} entries are in {out}\n")
         return LibraryRun(list(kept.values()), len(kept), 0, 0,
                           time.monotonic() - started, [])
-    own = client is None
-    if own:
-        try:
-            client = make_client(scheduler, workers)
-        except (OSError, TimeoutError) as error:
-            raise ConfigError("--scheduler", scheduler, f"cannot start or reach the Dask "
-                                                        f"cluster: {error}") from error
     failed, notices, writer, written = 0, None, None, dict(kept)
-    try:
-        write_manifest(out, spec)
-        writer = IndexWriter(out, [entry.row for entry in kept.values()])
-        tag = f"{spec.name}-{spec.fingerprint}"
-        sources: dict[tuple[int, int, int], Any] = {}
-        futures: dict[Any, tuple[str, str, Any]] = {}
-        for index in order:
-            name, command = names[index], spec.command(index)
-            if name in kept:
-                sources[index] = kept[name]
-                continue
-            parent = spec.parent(index)
-            future = client.submit(plan_gait, spec, command,
-                                   None if parent is None else sources[parent],
-                                   retries=1, key=f"{tag}-{name}")
-            sources[index] = future
-            futures[future] = ("gait", name, command)
-        for a, b in pairs:
-            name = transition_name(names[a], names[b])
-            if name in kept:
-                continue
-            future = client.submit(plan_pair, spec, sources[a], sources[b], retries=1,
-                                   key=f"{tag}-{name}")
-            futures[future] = ("transition", name, spec.command(a))
-        notices = RetryNotices(client, {f.key: v[1] for f, v in futures.items()}, progress)
-        bar = ProgressBar(total, len(kept), progress)
-        for future in as_completed(list(futures)):
-            kind, name, command = futures.pop(future)
-            try:
-                entry = future.result()
-            except Exception as error:  # noqa: BLE001 - a task's own failure is an entry
-                entry = failed_entry(kind, name, command, error)
-                failed += 1
-            future.release()
-            entry.row.update(writer.write(entry))
-            written[name] = entry
-            bar.step(entry.row["status"] != "feasible")
-    finally:
-        if notices is not None:
-            notices.close()
-        if writer is not None:
-            writer.close()
-        if own:
-            cluster = getattr(client, "cluster", None)
-            client.close()
-            if cluster is not None:
-                cluster.close()
+    with dask_client(client, scheduler, workers) as client:  # nothing written if it fails
+        try:
+            write_manifest(out, spec)
+            writer = IndexWriter(out, [entry.row for entry in kept.values()])
+            tag = f"{spec.name}-{spec.fingerprint}"
+            sources: dict[tuple[int, int, int], Any] = {}
+            futures: dict[Any, tuple[str, str, Any]] = {}
+            for index in order:
+                name, command = names[index], spec.command(index)
+                if name in kept:
+                    sources[index] = kept[name]
+                    continue
+                parent = spec.parent(index)
+                future = client.submit(plan_gait, spec, command,
+                                       None if parent is None else sources[parent],
+                                       retries=1, key=f"{tag}-{name}")
+                sources[index] = future
+                futures[future] = ("gait", name, command)
+            for a, b in pairs:
+                name = transition_name(names[a], names[b])
+                if name in kept:
+                    continue
+                future = client.submit(plan_pair, spec, sources[a], sources[b], retries=1,
+                                       key=f"{tag}-{name}")
+                futures[future] = ("transition", name, spec.command(a))
+            notices = RetryNotices(client, {f.key: v[1] for f, v in futures.items()}, progress)
+            bar = ProgressBar(total, len(kept), progress)
+            for future in as_completed(list(futures)):
+                kind, name, command = futures.pop(future)
+                try:
+                    entry = future.result()
+                except Exception as error:  # noqa: BLE001 - a task's own failure is an entry
+                    entry = failed_entry(kind, name, command, error)
+                    failed += 1
+                future.release()
+                entry.row.update(writer.write(entry))
+                written[name] = entry
+                bar.step(entry.row["status"] != "feasible")
+        finally:
+            if notices is not None:
+                notices.close()
+            if writer is not None:
+                writer.close()
     counts: dict[str, int] = {}
     for entry in written.values():
         key = f"{entry.row['kind']}_{entry.row['status']}"

@@ -12,7 +12,6 @@ reuses that evaluation, and Jacobian rows can be asked for a subset of rows only
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -20,6 +19,7 @@ import numpy as np
 from spejbl_gait_planner.nlp.constraints.paper import constraint_terms
 from spejbl_gait_planner.nlp.costs.criterion import TorqueCriterion
 from spejbl_gait_planner.nlp.derivatives import CandidateDerivatives, DerivativeEvaluator
+from spejbl_gait_planner.nlp.candidate import Candidate, CandidateRows
 from spejbl_gait_planner.nlp.evaluation import GridEvaluation, GridEvaluator, uniform_grid
 from spejbl_gait_planner.gait.half_step import HalfStep
 from spejbl_gait_planner.nlp.parametrisation import (CyclicParametrisation, half_step_of,
@@ -37,24 +37,10 @@ LIMIT_SAFETY = 0.99
 END_REFINEMENT = 3
 
 
-@dataclass
-class _Candidate:
-    """What has been computed for one parameter vector (the problem keeps the last one)."""
-
-    x: np.ndarray
-    key: bytes  # x.tobytes(): the cache test (same bits, same candidate)
-    evaluation: GridEvaluation
-    cost: float
-    inequalities: np.ndarray
-    equalities: np.ndarray
-    derivatives: CandidateDerivatives | None = None
-    jacobians: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-
-
 Term = Cost | InequalityFamily | EqualityFamily
 
 
-class GaitProblem:
+class GaitProblem(CandidateRows):
     """Cost, constraints, bounds and Jacobians of the gait optimisation, built from terms.
 
     Args:
@@ -110,7 +96,7 @@ class GaitProblem:
         self.evaluations = 0
         self.derivative_evaluations = 0
         self._derivatives: DerivativeEvaluator | None = None
-        self._last: _Candidate | None = None
+        self._last: Candidate | None = None
         self._sizes: list[int] | None = None
 
     @property
@@ -124,7 +110,7 @@ class GaitProblem:
         """J at the initial guess (fixed when the problem is built)."""
         return self.cost_term.scale
 
-    def _candidate(self, x: np.ndarray) -> _Candidate:
+    def _candidate(self, x: np.ndarray) -> Candidate:
         x = np.asarray(x, dtype=float)
         key = x.tobytes()
         last = self._last
@@ -138,7 +124,7 @@ class GaitProblem:
             self._sizes = [block.size for block in blocks]
         equalities = [family.values(evaluation, self.context)
                       for family in self.equality_families]
-        self._last = _Candidate(
+        self._last = Candidate(
             x=x.copy(), key=key, evaluation=evaluation,
             cost=self.cost_term.value(evaluation) / self.cost_term.scale,
             inequalities=np.concatenate(blocks) if blocks else np.zeros(0),
@@ -153,31 +139,10 @@ class GaitProblem:
         """Evaluate parameter vector x on the grid (cached for the last x)."""
         return self._candidate(x).evaluation
 
-    def cost(self, x: np.ndarray) -> float:
-        """Scaled criterion J(x) / cost_scale."""
-        return self._candidate(x).cost
-
-    def inequalities(self, x: np.ndarray) -> np.ndarray:
-        """All inequality rows (>= 0 when feasible)."""
-        return self._candidate(x).inequalities
-
-    def equalities(self, x: np.ndarray) -> np.ndarray:
-        """All equality rows (0 when feasible)."""
-        return self._candidate(x).equalities
-
     @property
     def has_equalities(self) -> bool:
         """Tell whether the problem has equality rows (e.g. a prescribed velocity)."""
         return bool(self.equality_families)
-
-    def max_violation(self, x: np.ndarray) -> float:
-        """Largest scaled violation over every inequality and equality row (0 if none)."""
-        candidate = self._candidate(x)
-        worst = max(0.0, -float(candidate.inequalities.min())) \
-            if candidate.inequalities.size else 0.0
-        if candidate.equalities.size:
-            worst = max(worst, float(np.abs(candidate.equalities).max()))
-        return worst
 
     # -- derivatives ------------------------------------------------------------------
     @property
@@ -248,7 +213,7 @@ class GaitProblem:
             return self.jacobians(x)[2]
         return self._equality_jacobian(candidate, self.derivatives(x))
 
-    def _equality_jacobian(self, candidate: _Candidate, d: CandidateDerivatives
+    def _equality_jacobian(self, candidate: Candidate, d: CandidateDerivatives
                            ) -> np.ndarray:
         jac_eq = np.empty((candidate.equalities.size, self.variable_count))
         start = 0
@@ -271,7 +236,7 @@ class GaitProblem:
                 candidate.jacobians = self.finite_difference_jacobians(candidate.x)
         return candidate.jacobians
 
-    def _exact_jacobians(self, candidate: _Candidate
+    def _exact_jacobians(self, candidate: Candidate
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One derivative pass; every family writes its rows into the stacked Jacobians."""
         d = self.derivatives(candidate.x)
@@ -282,7 +247,7 @@ class GaitProblem:
             family.jacobian(ev, self.context, d, out=jac_ineq[part])
         return gradient, jac_ineq, self._equality_jacobian(candidate, d)
 
-    def _equality_sizes(self, candidate: _Candidate) -> list[int]:
+    def _equality_sizes(self, candidate: Candidate) -> list[int]:
         return [family.values(candidate.evaluation, self.context).size
                 for family in self.equality_families]
 

@@ -12,11 +12,11 @@ computed for the last x is cached, as in ``GaitProblem``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 
 import numpy as np
 
 from spejbl_gait_planner.gait.stride import STANCES, Stride, TurningCommand
+from spejbl_gait_planner.nlp.candidate import Candidate, CandidateRows
 from spejbl_gait_planner.nlp.evaluation import GridEvaluator
 from spejbl_gait_planner.nlp.problem import optimiser_context, optimiser_grid, problem_friction
 from spejbl_gait_planner.nlp.stride_derivatives import StrideDerivativeEvaluator, StrideDerivatives
@@ -28,24 +28,12 @@ from spejbl_gait_planner.options import GaitOptions
 from spejbl_gait_planner.robot.model import RobotModel
 
 
-@dataclass
-class _Candidate:
-    x: np.ndarray
-    key: bytes
-    evaluation: StrideEvaluation
-    cost: float
-    inequalities: np.ndarray
-    equalities: np.ndarray
-    derivatives: StrideDerivatives | None = None
-    jacobians: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-
-
 def row_name(family: InequalityFamily, stance: int) -> str:
     """Return the name of a family's rows on one half step, e.g. ``torque (left stance)``."""
     return f"{family.name} ({STANCES[stance]} stance)"
 
 
-class StrideProblem:
+class StrideProblem(CandidateRows):
     """Cost, rows, bounds and Jacobians of the stride optimisation (module docstring).
 
     Args:
@@ -80,7 +68,7 @@ class StrideProblem:
                                               optimiser_grid(options)) for _ in STANCES)
         self._data = robot.new_data()
         self._derivatives: StrideDerivativeEvaluator | None = None
-        self._last: _Candidate | None = None
+        self._last: Candidate | None = None
         self._sizes: list[int] | None = None
         self.evaluations = 0
 
@@ -104,7 +92,7 @@ class StrideProblem:
         """Build the stride of the variables x."""
         return self.parametrisation.stride(x, self._data)
 
-    def _candidate(self, x: np.ndarray) -> _Candidate:
+    def _candidate(self, x: np.ndarray) -> Candidate:
         x = np.asarray(x, dtype=float)
         key = x.tobytes()
         last = self._last
@@ -121,32 +109,14 @@ class StrideProblem:
             self._sizes = [block.size for block in blocks]
         equalities = np.concatenate([family.values(evaluation, self.context)
                                      for family in self.equality_families])
-        self._last = _Candidate(x=x.copy(), key=key, evaluation=evaluation,
-                                cost=self.cost_term.value(evaluation) / self.cost_scale,
-                                inequalities=np.concatenate(blocks), equalities=equalities)
+        self._last = Candidate(x=x.copy(), key=key, evaluation=evaluation,
+                               cost=self.cost_term.value(evaluation) / self.cost_scale,
+                               inequalities=np.concatenate(blocks), equalities=equalities)
         return self._last
 
     def evaluate(self, x: np.ndarray) -> StrideEvaluation:
         """Return both half steps' samples of x (cached for the last x)."""
         return self._candidate(x).evaluation
-
-    def cost(self, x: np.ndarray) -> float:
-        """Return the scaled criterion J(x) / cost_scale."""
-        return self._candidate(x).cost
-
-    def inequalities(self, x: np.ndarray) -> np.ndarray:
-        """Return all inequality rows (>= 0 when feasible)."""
-        return self._candidate(x).inequalities
-
-    def equalities(self, x: np.ndarray) -> np.ndarray:
-        """Return the equality rows (0 when feasible)."""
-        return self._candidate(x).equalities
-
-    def max_violation(self, x: np.ndarray) -> float:
-        """Return the largest scaled violation over every row (0 if none)."""
-        candidate = self._candidate(x)
-        worst = max(0.0, -float(candidate.inequalities.min()))
-        return max(worst, float(np.abs(candidate.equalities).max()))
 
     # -- derivatives ------------------------------------------------------------------
     def derivatives(self, x: np.ndarray) -> StrideDerivatives:
@@ -198,7 +168,7 @@ class StrideProblem:
             return self.jacobians(x)[2]
         return self._equality_jacobian(self._candidate(x), self.derivatives(x))
 
-    def _equality_jacobian(self, candidate: _Candidate, d: StrideDerivatives) -> np.ndarray:
+    def _equality_jacobian(self, candidate: Candidate, d: StrideDerivatives) -> np.ndarray:
         return np.vstack([family.jacobian(candidate.evaluation, self.context, d)
                           for family in self.equality_families])
 

@@ -15,6 +15,7 @@ done on resume).
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 import json
 import os
@@ -22,7 +23,7 @@ from pathlib import Path
 import sys
 import threading
 import time
-from typing import Any, Callable, TextIO
+from typing import Any, Callable, Iterator, TextIO
 
 from spejbl_gait_planner.errors import ConfigError
 from spejbl_gait_planner.studies.results_file import (cell, MANIFEST_NAME, read_rows,
@@ -215,6 +216,33 @@ def make_client(scheduler: str | None = None, workers: int | None = None):
     return Client(cluster)
 
 
+@contextmanager
+def dask_client(client: Any, scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    """Yield ``client``, or a client of :func:`make_client` that is closed afterwards.
+
+    A client made here is closed on exit, with its LocalCluster; a caller's is left open.
+
+    Raises:
+        ConfigError: the cluster cannot be started or reached (names ``--scheduler``);
+            nothing is written then.
+    """
+    if client is not None:
+        yield client
+        return
+    try:
+        client = make_client(scheduler, workers)
+    except (OSError, TimeoutError) as error:
+        raise ConfigError("--scheduler", scheduler, f"cannot start or reach the Dask "
+                                                    f"cluster: {error}") from error
+    try:
+        yield client
+    finally:
+        cluster = getattr(client, "cluster", None)
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 @dataclass
 class StudyRun:
     """What a run did.
@@ -277,45 +305,34 @@ def run_study(study: Study, out: Path, *, scheduler: str | None = None,
             progress.flush()
         return StudyRun(rows=kept, skipped=len(done), solved=0, failed=0,
                         elapsed=time.monotonic() - started, retried=[])
-    own = client is None
-    if own:
-        try:
-            client = make_client(scheduler, workers)
-        except (OSError, TimeoutError) as error:  # the output folder is not touched then
-            raise ConfigError("--scheduler", scheduler, f"cannot start or reach the Dask "
-                                                        f"cluster: {error}") from error
     failed, notices, writer = 0, None, None
-    try:
-        _write_manifest(study, out)
-        writer = ResultsWriter(out / RESULTS_NAME, kept)
-        keys = {f"{study.name}-{study.fingerprint}-{index}": variant
-                for index, variant in pending}
-        notices = RetryNotices(client, {key: v.name for key, v in keys.items()}, progress)
-        bar = ProgressBar(len(study.variants), len(done), progress)
-        futures = {client.submit(solve_variant, make_task(study, variant), retries=1,
-                                 key=key): variant for key, variant in keys.items()}
-        for future in as_completed(list(futures)):
-            variant = futures.pop(future)
-            try:
-                rows = future.result()
-            except Exception as error:  # noqa: BLE001 - a task's own failure becomes rows
-                rows = failed_rows(study, variant, error)
-                failed += 1
-            future.release()
-            writer.write(rows)
-            if on_row_batch is not None:
-                on_row_batch(rows)
-            bar.step(rows[0]["status"] == STATUS_FAILED)
-    finally:
-        if notices is not None:
-            notices.close()
-        if writer is not None:
-            writer.close()
-        if own:
-            cluster = getattr(client, "cluster", None)
-            client.close()
-            if cluster is not None:
-                cluster.close()
+    with dask_client(client, scheduler, workers) as client:  # nothing written if it fails
+        try:
+            _write_manifest(study, out)
+            writer = ResultsWriter(out / RESULTS_NAME, kept)
+            keys = {f"{study.name}-{study.fingerprint}-{index}": variant
+                    for index, variant in pending}
+            notices = RetryNotices(client, {key: v.name for key, v in keys.items()}, progress)
+            bar = ProgressBar(len(study.variants), len(done), progress)
+            futures = {client.submit(solve_variant, make_task(study, variant), retries=1,
+                                     key=key): variant for key, variant in keys.items()}
+            for future in as_completed(list(futures)):
+                variant = futures.pop(future)
+                try:
+                    rows = future.result()
+                except Exception as error:  # noqa: BLE001 - a task's own failure becomes rows
+                    rows = failed_rows(study, variant, error)
+                    failed += 1
+                future.release()
+                writer.write(rows)
+                if on_row_batch is not None:
+                    on_row_batch(rows)
+                bar.step(rows[0]["status"] == STATUS_FAILED)
+        finally:
+            if notices is not None:
+                notices.close()
+            if writer is not None:
+                writer.close()
     return StudyRun(rows=read_rows(out / RESULTS_NAME), skipped=len(done),
                     solved=len(pending) - failed, failed=failed,
                     elapsed=time.monotonic() - started,
