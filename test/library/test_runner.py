@@ -5,10 +5,7 @@ on a LocalCluster of 2 workers whose worker holding the first gait is killed mid
 """
 
 import io
-import os
-import signal
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -18,6 +15,8 @@ from spejbl_gait_planner.library.runner import gait_order, run_library
 from spejbl_gait_planner.library.spec import spec_from_mapping
 from spejbl_gait_planner.library.store import INDEX_NAME, read_entries
 from spejbl_gait_planner.studies.runner import make_client
+
+from dask_helpers import kill_first_busy_worker
 
 GRID = {"name": "pair", "vx": [0.3, 0.3, 0.1], "vy": [0.0, 0.0, 0.05], "wz": [0.0, 0.2, 0.2],
         "step_duration": 0.58, "max_solve_time": 60.0}
@@ -32,29 +31,12 @@ def client():
     cluster.close()
 
 
-def _kill_first_busy_worker(client, killed, stop):
-    """Kill (SIGKILL) the process of the first worker seen running a task for >= 0.5 s."""
-    pids = client.run(os.getpid)
-    busy_since = {}
-    while not stop.is_set():
-        for address, keys in client.processing().items():
-            if keys:
-                started = busy_since.setdefault(address, time.monotonic())
-                if time.monotonic() - started >= 0.5 and address in pids:
-                    os.kill(pids[address], signal.SIGKILL)
-                    killed.append(pids[address])
-                    return
-            else:
-                busy_since.pop(address, None)
-        time.sleep(0.1)
-
-
 @pytest.fixture(scope="module")
 def planned(client, tmp_path_factory):
     out = tmp_path_factory.mktemp("library")
     spec = spec_from_mapping(GRID)
     killed, stop = [], threading.Event()
-    killer = threading.Thread(target=_kill_first_busy_worker, args=(client, killed, stop))
+    killer = threading.Thread(target=kill_first_busy_worker, args=(client, killed, stop))
     stream = io.StringIO()
     try:
         killer.start()

@@ -28,6 +28,8 @@ from spejbl_gait_planner.studies.results_file import read_rows, ResultsWriter, R
 from spejbl_gait_planner.studies.runner import make_client, run_serially, run_study
 from spejbl_gait_planner.studies.tasks import expected_keys, RESULT_FIELDS, TIMING_FIELDS
 
+from dask_helpers import kill_first_busy_worker
+
 #: Every test here starts or uses a Dask cluster and solves converged plans (a few seconds each).
 pytestmark = pytest.mark.slow
 
@@ -161,23 +163,6 @@ def test_existing_results_are_not_overwritten_and_resume_checks_the_study(
         run_study(grid, tmp_path, client=client, resume=True, progress=None)
 
 
-def _kill_first_busy_worker(client, killed, stop):
-    """Kill (SIGKILL) the process of the first worker seen running a task for >= 0.5 s."""
-    pids = client.run(os.getpid)
-    busy_since = {}
-    while not stop.is_set():
-        for address, keys in client.processing().items():
-            if keys:
-                started = busy_since.setdefault(address, time.monotonic())
-                if time.monotonic() - started >= 0.5 and address in pids:
-                    os.kill(pids[address], signal.SIGKILL)
-                    killed.append(pids[address])
-                    return
-            else:
-                busy_since.pop(address, None)
-        time.sleep(0.1)
-
-
 def test_a_study_whose_worker_is_killed_mid_task_completes(grid, tmp_path):
     # tasks long enough (a few seconds) to be caught running
     study = study_from_mapping({**GRID, 'name': 'killed',
@@ -185,7 +170,7 @@ def test_a_study_whose_worker_is_killed_mid_task_completes(grid, tmp_path):
                                            'point_iteration_budget': 300}})
     client = make_client(workers=2)
     killed, stop = [], threading.Event()
-    killer = threading.Thread(target=_kill_first_busy_worker, args=(client, killed, stop))
+    killer = threading.Thread(target=kill_first_busy_worker, args=(client, killed, stop))
     stream = io.StringIO()
     try:
         killer.start()
@@ -278,7 +263,7 @@ def test_a_worker_of_a_separate_scheduler_killed_mid_task_is_named_and_its_varia
     killed, stop = [], threading.Event()
     with _separate_cluster(tmp_path) as address:
         with Client(address, timeout='60s') as watcher:
-            killer = threading.Thread(target=_kill_first_busy_worker,
+            killer = threading.Thread(target=kill_first_busy_worker,
                                       args=(watcher, killed, stop))
             killer.start()
             try:
