@@ -39,7 +39,13 @@ class Candidate:
 
 
 class CandidateRows:
-    """The accessors of a problem over its ``_candidate(x)`` (see the module docstring)."""
+    """The accessors of a problem over its ``_candidate(x)`` (see the module docstring).
+
+    A problem sets ``variable_count`` and keeps its last candidate in ``_last``.
+    """
+
+    variable_count: int
+    _last: Candidate | None
 
     def _candidate(self, x: np.ndarray) -> Candidate:
         raise NotImplementedError
@@ -64,3 +70,26 @@ class CandidateRows:
         if candidate.equalities.size:
             worst = max(worst, float(np.abs(candidate.equalities).max()))
         return worst
+
+    def finite_difference_jacobians(self, x: np.ndarray, step: float = 1e-7
+                                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return forward-difference derivatives of the cost and of every row.
+
+        Each variable moves by ``step * max(1, |x_i|)``; the base candidate stays the last.
+        """
+        x = np.asarray(x, dtype=float)
+        base = self._candidate(x)
+        count = self.variable_count
+        gradient = np.empty(count)
+        jac_ineq = np.empty((base.inequalities.size, count))
+        jac_eq = np.empty((base.equalities.size, count))
+        for i in range(count):
+            h = step * max(1.0, abs(x[i]))
+            shifted = x.copy()
+            shifted[i] += h
+            moved = self._candidate(shifted)
+            gradient[i] = (moved.cost - base.cost) / h
+            jac_ineq[:, i] = (moved.inequalities - base.inequalities) / h
+            jac_eq[:, i] = (moved.equalities - base.equalities) / h
+        self._last = base
+        return gradient, jac_ineq, jac_eq

@@ -251,26 +251,6 @@ class GaitProblem(CandidateRows):
         return [family.values(candidate.evaluation, self.context).size
                 for family in self.equality_families]
 
-    def finite_difference_jacobians(self, x: np.ndarray, step: float = 1e-7
-                                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Forward-difference derivatives of cost, inequalities and equalities."""
-        x = np.asarray(x, dtype=float)
-        base = self._candidate(x)
-        count = self.variable_count
-        gradient = np.empty(count)
-        jac_ineq = np.empty((base.inequalities.size, count))
-        jac_eq = np.empty((base.equalities.size, count))
-        for i in range(count):
-            h = step * max(1.0, abs(x[i]))
-            shifted = x.copy()
-            shifted[i] += h
-            moved = self._candidate(shifted)
-            gradient[i] = (moved.cost - base.cost) / h
-            jac_ineq[:, i] = (moved.inequalities - base.inequalities) / h
-            jac_eq[:, i] = (moved.equalities - base.equalities) / h
-        self._last = base
-        return gradient, jac_ineq, jac_eq
-
     # -- reporting --------------------------------------------------------------------
     def family_slices(self) -> dict[str, slice]:
         """Row range of each family in the inequality vector."""

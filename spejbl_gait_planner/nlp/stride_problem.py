@@ -186,25 +186,6 @@ class StrideProblem(CandidateRows):
                 candidate.jacobians = self.finite_difference_jacobians(candidate.x)
         return candidate.jacobians
 
-    def finite_difference_jacobians(self, x: np.ndarray, step: float = 1e-7
-                                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return forward-difference derivatives of the cost and of every row."""
-        base = self._candidate(np.asarray(x, dtype=float))
-        x = base.x
-        gradient = np.empty(self.variable_count)
-        jac_ineq = np.empty((base.inequalities.size, self.variable_count))
-        jac_eq = np.empty((base.equalities.size, self.variable_count))
-        for i in range(self.variable_count):
-            h = step * max(1.0, abs(x[i]))
-            shifted = x.copy()
-            shifted[i] += h
-            moved = self._candidate(shifted)
-            gradient[i] = (moved.cost - base.cost) / h
-            jac_ineq[:, i] = (moved.inequalities - base.inequalities) / h
-            jac_eq[:, i] = (moved.equalities - base.equalities) / h
-        self._last = base
-        return gradient, jac_ineq, jac_eq
-
     # -- reporting --------------------------------------------------------------------
     def _slices(self) -> list[slice]:
         if self._sizes is None:
