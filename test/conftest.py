@@ -14,6 +14,30 @@ pytest.register_assert_rewrite('fuzz_tools')
 os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', '57')
+# Under pytest-xdist (``make test`` runs two workers), worker N works on ROS_DOMAIN_ID + 4 N
+# (test/ros/test_node.py takes the three ids after it) so that the workers' nodes never meet;
+# hardening_helpers.new_domain_id draws from ids of its own worker's residue class.
+_WORKER = os.environ.get('PYTEST_XDIST_WORKER', '')
+if _WORKER.startswith('gw') and _WORKER[2:].isdigit():
+    os.environ['ROS_DOMAIN_ID'] = str(int(os.environ['ROS_DOMAIN_ID']) + 4 * int(_WORKER[2:]))
+
+
+#: The test files that take longest (measured idle: the SQP-vs-SLSQP fixture, colcon, the signal
+#: tries, the hardening requests, the Dask studies); run first, so that with pytest-xdist no
+#: worker starts one of them when the others are done. Order only: every file still runs.
+HEAVY_FIRST = ('test/solve/test_sqp_robustness.py', 'test/ros/test_colcon_build.py',
+               'test/system/test_shutdown.py', 'test/system/test_request_hardening.py',
+               'test/studies/test_study_runner.py')
+
+
+def pytest_collection_modifyitems(config, items):
+    """Move the files of ``HEAVY_FIRST`` to the front; the order inside a file is kept."""
+    rank = {name: index for index, name in enumerate(HEAVY_FIRST)}
+
+    def heaviness(item) -> int:
+        path = item.nodeid.split('::', 1)[0]
+        return rank.get(path, len(rank))
+    items.sort(key=heaviness)
 
 
 def pytest_configure(config):

@@ -46,10 +46,15 @@ BAG_NAME = re.compile(r'plan_\d{8}_\d{6}_\d{4,9}')
 #: Hidden partial directories of a bag being written.
 PARTIAL_NAME = re.compile(r'\.plan_\d{8}_\d{6}_\d{4,9}\.[0-9a-f]{8}\.partial')
 #: Domain ids of the hardening tests: 2-56 without 42 (scripts/venv-env.sh's default for
-#: interactive use), this run's ROS_DOMAIN_ID (``make test``: 57) and the three after it
-#: (test_node.py's).
-_RUN_DOMAIN = int(os.environ.get('ROS_DOMAIN_ID', '57') or 57)
-_DOMAINS = [d for d in range(2, 57) if d != 42 and not _RUN_DOMAIN <= d <= _RUN_DOMAIN + 3]
+#: interactive use) and the ids of the run's workers (conftest.py: ``make test``'s 57 and the
+#: three after it per worker, for test_node.py); under pytest-xdist each worker draws from
+#: its own residue class modulo the worker count.
+_WORKER_INDEX = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0')[2:] or 0)
+_WORKER_COUNT = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1') or 1)
+_FIRST_RUN_DOMAIN = int(os.environ.get('ROS_DOMAIN_ID', '57') or 57) - 4 * _WORKER_INDEX
+_DOMAINS = [d for d in range(2, 57)
+            if d != 42 and d % _WORKER_COUNT == _WORKER_INDEX
+            and not _FIRST_RUN_DOMAIN <= d < _FIRST_RUN_DOMAIN + 4 * _WORKER_COUNT]
 _DOMAIN_LOCK = threading.Lock()
 _USED_DOMAINS: set[int] = set()
 #: Node processes started by this test process (killed at exit if still running).
