@@ -25,6 +25,7 @@ setup(
     entry_points={
         'console_scripts': [
             'gait_planner_node = spejbl_gait_planner.ros.node:main',
+            'gait_walker_node = spejbl_gait_planner.ros.walker_node:main',
             'spejbl-gait = spejbl_gait_planner.cli.main:main',
         ],
     },

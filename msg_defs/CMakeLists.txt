@@ -14,6 +14,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GroundReactionProfile.msg"
   "msg/GaitMetrics.msg"
   "msg/GaitRequest.msg"
+  "msg/WalkState.msg"
+  "msg/WalkDecision.msg"
   "srv/PlanGait.srv"
   DEPENDENCIES builtin_interfaces geometry_msgs std_msgs trajectory_msgs
 )

@@ -15,6 +15,7 @@ from typing import Sequence
 from spejbl_gait_planner.cli.library import add_library_parser, run_library_command
 from spejbl_gait_planner.cli.stride import add_stride_arguments, run_stride_plan, wants_stride
 from spejbl_gait_planner.cli.walk import add_walk_parser
+from spejbl_gait_planner.cli.walk_from_bag import add_walk_from_bag_parser, run_walk_from_bag
 from spejbl_gait_planner.errors import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK, GaitPlannerError
 
 
@@ -109,6 +110,7 @@ def _parser() -> argparse.ArgumentParser:
 
     _add_simulate_parser(commands)
     add_walk_parser(commands)
+    add_walk_from_bag_parser(commands)
     add_library_parser(commands)
 
     export = commands.add_parser("export-urdf", help="write the robot as URDF (REP 103)")
@@ -301,7 +303,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     handlers = {"plan": _run_plan, "sweep": _run_sweep, "export-urdf": _run_export,
                 "simulate": _run_simulate, "study": _run_study, "walk": _run_walk,
-                "library": run_library_command}
+                "library": run_library_command,
+                "walk-from-bag": run_walk_from_bag}
     try:
         return handlers[args.command](args)
     except GaitPlannerError as error:
