@@ -20,12 +20,12 @@ from ros_helpers import REPO
 
 PACKAGE = REPO / 'spejbl_gait_planner'
 #: Subpackages that sit above the core: adapters and front ends.
-OUTER = ('ros', 'cli', 'studies', 'library')
+OUTER = ('ros', 'cli', 'studies', 'library', 'walker')
 _ROS_PACKAGES = ('rclpy', 'rcl_interfaces', 'builtin_interfaces', 'std_msgs', 'std_srvs',
                  'geometry_msgs', 'sensor_msgs', 'trajectory_msgs', 'tf2_msgs', 'nav_msgs',
                  'spejbl_gait_msgs', 'mcap_ros2', 'rosbags')
 SUBPACKAGES = {'robot', 'gait', 'nlp', 'solve', 'walk', 'simulation', 'studies', 'library', 'cli',
-               'ros'}
+               'ros', 'walker'}
 MAX_TOP_MODULES = 6
 MAX_MODULE_LINES = 450
 
