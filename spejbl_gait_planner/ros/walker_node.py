@@ -18,6 +18,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 import threading
+import time
 from typing import Any, Callable
 
 from geometry_msgs.msg import Twist
@@ -98,6 +99,8 @@ class GaitWalkerNode(Node):
         self._last_state: WalkState | None = None
         self._decided, self._clamped = 0, ''
         self._bag = WalkBag(p['bag_directory'], self.get_logger().info) if p['record'] else None
+        if self._bag is not None:
+            tf_message([])  # loads the bag typestore now, not in the first tick of a walk
         stream = MutuallyExclusiveCallbackGroup()
         self._trajectory = self.create_publisher(JointTrajectory, 'joint_trajectory', STREAM_QOS)
         self._state = self.create_publisher(WalkState, '~/walk_state', LATCHED_QOS)
@@ -158,7 +161,16 @@ class GaitWalkerNode(Node):
         return str(getattr(state, 'value', state))
 
     def _tick(self) -> None:
-        """One stream period: decide, publish the window, the state and the odometry."""
+        """One stream period; warns (throttled) when it overran its period."""
+        started = time.perf_counter()
+        self._stream()
+        took = time.perf_counter() - started
+        if took > 1.0 / float(self._p['stream_rate']):
+            self.get_logger().warning(f'stream tick took {took:.3f} s, longer than its period',
+                                      throttle_duration_sec=1.0)
+
+    def _stream(self) -> None:
+        """Decide, publish the window, the state and the odometry."""
         now = self._now()
         with self._lock:
             command, self._latest = self._latest, None

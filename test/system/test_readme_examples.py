@@ -27,7 +27,8 @@ from std_srvs.srv import Trigger
 import yaml
 
 SERVICES = {'/gait_planner/plan_gait': ('spejbl_gait_msgs/srv/PlanGait', PlanGait),
-            '/gait_planner/replay': ('std_srvs/srv/Trigger', Trigger)}
+            '/gait_planner/replay': ('std_srvs/srv/Trigger', Trigger),
+            '/gait_walker/stop': ('std_srvs/srv/Trigger', Trigger)}
 DOCUMENTS = [REPO / 'README.md', *sorted((REPO / 'docs').glob('*.md'))]
 
 
@@ -113,3 +114,24 @@ def test_a_topic_echo_with_qos_flags_asks_for_reliable_delivery(command: str) ->
     words = shlex.split(command)
     assert '--qos-reliability' in words, command
     assert words[words.index('--qos-reliability') + 1] == 'reliable', command
+
+
+def _publications() -> list[str]:
+    """Return the ``ros2 topic pub`` commands of the README and docs/."""
+    return _commands('ros2 topic pub')
+
+
+def test_the_walker_doc_shows_cmd_vel_examples() -> None:
+    assert len(_commands('ros2 topic pub', [REPO / 'docs' / 'walker.md'])) >= 3
+
+
+@pytest.mark.parametrize('command', _publications())
+def test_topic_pub_example_fills_its_message(command: str) -> None:
+    from geometry_msgs.msg import Twist
+
+    words = [w for w in shlex.split(command) if w != '--once']
+    if words[3] == '-r':
+        words = words[:3] + words[5:]
+    assert words[:3] == ['ros2', 'topic', 'pub'] and len(words) == 6, words
+    assert words[3] == '/cmd_vel' and words[4] == 'geometry_msgs/msg/Twist', words
+    _fill(Twist(), yaml.safe_load(words[5]), 'message')
