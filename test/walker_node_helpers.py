@@ -29,7 +29,7 @@ _USED: set[int] = set()
 
 
 def walker_domain_id() -> int:
-    """A domain id in 88-95 this process has not used yet."""
+    """Return a domain id in 88-95 this process has not used yet."""
     free = [d for d in range(88, 96) if d not in _USED] or list(range(88, 96))
     domain = random.SystemRandom().choice(free)
     _USED.add(domain)
@@ -46,7 +46,7 @@ def start_walker(directory: Path, parameters: dict[str, Any], real: bool = False
 
 
 def twist(vx: float = 0.0, vy: float = 0.0, wz: float = 0.0) -> Twist:
-    """A cmd_vel message."""
+    """Return a cmd_vel message."""
     return Twist(linear=Vector3(x=vx, y=vy, z=0.0), angular=Vector3(x=0.0, y=0.0, z=wz))
 
 
@@ -99,7 +99,7 @@ class WalkClient:
             time.sleep(1.0 / rate)
 
     def state_names(self) -> list[str]:
-        """The walk states received, consecutive repeats merged."""
+        """Return the walk states received, consecutive repeats merged."""
         with self.lock:
             names = [s.state for s in self.states]
         return [n for i, n in enumerate(names) if i == 0 or names[i - 1] != n]

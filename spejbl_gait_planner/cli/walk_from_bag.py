@@ -15,16 +15,9 @@ from pathlib import Path
 import sys
 from typing import Any
 
-from spejbl_gait_planner.errors import EXIT_OK, GaitPlannerError
+from spejbl_gait_planner.errors import EXIT_OK
 
-__all__ = ["add_walk_from_bag_parser", "read_decisions", "run_walk_from_bag"]
-
-DECISIONS_TOPIC_SUFFIX = "/decisions"
-DECISION_TYPE = "spejbl_gait_msgs/msg/WalkDecision"
-
-
-class BagInputError(GaitPlannerError, ValueError):
-    """The bag cannot be read or holds no decision log; names the bag."""
+__all__ = ["add_walk_from_bag_parser", "run_walk_from_bag"]
 
 
 def add_walk_from_bag_parser(commands) -> None:
@@ -35,35 +28,6 @@ def add_walk_from_bag_parser(commands) -> None:
     sub.add_argument("--library", type=Path, required=True, metavar="DIR",
                      help="the gait library the node walked with")
     sub.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
-
-
-def read_decisions(bag: Path) -> list[dict[str, Any]]:
-    """Return the decision log of a walk bag as plain values, in walk order.
-
-    Raises:
-        BagInputError: no such bag, an unreadable one, or no decisions in it.
-    """
-    from rosbags.rosbag2 import Reader
-
-    from spejbl_gait_planner.ros.recording import interface_typestore
-    from spejbl_gait_planner.ros.walker_messages import decision_values
-
-    store = interface_typestore()
-    found = []
-    try:
-        with Reader(Path(bag)) as reader:
-            connections = [c for c in reader.connections if c.msgtype == DECISION_TYPE
-                           and c.topic.endswith(DECISIONS_TOPIC_SUFFIX)]
-            for _, _, raw in reader.messages(connections=connections):
-                found.append(decision_values(store.deserialize_cdr(raw, DECISION_TYPE)))
-    except Exception as error:  # noqa: BLE001 - rosbags raises several kinds
-        raise BagInputError(f"cannot read the bag {bag}: {type(error).__name__}: {error}") \
-            from error
-    if not found:
-        raise BagInputError(f"bag {bag} holds no {DECISION_TYPE} on a "
-                            f"'*{DECISIONS_TOPIC_SUFFIX}' topic (not a gait_walker walk bag)")
-    found.sort(key=lambda d: d["index"])
-    return found
 
 
 def _decisions(values: list[dict[str, Any]]) -> list[Any]:
@@ -80,6 +44,8 @@ def run_walk_from_bag(args: argparse.Namespace) -> int:
     from spejbl_gait_planner.walk.results import summary_json, write_atomic
     from spejbl_gait_planner.walk.walk_csv import write_walk_csv
     from spejbl_gait_planner.walker.walker import walk_from_decisions
+
+    from spejbl_gait_planner.ros.walk_bag import read_decisions
 
     values = read_decisions(args.bag)
     walk = walk_from_decisions(args.library, _decisions(values))

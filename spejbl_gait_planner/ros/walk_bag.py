@@ -17,15 +17,46 @@ import threading
 import time
 from typing import Any, Callable
 
-from spejbl_gait_planner.errors import RecordingError
+from rosbags.rosbag2 import Reader
+
+from spejbl_gait_planner.errors import GaitPlannerError, RecordingError
 from spejbl_gait_planner.ros.bag_directory import resolve_bag_directory
 from spejbl_gait_planner.ros.bag_records import LATCHED, Record, VOLATILE
-from spejbl_gait_planner.ros.recording import write_plan_bag
+from spejbl_gait_planner.ros.recording import interface_typestore, write_plan_bag
+from spejbl_gait_planner.ros.walker_messages import decision_values
 
 #: Names of the walk bags: ``walk_<YYYYmmdd>_<HHMMSS>_<seq>`` (UTC, seq >= 1).
 WALK_BAG_NAME_RE = re.compile(r'walk_\d{8}_\d{6}_\d{4,9}')
 #: Topics recorded latched (the last one delivered to late subscribers).
 LATCHED_TOPICS = ('walk_state',)
+DECISIONS_TOPIC_SUFFIX = '/decisions'
+DECISION_TYPE = 'spejbl_gait_msgs/msg/WalkDecision'
+
+
+class BagInputError(GaitPlannerError, ValueError):
+    """A bag cannot be read or holds no decision log; names the bag."""
+
+
+def read_decisions(bag: str | os.PathLike) -> list[dict[str, Any]]:
+    """Return the decision log of a walk bag (``*/decisions`` topic) as plain values, in order.
+
+    Raises:
+        BagInputError: no such bag, an unreadable one, or no decisions in it.
+    """
+    store, found = interface_typestore(), []
+    try:
+        with Reader(Path(bag)) as reader:
+            connections = [c for c in reader.connections if c.msgtype == DECISION_TYPE
+                           and c.topic.endswith(DECISIONS_TOPIC_SUFFIX)]
+            for _, _, raw in reader.messages(connections=connections):
+                found.append(decision_values(store.deserialize_cdr(raw, DECISION_TYPE)))
+    except Exception as error:  # noqa: BLE001 - rosbags raises several kinds
+        raise BagInputError(f'cannot read the bag {bag}: {type(error).__name__}: {error}') \
+            from error
+    if not found:
+        raise BagInputError(f'bag {bag} holds no {DECISION_TYPE} on a '
+                            f"'*{DECISIONS_TOPIC_SUFFIX}' topic (not a gait_walker walk bag)")
+    return sorted(found, key=lambda decision: decision['index'])
 
 
 class WalkBag:

@@ -34,7 +34,7 @@ def twist(command: Any) -> Twist:
 
 
 def window_message(window: Any, epoch_ns: int, frame_id: str = '') -> JointTrajectory:
-    """JointTrajectory of a walker window, stamped ``epoch + window.t0`` (its first point).
+    """Return the JointTrajectory of a walker window, stamped ``epoch + t0`` (its first point).
 
     Positions, velocities and accelerations; no efforts (a position-commanded controller
     refuses them). A final window's last point carries exactly zero velocities.
@@ -66,7 +66,7 @@ def walk_state_message(status: Any, stamp_ns: int, frame_id: str) -> WalkState:
 
 
 def state_key(message: WalkState) -> tuple:
-    """What makes two walk states different (everything but the stamp)."""
+    """Return what tells two walk states apart (everything but the stamp)."""
     return (message.state, message.gait_id, message.phase, message.half_step_index,
             message.clamped, _twist_key(message.command), _twist_key(message.applied))
 
@@ -85,7 +85,7 @@ def decision_message(decision: Any, stamp_ns: int) -> WalkDecision:
 
 
 def decision_values(message: Any) -> dict[str, Any]:
-    """The fields of a WalkDecision message (rclpy or rosbags) as plain values."""
+    """Return the fields of a WalkDecision message (rclpy or rosbags) as plain values."""
     command = message.command
     return {'index': int(message.index), 'start': float(message.start),
             'duration': float(message.duration), 'phase': str(message.phase),

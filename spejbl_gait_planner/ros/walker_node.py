@@ -122,7 +122,8 @@ class GaitWalkerNode(Node):
         self.get_logger().info(
             f'ready: library {library}; cmd_vel on {self._cmd_topic}; windows on '
             f'{self._names["joint_trajectory"]} at {p["stream_rate"]:g} Hz, horizon '
-            f'{p["horizon"]:g} s; /tf {"published" if self._tf else "not published (no tf2_msgs)"}')
+            f'{p["horizon"]:g} s; /tf '
+            f'{"published" if self._tf else "not published (no tf2_msgs)"}')
 
     def _now(self) -> float:
         return (self.get_clock().now().nanoseconds - self._epoch) * 1e-9
