@@ -40,9 +40,11 @@ from spejbl_gait_planner.robot.double_support import contact_rule
 from spejbl_gait_planner.robot.model import RobotModel
 from spejbl_gait_planner.solve.gait_transition_solver import GAIT_TRANSITION
 from spejbl_gait_planner.walk.chain import MAX_HALF_STEPS
-from spejbl_gait_planner.walk.phase_chain import chain_phases, SingleSupportPhase, StillPhase
+from spejbl_gait_planner.walk.phase_chain import (chain_phases, Phase, SingleSupportPhase,
+                                                  StillPhase)
 from spejbl_gait_planner.walk.plan_walk import (INITIATION, PhaseSummary, REST_TOLERANCE,
                                                 STAND_S, TERMINATION)
+from spejbl_gait_planner.walk.transitions import TransitionPlan
 from spejbl_gait_planner.walk.walk_csv import WALK_RATE, WalkTable
 from spejbl_gait_planner.walk.walk_path import planned_path_length
 
@@ -152,9 +154,46 @@ class _Builder:
             sign = -1.0 if len(self.yaws) % 2 else 1.0  # odd half steps: left stance
             self.yaws.append(sign * (_yaw(phase.half_step) if yaw is None else yaw))
 
-    def add_samples(self, samples: Sequence[DoubleSupportSamples]) -> None:
-        for phase in samples:
-            self.add(phase)
+    def add_all(self, phases: Sequence[Phase], yaws: dict[str, float] | None = None) -> None:
+        for phase in phases:
+            name = phase.phase.name if isinstance(phase, DoubleSupportSamples) else phase.name
+            self.add(phase, (yaws or {}).get(name))
+
+
+def start_phases(start: TransitionPlan, gait: Gait) -> list[Phase]:
+    """Return the start onto ``gait``: [standing,] weight shift, initiation, its left half step.
+
+    The standing phase (:data:`STAND_S`) leads when the weight shift starts at rest.
+    """
+    phases: list[Phase] = []
+    first = start.double_support
+    if first and np.abs(first[0].dq[0]).max() <= REST_TOLERANCE:
+        phases.append(StillPhase(standing.PHASE, first[0].q[0], STAND_S))
+    phases.extend(first)
+    phases.append(SingleSupportPhase(INITIATION, start.half_step))
+    phases.append(SingleSupportPhase(gait.name, gait.stride.half_steps[1]))
+    return phases
+
+
+def stride_phases(gait: Gait) -> list[Phase]:
+    """Return one stride of ``gait``: its right- then left-stance half step."""
+    return [SingleSupportPhase(gait.name, half_step) for half_step in gait.stride.half_steps]
+
+
+def hop_phases(hop: Hop) -> list[Phase]:
+    """Return a transition half step and the left-stance half step of the gait it leads to."""
+    return [SingleSupportPhase(GAIT_TRANSITION, hop.half_step),
+            SingleSupportPhase(hop.target.name, hop.target.stride.half_steps[1])]
+
+
+def stop_phases(stop: TransitionPlan) -> list[Phase]:
+    """Return the stop: termination, settle [, standing (:data:`STAND_S`) when at rest]."""
+    phases: list[Phase] = [SingleSupportPhase(TERMINATION, stop.half_step)]
+    phases.extend(stop.double_support)
+    end = stop.double_support
+    if end and np.abs(end[-1].dq[-1]).max() <= REST_TOLERANCE:
+        phases.append(StillPhase(standing.PHASE, end[-1].q[-1], STAND_S))
+    return phases
 
 
 def plan_command_walk(robot: RobotModel, options: GaitOptions, commands: Sequence[Command],
@@ -175,13 +214,7 @@ def plan_command_walk(robot: RobotModel, options: GaitOptions, commands: Sequenc
     current = gaits.gait(commands[0].turning())
     used[current.name] = current
     start = plan_start(robot, options, current.stride)
-    first = start.double_support
-    if first and np.abs(first[0].dq[0]).max() <= REST_TOLERANCE:
-        build.add(StillPhase(standing.PHASE, first[0].q[0], STAND_S))
-    build.add_samples(first)
-    build.add(SingleSupportPhase(INITIATION, start.half_step),
-              _yaw(current.stride.half_steps[0]))
-    build.add(SingleSupportPhase(current.name, current.stride.half_steps[1]))
+    build.add_all(start_phases(start, current), {INITIATION: _yaw(current.stride.half_steps[0])})
     while True:
         command = active_command(commands, build.time)
         entry = {"t_s": build.time, "row": command.row, "command": list(command.key)}
@@ -191,24 +224,18 @@ def plan_command_walk(robot: RobotModel, options: GaitOptions, commands: Sequenc
         target = gaits.gait(command.turning())
         entry["gait"] = target.name
         if target.name == current.name:
-            for half_step in current.stride.half_steps:
-                build.add(SingleSupportPhase(current.name, half_step))
+            build.add_all(stride_phases(current))
             schedule.append({**entry, "walked": current.name})
             continue
         hops = gaits.route(current, target)
         for hop in hops:
-            build.add(SingleSupportPhase(GAIT_TRANSITION, hop.half_step))
-            build.add(SingleSupportPhase(hop.target.name, hop.target.stride.half_steps[1]))
+            build.add_all(hop_phases(hop))
             used.setdefault(hop.target.name, hop.target)
         schedule.append({**entry, "walked": " -> ".join(
             [current.name] + [hop.target.name for hop in hops])})
         current = target
     stop = plan_stop(robot, options, current.stride)
-    build.add(SingleSupportPhase(TERMINATION, stop.half_step))
-    build.add_samples(stop.double_support)
-    end = stop.double_support
-    if end and np.abs(end[-1].dq[-1]).max() <= REST_TOLERANCE:
-        build.add(StillPhase(standing.PHASE, end[-1].q[-1], STAND_S))
+    build.add_all(stop_phases(stop))
     landing = None if stop.impact is None else stop.impact.dq_after
     join_error = check_joins(robot, build.phases, landing)
     chained = chain_phases(robot, build.phases,
@@ -234,4 +261,5 @@ def plan_command_walk(robot: RobotModel, options: GaitOptions, commands: Sequenc
         notes=[g.note for g in used.values() if g.note])
 
 
-__all__ = ["CommandWalk", "GaitSource", "active_command", "plan_command_walk"]
+__all__ = ["CommandWalk", "GaitSource", "active_command", "hop_phases", "plan_command_walk",
+           "start_phases", "stop_phases", "stride_phases"]

@@ -163,9 +163,140 @@ def _name(phase: Phase) -> str:
     return phase.phase.name if isinstance(phase, DoubleSupportSamples) else phase.name
 
 
+@dataclass(frozen=True)
+class Placement:
+    """Where one phase is drawn in odom.
+
+    Attributes:
+        sole: (4, 4) pose in odom of the reference sole the phase is drawn in.
+        mirrored: drawn as the mirror image of the planned phase.
+        start_time, duration: [s] in walk time.
+    """
+
+    sole: np.ndarray
+    mirrored: bool
+    start_time: float
+    duration: float
+
+
+class PhaseChain:
+    """Chain walk phases one at a time (module docstring), keeping (sole, mirrored, pending).
+
+    :meth:`place` only places a phase (cheap: no sampling but the swing sole's landing pose);
+    :meth:`append` places and samples it into rows; :meth:`walk` joins the rows appended.
+
+    Args:
+        robot: the biped; rule: the contact rule of the still phases' load split.
+        rate: sampling rate of the rows [Hz] (double-support samples keep their own grid).
+    """
+
+    def __init__(self, robot: RobotModel, rule: ContactRule, rate: float = WALK_RATE) -> None:
+        self.robot, self.rule, self.rate = robot, rule, rate
+        self.sole, self.mirrored = np.eye(4), False
+        self.pending: tuple[np.ndarray, bool] | None = None
+        self.time = 0.0
+        self._tables: list[WalkTable] = []
+        self._extras: list[tuple] = []
+        self._spans: list[PhaseSpan] = []
+        self._row = 0
+
+    def _enter(self, phase: Phase) -> None:
+        if isinstance(phase, SingleSupportPhase) and self.pending is not None:
+            self.sole, self.mirrored = self.pending
+
+    def _leave(self, phase: Phase, swing: np.ndarray | None) -> None:
+        if isinstance(phase, SingleSupportPhase):
+            if swing is None:
+                q_end = np.asarray(phase.half_step.sample(
+                    np.array([float(phase.half_step.duration)]))[0], dtype=float)[-1]
+                swing = frame_placements(self.robot, q_end, ["l_sole"])["l_sole"]
+            self.pending = (self.sole @ (mirror_transform(swing) if self.mirrored else swing),
+                            not self.mirrored)
+
+    def place(self, phase: Phase, duration: float, swing: np.ndarray | None = None
+              ) -> Placement:
+        """Place ``phase`` (``duration`` [s]) after the phases before it, without sampling.
+
+        Args:
+            swing: the swing sole's pose (4, 4) in the stance sole frame at the end of a
+                single-support phase, if known (else from forward kinematics of its end).
+        """
+        self._enter(phase)
+        placement = Placement(self.sole, self.mirrored, self.time, float(duration))
+        self._leave(phase, swing)
+        self.time += float(duration)
+        return placement
+
+    def stand(self) -> None:
+        """Start a new walk where the robot stands: the next half step keeps the frame."""
+        self.pending = None
+
+    def append(self, phase: Phase) -> PhaseSpan:
+        """Place and sample ``phase`` into rows; return its span.
+
+        Raises:
+            DoubleSupportError: no admissible load split of a still phase.
+        """
+        robot = self.robot
+        sampled = _sample(robot, phase, self.rule, self.rate)
+        single = isinstance(phase, SingleSupportPhase)
+        self._enter(phase)
+        sole, mirrored = self.sole, self.mirrored
+        pelvis = (np.array([mirror_transform(p) for p in sampled.pelvis]) if mirrored
+                  else sampled.pelvis)
+        pelvis = sole @ pelvis
+        exchange = robot.exchange
+        q, dq, ddq, tau = ((v @ exchange.T) if mirrored else v
+                           for v in (sampled.q, sampled.dq, sampled.ddq, sampled.tau))
+        right, left = ((sampled.left * _WRENCH_MIRROR, sampled.right * _WRENCH_MIRROR)
+                       if mirrored else (sampled.right, sampled.left))
+        stance = sampled.stance if sampled.stance == "both" else ("l" if mirrored else "r")
+        count = sampled.times.size
+        start = self.time
+        self._tables.append(WalkTable(
+            t=start + sampled.times, phase=(_name(phase),) * count, stance=(stance,) * count,
+            pelvis_position=pelvis[:, :3, 3].copy(),
+            pelvis_orientation=np.array([pose_quaternion(p[:3, :3]) for p in pelvis]),
+            q=q, dq=dq, tau=tau))
+        extras = self._extras
+        skip = bool(extras) and float(np.abs(dq[0] - extras[-1][0][-1]).max()) <= JOIN_TOLERANCE
+        extras.append((dq, ddq, right, left, skip))
+        first = self._row - 1 if skip else self._row
+        self._row = first + count
+        span = PhaseSpan(_name(phase), stance, start, float(sampled.times[-1]), mirrored,
+                         first, self._row - 1)
+        self._spans.append(span)
+        self.time = start + float(sampled.times[-1])
+        self._leave(phase, frame_placements(robot, sampled.q[-1], ["l_sole"])["l_sole"]
+                    if single else None)
+        return span
+
+    def walk(self) -> ChainedWalk:
+        """Return the walk of the phases appended so far.
+
+        Raises:
+            WalkFileError: a phase does not start where the previous one ends (names both).
+        """
+        if not self._tables:
+            raise ValueError("a walk needs at least one phase")
+        table = join_tables(self._tables)
+        extras = self._extras
+
+        def joined(index: int) -> np.ndarray:
+            return np.concatenate([part[index][1:] if part[4] else part[index]
+                                   for part in extras])
+
+        ddq, right, left = joined(1), joined(2), joined(3)
+        if len(table) != ddq.shape[0]:  # the join dropped other rows than this chain
+            raise AssertionError(f"{len(table)} rows but {ddq.shape[0]} accelerations")
+        end = self.pending[0] if self.pending is not None else self.sole
+        return ChainedWalk(table=table, ddq=ddq, right_wrench=right, left_wrench=left,
+                           spans=tuple(self._spans), end_sole=end)
+
+
 def chain_phases(robot: RobotModel, phases: Sequence[Phase], rule: ContactRule,
                  rate: float = WALK_RATE) -> ChainedWalk:
-    """Chain ``phases`` into one walk in odom (module docstring).
+    """Chain ``phases`` into one walk in odom (module docstring; :class:`PhaseChain`).
 
     Args:
         robot: the biped.
@@ -179,52 +310,11 @@ def chain_phases(robot: RobotModel, phases: Sequence[Phase], rule: ContactRule,
     """
     if not phases:
         raise ValueError("a walk needs at least one phase")
-    exchange = robot.exchange
-    sole, mirrored = np.eye(4), False
-    pending: tuple[np.ndarray, bool] | None = None
-    tables, extras, spans = [], [], []
-    start, row = 0.0, 0
+    chain = PhaseChain(robot, rule, rate)
     for phase in phases:
-        sampled = _sample(robot, phase, rule, rate)
-        single = isinstance(phase, SingleSupportPhase)
-        if single and pending is not None:
-            sole, mirrored = pending
-        pelvis = (np.array([mirror_transform(p) for p in sampled.pelvis]) if mirrored
-                  else sampled.pelvis)
-        pelvis = sole @ pelvis
-        q, dq, ddq, tau = ((v @ exchange.T) if mirrored else v
-                           for v in (sampled.q, sampled.dq, sampled.ddq, sampled.tau))
-        right, left = ((sampled.left * _WRENCH_MIRROR, sampled.right * _WRENCH_MIRROR)
-                       if mirrored else (sampled.right, sampled.left))
-        stance = sampled.stance if sampled.stance == "both" else ("l" if mirrored else "r")
-        count = sampled.times.size
-        tables.append(WalkTable(
-            t=start + sampled.times, phase=(_name(phase),) * count, stance=(stance,) * count,
-            pelvis_position=pelvis[:, :3, 3].copy(),
-            pelvis_orientation=np.array([pose_quaternion(p[:3, :3]) for p in pelvis]),
-            q=q, dq=dq, tau=tau))
-        skip = bool(extras) and float(np.abs(dq[0] - extras[-1][0][-1]).max()) <= JOIN_TOLERANCE
-        extras.append((dq, ddq, right, left, skip))
-        first = row - 1 if skip else row
-        row = first + count
-        spans.append(PhaseSpan(_name(phase), stance, start, float(sampled.times[-1]), mirrored,
-                               first, row - 1))
-        start += float(sampled.times[-1])
-        if single:
-            swing = frame_placements(robot, sampled.q[-1], ["l_sole"])["l_sole"]
-            pending = (sole @ (mirror_transform(swing) if mirrored else swing), not mirrored)
-    table = join_tables(tables)
-
-    def joined(index: int) -> np.ndarray:
-        return np.concatenate([part[index][1:] if part[4] else part[index] for part in extras])
-
-    ddq, right, left = joined(1), joined(2), joined(3)
-    if len(table) != ddq.shape[0]:  # the join dropped other rows than this chain
-        raise AssertionError(f"{len(table)} rows but {ddq.shape[0]} accelerations")
-    end = pending[0] if pending is not None else sole
-    return ChainedWalk(table=table, ddq=ddq, right_wrench=right, left_wrench=left,
-                       spans=tuple(spans), end_sole=end)
+        chain.append(phase)
+    return chain.walk()
 
 
-__all__ = ["ChainedWalk", "Phase", "PhaseSpan", "SingleSupportPhase", "StillPhase",
-           "chain_phases"]
+__all__ = ["ChainedWalk", "Phase", "PhaseChain", "PhaseSpan", "Placement",
+           "SingleSupportPhase", "StillPhase", "chain_phases"]

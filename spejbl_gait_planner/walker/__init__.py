@@ -1,0 +1,1 @@
+"""The ROS-free walker: follows velocity commands through a gait library (issue 23)."""
