@@ -215,9 +215,11 @@ class PhaseChain:
 
     def place(self, phase: Phase, duration: float, swing: np.ndarray | None = None
               ) -> Placement:
-        """Place ``phase`` (``duration`` [s]) after the phases before it, without sampling.
+        """Place a phase after the phases before it, without sampling.
 
         Args:
+            phase: the phase.
+            duration: its duration [s].
             swing: the swing sole's pose (4, 4) in the stance sole frame at the end of a
                 single-support phase, if known (else from forward kinematics of its end).
         """

@@ -282,7 +282,7 @@ class Walker:
         return self.prepared.standing.copy()
 
     def table(self) -> WalkTable:
-        """Return the walk table (walk.csv rows) of every planned phase, t = 0 at the first.
+        """Return the walk.csv rows of every planned phase (t = 0 at the first phase).
 
         Raises:
             ValueError: nothing is planned yet.

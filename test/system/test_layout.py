@@ -1,8 +1,8 @@
 """Layout rules: the folders show the architecture and imports run one way.
 
 - the planning core imports no ROS package; the ROS adapters live in ``ros/``;
-- the core (everything but ``ros/``, ``cli/``, ``studies/`` and ``library/``, the front ends
-  on Dask) imports nothing from those four, also not through relative imports;
+- the core (everything but ``ros/``, ``cli/``, ``studies/``, ``library/`` and ``walker/``, the
+  front ends) imports nothing from those five, also not through relative imports;
 - the top folder holds at most six modules besides the subpackages; no module over 450 lines;
 - no module imports another module's private name.
 """
@@ -20,12 +20,12 @@ from ros_helpers import REPO
 
 PACKAGE = REPO / 'spejbl_gait_planner'
 #: Subpackages that sit above the core: adapters and front ends.
-OUTER = ('ros', 'cli', 'studies', 'library')
+OUTER = ('ros', 'cli', 'studies', 'library', 'walker')
 _ROS_PACKAGES = ('rclpy', 'rcl_interfaces', 'builtin_interfaces', 'std_msgs', 'std_srvs',
                  'geometry_msgs', 'sensor_msgs', 'trajectory_msgs', 'tf2_msgs', 'nav_msgs',
                  'spejbl_gait_msgs', 'mcap_ros2', 'rosbags')
 SUBPACKAGES = {'robot', 'gait', 'nlp', 'solve', 'walk', 'simulation', 'studies', 'library', 'cli',
-               'ros'}
+               'ros', 'walker'}
 MAX_TOP_MODULES = 6
 MAX_MODULE_LINES = 450
 
