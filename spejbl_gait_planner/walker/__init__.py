@@ -1,1 +1,1 @@
-"""The ROS-free cmd_vel walker: commands, the walking state machine and its windows."""
+"""The ROS-free walker: follows velocity commands through a gait library (issue 23)."""

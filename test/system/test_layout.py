@@ -1,8 +1,8 @@
 """Layout rules: the folders show the architecture and imports run one way.
 
 - the planning core imports no ROS package; the ROS adapters live in ``ros/``;
-- the core (everything but ``ros/``, ``cli/``, ``studies/`` and ``library/``, the front ends
-  on Dask) imports nothing from those four, also not through relative imports;
+- the core (everything but ``ros/``, ``cli/``, ``studies/``, ``library/`` and ``walker/``, the
+  front ends) imports nothing from those five, also not through relative imports;
 - the top folder holds at most six modules besides the subpackages; no module over 450 lines;
 - no module imports another module's private name.
 """
