@@ -46,9 +46,13 @@ def run_walk_from_bag(args: argparse.Namespace) -> int:
     from spejbl_gait_planner.walker.walker import walk_from_decisions
 
     from spejbl_gait_planner.ros.walk_bag import read_decisions
+    from spejbl_gait_planner.ros.walk_bag import BagInputError
 
     values = read_decisions(args.bag)
-    walk = walk_from_decisions(args.library, _decisions(values))
+    try:
+        walk = walk_from_decisions(args.library, _decisions(values))
+    except ValueError as error:
+        raise BagInputError(f"cannot rebuild the walk of {args.bag}: {error}") from error
     table = getattr(walk, "table", walk)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

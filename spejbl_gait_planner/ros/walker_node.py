@@ -98,6 +98,7 @@ class GaitWalkerNode(Node):
         self._stop_sent = True            # the walk was told to stop since the last command
         self._last_state: WalkState | None = None
         self._decided, self._clamped = 0, ''
+        self._final_sent: int | None = None  # plan version of the last final window sent
         self._bag = WalkBag(p['bag_directory'], self.get_logger().info) if p['record'] else None
         if self._bag is not None:
             tf_message([])  # loads the bag typestore now, not in the first tick of a walk
@@ -201,9 +202,11 @@ class GaitWalkerNode(Node):
             self._bag.start()
         for decision in decisions:
             self._emit(self._decisions, '~/decisions', decision_message(decision, stamp), stamp)
-        if window is not None:
+        if window is not None and not self._ends_too_soon(window, now):
             self._emit(self._trajectory, 'joint_trajectory', window_message(window, self._epoch),
                        stamp)
+            self._final_sent = window.plan_version if window.final else None
+        if window is not None:
             positions, velocities = sample_window(window, now)
             names = window.joint_names
         else:
@@ -220,6 +223,16 @@ class GaitWalkerNode(Node):
         if self._bag is not None and self._bag.active:
             self._bag.add(stamp, '/tf', tf_message([transform]))
         self._publish_state(now)
+
+    def _ends_too_soon(self, window: Any, now: float) -> bool:
+        """Whether a final window would end within a period, its plan's final already sent.
+
+        The controller keeps the last window it got, which ends at rest; a later, shorter
+        one could arrive after its own end (a JTC rejects a trajectory ending in the past).
+        """
+        end = float(window.t0) + float(window.times[-1])
+        return (window.final and self._final_sent == window.plan_version
+                and end - now < 1.0 / float(self._p['stream_rate']))
 
     def _joint_names(self) -> list[str]:
         names = getattr(self._walker, 'joint_names', None)
