@@ -64,7 +64,6 @@ def test_the_acceptance_script_walks_turns_stops_and_simulates(tmp_path):
     bag = sorted(bags.glob('walk_*'))[0]
     out = tmp_path / 'walked'
     assert cli(['walk-from-bag', str(bag), '--library', str(library), '--out', str(out)]) == 0
-    assert cli(['simulate', str(out), '--config', str(REPO / 'config' / 'gait_robot.yaml'),
-                '--no-figures']) == 0
+    assert cli(['simulate', str(out), '--no-figures']) == 0
     report = json.loads((out / 'simulation' / 'summary.json').read_text())
-    assert report['report']['ended_standing'] is True
+    assert report['ended_standing'] is True
