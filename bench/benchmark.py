@@ -29,6 +29,10 @@ writes ``bench/results.json``. Figures:
 * ``library_s`` / ``transition_plan_s`` / ``lookup_s`` (issue 22 item 5, ``measure_library``):
   the default gait library on 2 local workers (``--no-library`` skips it), one transition
   between neighbouring gaits (median of 5), the choice of the next gait and transition.
+* ``walker_decision_p99_ms`` / ``walker_decision_p50_ms`` / ``walker_startup_s`` (issue 23,
+  ``walker.benchmark.benchmark_walker``): a 2-minute scripted walk in walker time (no ROS) on
+  the library just planned (or ``--walker-library DIR``): the decision (next gait and
+  transition, its phases placed) p50 / p99, and the walker's startup (start and stop planned).
 * ``plan_peak_rss_mb``: peak resident memory of ``spejbl-gait plan --quiet`` (figures and bag
   included) run as a child process (``ru_maxrss`` of the children; measured first, before
   any other child process exists).
@@ -425,6 +429,7 @@ def measure_library(plan_library: bool) -> dict[str, Any]:
             entries = run.entries
             results["library_feasible"] = sum(e.row["status"] == "feasible" for e in entries)
             results["library_entries"] = len(entries)
+            results.update(measure_walker(Path(directory)))
             named = {e.row["name"]: e for e in entries}
             pair = [named[gait_name(c)] for c in commands]
         else:
@@ -448,11 +453,22 @@ def measure_library(plan_library: bool) -> dict[str, Any]:
     return results
 
 
+#: Target of issue 23 item 5 (the walker's decision at a half-step boundary).
+TARGETS.update({"walker_decision_p99_ms": ("<=", 5.0)})
+
+
+def measure_walker(directory: Path) -> dict[str, Any]:
+    """Return the walker figures of a 2-minute scripted walk on the library ``directory``."""
+    from spejbl_gait_planner.walker.benchmark import benchmark_walker
+
+    return benchmark_walker(directory, duration=120.0)
+
+
 def library_lines(results: dict[str, Any]) -> str:
     """Format the library figures (issue 22 item 5) with their targets."""
     lines = []
     for key, unit, scale in (("library_s", "s", 1.0), ("transition_plan_s", "s", 1.0),
-                             ("lookup_s", "us", 1e6)):
+                             ("lookup_s", "us", 1e6), ("walker_decision_p99_ms", "ms", 1.0)):
         if key in results:
             lines.append(f"{key}: {results[key] * scale:.3f} {unit}, target "
                          f"{_target(key, results)}")
@@ -469,6 +485,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="skip the free-Ts sweep for the highest feasible speed")
     parser.add_argument("--no-library", action="store_true",
                         help="skip planning the default library (library_s, ~15 min)")
+    parser.add_argument("--walker-library", type=Path, default=None,
+                        help="time the walker on this library (default: the one planned)")
     parser.add_argument("--out", type=Path, default=BENCH_DIR / "results.json")
     args = parser.parse_args(argv)
 
@@ -488,6 +506,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_speed_range:
         results.update(measure_speed_range(options))
     results.update(measure_library(not args.no_library))
+    if args.walker_library is not None:
+        results.update(measure_walker(args.walker_library))
     results["machine"] = {
         "cores": os.cpu_count(), "load_average": os.getloadavg(),
         "python": platform.python_version(), "numpy": np.__version__,

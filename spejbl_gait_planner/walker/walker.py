@@ -25,7 +25,7 @@ import numpy as np
 from spejbl_gait_planner.robot.model import JOINT_NAMES
 from spejbl_gait_planner.walk.phase_chain import Phase, PhaseChain, SingleSupportPhase
 from spejbl_gait_planner.walk.walk_csv import WalkTable
-from spejbl_gait_planner.walker.commands import VelocityCommand
+from spejbl_gait_planner.walker.commands import check_command, VelocityCommand
 from spejbl_gait_planner.walker.decisions import chain_walk, Decision, walk_from_decisions
 from spejbl_gait_planner.walker.odometry import Odometry, phase_odometry, standing_odometry
 from spejbl_gait_planner.walker.prepared import prepare_library, PreparedLibrary
@@ -118,7 +118,13 @@ class Walker:
     # -- commands ------------------------------------------------------------------------
 
     def set_command(self, command: VelocityCommand, now: float) -> None:
-        """Take the latest valid command; a zero command means stop (module docstring)."""
+        """Take the latest valid command; a zero command means stop (module docstring).
+
+        Raises:
+            CommandError: a NaN, inf or absurd value (``commands.check_command``); the last
+                valid command holds.
+        """
+        command = check_command(command.vx, command.vy, command.wz)
         with self._lock:
             self._command = command
             if command.is_zero():

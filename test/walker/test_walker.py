@@ -5,7 +5,7 @@ import pytest
 
 from conftest import drive
 from spejbl_gait_planner.walk.walk_csv import validate_walk_table
-from spejbl_gait_planner.walker.commands import VelocityCommand
+from spejbl_gait_planner.walker.commands import CommandError, VelocityCommand
 from spejbl_gait_planner.walker.walker import Walker, WalkState
 
 
@@ -108,6 +108,15 @@ def test_a_command_outside_the_library_is_clamped_with_a_message(library_dir):
     assert 'outside' in message and 'gait_vx0.50_vy+0.00_wz+0.00' in message
     walker.set_command(VelocityCommand(0.3, 0.0, 0.0), 0.1)
     assert walker.status(0.1).clamped == ''
+
+
+def test_a_bad_command_is_refused_and_the_last_valid_one_holds(library_dir):
+    walker = Walker.from_library(library_dir)
+    walker.set_command(VelocityCommand(0.3, 0.0, 0.0), 0.0)
+    for bad in (VelocityCommand(float('nan'), 0.0, 0.0), VelocityCommand(0.0, 0.0, 1e9)):
+        with pytest.raises(CommandError, match='keeping the last valid command'):
+            walker.set_command(bad, 0.05)
+    assert walker.status(0.05).command == VelocityCommand(0.3, 0.0, 0.0)
 
 
 def test_a_missing_library_is_refused_naming_it(tmp_path):
