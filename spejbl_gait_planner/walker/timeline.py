@@ -41,6 +41,7 @@ class PlannedPhase:
         command: the latest command when it was decided; applied: its gait's command.
         first: the first phase of its walk; last: the walk's last phase.
         decision_s: wall time of the decision that planned it [s].
+        half_steps: single-support half steps of its walk up to it (itself included).
     """
 
     index: int
@@ -57,6 +58,7 @@ class PlannedPhase:
     first: bool
     last: bool
     decision_s: float
+    half_steps: int = 0
 
     @property
     def start(self) -> float:

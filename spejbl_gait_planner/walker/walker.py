@@ -160,6 +160,7 @@ class Walker:
         timeline, count = self._timeline, len(phases)
         for k, (phase, placement) in enumerate(zip(phases, placements)):
             gait = gaits[k]
+            self._singles += isinstance(phase, SingleSupportPhase)
             timeline.add(PlannedPhase(
                 index=len(timeline.phases), walk=self._walk, phase=phase,
                 name=phase.phase.name if hasattr(phase, "dynamics") else phase.name,
@@ -169,13 +170,13 @@ class Walker:
                 command=self._command,
                 applied=VelocityCommand(*self.prepared.commands[gait]) if gait else ZERO,
                 first=kind == START and k == 0, last=last and k == count - 1,
-                decision_s=elapsed))
+                decision_s=elapsed, half_steps=self._singles))
 
     def _begin(self, start: float) -> None:
         """Start a walk at walker time ``start`` [s] with the start gait's start."""
         began = time.perf_counter()
         self._walk += 1
-        self._stop_since = None
+        self._stop_since, self._singles = None, 0
         self._chain.stand()
         self._chain.time = start
         name = self.prepared.start_gait.name
@@ -249,10 +250,8 @@ class Walker:
                 state = WalkState.STARTING
             else:
                 state = WalkState.WALKING
-            singles = sum(1 for p in self._timeline.phases[:planned.index + 1]
-                          if p.walk == planned.walk and p.single)
             return WalkStatus(state, self._command, planned.applied, planned.gait,
-                              planned.name, singles, self._clamped)
+                              planned.name, planned.half_steps, self._clamped)
 
     def odometry(self, now: float) -> Odometry:
         """Return the planned pelvis pose and twist at ``now`` (``walker.odometry``)."""

@@ -50,6 +50,12 @@ def library_dir():
 
 
 @pytest.fixture(scope='session')
+def prepared(scripted):
+    """Return the scripted walker's prepared library (for fresh walkers: ``Walker(prepared)``)."""
+    return scripted.walker.prepared
+
+
+@pytest.fixture(scope='session')
 def scripted(library_dir) -> Run:
     """Return the acceptance script's walk, from rest to rest (about 12 s walker time)."""
     return drive(Walker.from_library(library_dir), SCRIPT, 16.0)

@@ -9,7 +9,7 @@ from spejbl_gait_planner.robot.frames import yaw_of
 def test_the_heading_change_equals_the_applied_turn_rate_integral(scripted):
     walker = scripted.walker
     phases = walker.phases
-    times = np.arange(phases[0].start, phases[-1].end + 0.5, 0.01)
+    times = np.arange(phases[0].start, phases[-1].end + 0.5, 0.04)
     yaw = np.unwrap([yaw_of(walker.odometry(t).pose[:3, :3]) for t in times])
     applied = sum(p.applied.wz * p.placement.duration for p in phases)
     assert applied > 0.5

@@ -24,6 +24,9 @@ def test_the_states_run_standing_starting_walking_stopping_standing(scripted):
     assert walker.status(-1.0).state == WalkState.STANDING
     walked = {status.gait for _, _, status in scripted.ticks}
     assert {'gait_vx0.30_vy+0.00_wz+0.30', 'gait_vx0.50_vy+0.00_wz+0.00'} <= walked
+    counts = [status.half_step_index for _, _, status in scripted.ticks]
+    walking = [c for c, (_, _, s) in zip(counts, scripted.ticks) if s.state != WalkState.STANDING]
+    assert walking[0] == 0 and np.all(np.diff(walking) >= 0) and walking[-1] > 20
     last = scripted.ticks[-1][2]
     assert last.applied == VelocityCommand() and last.gait == '' and last.half_step_index == 0
 
@@ -69,8 +72,8 @@ def test_the_plan_covers_the_horizon_while_walking(scripted):
             assert window.t0 + window.times[-1] >= min(now + walker.horizon, end) - 1e-9
 
 
-def test_a_stop_mid_walk_ends_with_the_termination_at_rest(library_dir):
-    walker = Walker.from_library(library_dir)
+def test_a_stop_mid_walk_ends_with_the_termination_at_rest(prepared):
+    walker = Walker(prepared)
     script = ((0.0, VelocityCommand(0.5, 0.0, 0.3)), (2.0, None))  # a timeout during start
     run = drive(walker, script, 14.0)
     assert run.ticks[-1][2].state == WalkState.STANDING
@@ -82,8 +85,8 @@ def test_a_stop_mid_walk_ends_with_the_termination_at_rest(library_dir):
     assert WalkState.STOPPING in _states(run)
 
 
-def test_a_zero_command_stops_and_a_new_command_walks_again_from_there(library_dir):
-    walker = Walker.from_library(library_dir)
+def test_a_zero_command_stops_and_a_new_command_walks_again_from_there(prepared):
+    walker = Walker(prepared)
     run = drive(walker, ((0.0, VelocityCommand(0.3, 0.0, 0.3)),
                          (3.0, VelocityCommand(0.0, 0.0, 0.0))), 10.0)
     assert run.ticks[-1][2].state == WalkState.STANDING
@@ -101,8 +104,8 @@ def test_a_zero_command_stops_and_a_new_command_walks_again_from_there(library_d
     assert np.abs(table.dq[-1]).max() <= 1e-9
 
 
-def test_a_command_outside_the_library_is_clamped_with_a_message(library_dir):
-    walker = Walker.from_library(library_dir)
+def test_a_command_outside_the_library_is_clamped_with_a_message(prepared):
+    walker = Walker(prepared)
     walker.set_command(VelocityCommand(2.0, 0.0, 0.0), 0.0)
     message = walker.status(0.0).clamped
     assert 'outside' in message and 'gait_vx0.50_vy+0.00_wz+0.00' in message
@@ -110,8 +113,8 @@ def test_a_command_outside_the_library_is_clamped_with_a_message(library_dir):
     assert walker.status(0.1).clamped == ''
 
 
-def test_a_bad_command_is_refused_and_the_last_valid_one_holds(library_dir):
-    walker = Walker.from_library(library_dir)
+def test_a_bad_command_is_refused_and_the_last_valid_one_holds(prepared):
+    walker = Walker(prepared)
     walker.set_command(VelocityCommand(0.3, 0.0, 0.0), 0.0)
     for bad in (VelocityCommand(float('nan'), 0.0, 0.0), VelocityCommand(0.0, 0.0, 1e9)):
         with pytest.raises(CommandError, match='keeping the last valid command'):
