@@ -2,7 +2,8 @@
 
 Written from the source of ros2_controllers' ``jazzy`` branch, release line 4.x from 4.17.0
 on (the third-party report of 4.43.1 quoted in ``docs/jtc_merging.md`` shows the same
-behaviour), read and not copied: ``joint_trajectory_controller/src/joint_trajectory_controller.cpp``
+behaviour), read and not copied:
+``joint_trajectory_controller/src/joint_trajectory_controller.cpp``
 (``topic_callback``, ``validate_trajectory_msg``, ``add_new_trajectory_msg``, ``update``,
 ``sort_to_local_joint_order``, ``read_state_from_state_interfaces``) and
 ``joint_trajectory_controller/src/trajectory.cpp`` (``Trajectory::update``,
@@ -64,7 +65,7 @@ class TrajectoryPoint:
     accelerations: np.ndarray | None = None
 
     def filled(self) -> TrajectoryPoint:
-        """The point with empty velocities and accelerations as zeros."""
+        """Return the point with empty velocities and accelerations as zeros."""
         zeros = np.zeros_like(self.positions)
         return TrajectoryPoint(self.positions,
                                zeros if self.velocities is None else self.velocities,
@@ -266,12 +267,12 @@ class JazzyJtcEmulator:
 
     @property
     def velocities(self) -> np.ndarray:
-        """The velocities of the last command written [rad/s]."""
+        """Return the velocities of the last command written [rad/s]."""
         return self.written.velocities.copy()
 
     @property
     def accelerations(self) -> np.ndarray:
-        """The accelerations of the last command written [rad/s^2]."""
+        """Return the accelerations of the last command written [rad/s^2]."""
         return self.written.accelerations.copy()
 
 

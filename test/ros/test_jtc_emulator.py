@@ -55,7 +55,7 @@ def hermite(t0: float, start: tuple, t1: float, end: tuple, t: np.ndarray) -> np
 
 
 def message(t0: float, times, q, dq, ddq=None):
-    """A window message at ROS time ``EPOCH + t0`` (ddq None: no accelerations)."""
+    """Return a window message at ROS time ``EPOCH + t0`` (ddq None: no accelerations)."""
     msg = window_message(EPOCH + t0, times, q, dq, np.zeros_like(q) if ddq is None else ddq,
                          JOINT_NAMES)
     if ddq is None:
@@ -163,11 +163,11 @@ def test_closed_loop_and_no_interpolation_variants(quintic):
     assert np.allclose(none.tick(EPOCH + 0.50), q[1])  # then forwards the next point
 
 
-# -- (c) streaming a walk with velocity jumps ------------------------------------------------------
+# -- (c) streaming a walk with velocity jumps ---------------------------------------------------
 
 
 def synthetic_plan() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """A walk-like plan at 1 kHz: rest, 6 swings of 0.355 s with 10 rad/s jumps, rest.
+    """Return a walk-like plan at 1 kHz: rest, 6 swings of 0.355 s with 10 rad/s jumps, rest.
 
     Returns (times, q, dq, ddq, jump times); a jump instant holds the pre-jump state.
     """
@@ -193,7 +193,7 @@ def synthetic_plan() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np
 
 
 def planned_walk() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The synthetic planned walk of ``walk_helpers`` (3 half steps) at its 1 kHz rows.
+    """Return the synthetic planned walk of ``walk_helpers`` (3 half steps) at its 1 kHz rows.
 
     Returns (times, q, dq, ddq, impact times); an impact instant holds the pre-impact row.
     """
@@ -209,15 +209,15 @@ def stream(plan, stamp_of, send_phase: float = 0.0, horizon: float = 1.0,
            rate: float = 20.0, latency: float = 0.002, phase: float = 0.004):
     """Stream ``plan`` in windows sent at ``rate``; return (setpoint times, errors (T,)).
 
-    Windows are sent at s = ``send_phase`` + k / ``rate``; one sent at s (walker time) arrives at s + ``latency``, is stamped ``stamp_of(s)``
-    (on the 10 ms grid) and holds the plan's points on the 100 Hz grid and its jump
-    instants from there over ``horizon`` (clipped at the end of the plan). The controller
+    Windows are sent at s = ``send_phase`` + k / ``rate``; one sent at s (walker time)
+    arrives at s + ``latency``, is stamped ``stamp_of(s)`` (on the 10 ms grid) and holds the
+    plan's points on the 100 Hz grid and its jump instants from there over ``horizon``
+    (clipped at the end of the plan). The controller
     ticks at 100 Hz, ``phase`` after the grid; the error is the largest joint's deviation
     of the command from the plan at the time the command is the setpoint for.
     """
     t, q, dq, ddq, jumps = plan
-    grid = np.isclose((t * 100.0) % 1.0, 0.0, atol=1e-6) | np.isclose((t * 100.0) % 1.0, 1.0,
-                                                                       atol=1e-6)
+    grid = np.isclose(t * 100.0, np.round(t * 100.0), rtol=0.0, atol=1e-6)
     points = np.flatnonzero(grid | np.isin(t, jumps))
     messages = []
     for s in np.arange(send_phase, t[-1] - 0.2, 1.0 / rate):
@@ -236,7 +236,7 @@ def stream(plan, stamp_of, send_phase: float = 0.0, horizon: float = 1.0,
 
 
 def far_from(times: np.ndarray, jumps: np.ndarray, margin: float) -> np.ndarray:
-    """True where ``times`` lie farther than ``margin`` [s] from every jump."""
+    """Return True where ``times`` lie farther than ``margin`` [s] from every jump."""
     return np.abs(times[:, None] - jumps[None, :]).min(axis=1) > margin
 
 
