@@ -268,3 +268,15 @@ def test_c_windows_stamped_at_send_time_follow_a_synthetic_walk():
 @pytest.mark.slow
 def test_c_windows_stamped_at_send_time_follow_a_planned_walk():
     _check_streaming(planned_walk(), {'plan': 'walk_helpers.synthetic_walk(3)'})
+
+
+def test_window_message_stamps_the_first_point_and_checks_its_input():
+    q = np.arange(24.0).reshape(2, 12)
+    msg = window_message(EPOCH + 0.123456789, [0.0, 0.01], q, -q, 2 * q, JOINT_NAMES)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1000, 123456789)
+    assert msg.points[1].time_from_start.nanosec == 10_000_000
+    assert list(msg.points[1].accelerations) == (2 * q[1]).tolist()
+    with pytest.raises(ValueError, match='t0 > 0'):
+        window_message(0.0, [0.0, 0.01], q, q, q, JOINT_NAMES)
+    with pytest.raises(ValueError, match=r'\(2, 12\)'):
+        window_message(1.0, [0.0, 0.01], q[:, :3], q, q, JOINT_NAMES)
