@@ -1,7 +1,8 @@
 # One phase the cmd_vel walker planned, in walk order, published on ~/decisions (reliable,
 # transient_local, keep all) when it is decided. The decisions of one walk, with the same
 # gait library, rebuild the planned walk (spejbl-gait walk-from-bag).
-# header.stamp: ROS time at which the node published the decision.
+# header.stamp: ROS time at which the phase starts (the node's epoch + start), so that the
+# planned walk of a log lies on the ROS clock its trajectory windows are stamped with.
 std_msgs/Header header
 
 # Position of the phase in the node's decision log (0, 1, 2, ... since the node started).

@@ -17,14 +17,15 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from spejbl_gait_planner.ros.messages import duration_message, time_message
 
 
-def window_message(t0: float, times: np.ndarray, positions: np.ndarray,
-                   velocities: np.ndarray, accelerations: np.ndarray,
-                   joint_names: Sequence[str], frame_id: str = '') -> JointTrajectory:
-    """Return the message of one window: header stamp ``t0``, one point per row.
+def joint_trajectory_window(stamp_ns: int, times: np.ndarray, positions: np.ndarray,
+                            velocities: np.ndarray, accelerations: np.ndarray,
+                            joint_names: Sequence[str], frame_id: str = '') -> JointTrajectory:
+    """Return the message of one window: header stamp ``stamp_ns``, one point per row.
 
     Args:
-        t0: header stamp [s of ROS time] > 0, the time of the first point (0 would mean
-            "now" to the controller). Rounded to the nanosecond.
+        stamp_ns: header stamp [ns of ROS time] > 0, the time of the first point (0 would
+            mean "now" to the controller). Integer nanoseconds: a float of seconds since
+            1970 resolves only about 0.2 us.
         times: (N,) time_from_start of the points [s], from 0, strictly increasing.
         positions, velocities, accelerations: (N, J) joint values [rad], [rad/s], [rad/s^2].
         joint_names: the J joint names, in the columns' order.
@@ -36,10 +37,10 @@ def window_message(t0: float, times: np.ndarray, positions: np.ndarray,
     times = np.asarray(times, dtype=float)
     shape = (len(times), len(joint_names))
     arrays = [np.asarray(a, dtype=float) for a in (positions, velocities, accelerations)]
-    if not t0 > 0.0 or any(a.shape != shape for a in arrays):
-        raise ValueError(f'window needs t0 > 0 and (N, J) = {shape} arrays, got t0={t0!r} '
-                         f'and shapes {[a.shape for a in arrays]}')
-    stamp: Time = time_message(int(round(t0 * 1e9)))
+    if not int(stamp_ns) > 0 or any(a.shape != shape for a in arrays):
+        raise ValueError(f'window needs stamp_ns > 0 and (N, J) = {shape} arrays, got '
+                         f'stamp_ns={stamp_ns!r} and shapes {[a.shape for a in arrays]}')
+    stamp: Time = time_message(int(stamp_ns))
     return JointTrajectory(
         header=Header(stamp=stamp, frame_id=frame_id), joint_names=list(joint_names),
         points=[JointTrajectoryPoint(positions=q.tolist(), velocities=v.tolist(),

@@ -15,9 +15,10 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from spejbl_gait_msgs.msg import WalkDecision, WalkState
 from std_msgs.msg import Header
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
-from spejbl_gait_planner.ros.messages import duration_message, time_message, transform_message
+from spejbl_gait_planner.ros.messages import time_message, transform_message
+from spejbl_gait_planner.ros.trajectory_window import joint_trajectory_window
 
 _NS_PER_S = 1_000_000_000
 
@@ -39,21 +40,14 @@ def window_message(window: Any, epoch_ns: int, frame_id: str = '') -> JointTraje
     Positions, velocities and accelerations; no efforts (a position-commanded controller
     refuses them). A final window's last point carries exactly zero velocities.
     """
-    message = JointTrajectory(
-        header=Header(stamp=time_message(walker_stamp(epoch_ns, window.t0)), frame_id=frame_id),
-        joint_names=list(window.joint_names))
     velocities = np.array(window.velocities, dtype=float)
     accelerations = np.array(window.accelerations, dtype=float)
     if window.final:
         velocities[-1] = 0.0
         accelerations[-1] = 0.0
-    for i, t in enumerate(np.asarray(window.times, dtype=float)):
-        message.points.append(JointTrajectoryPoint(
-            positions=[float(v) for v in window.positions[i]],
-            velocities=[float(v) for v in velocities[i]],
-            accelerations=[float(v) for v in accelerations[i]],
-            time_from_start=duration_message(t)))
-    return message
+    return joint_trajectory_window(walker_stamp(epoch_ns, window.t0), window.times,
+                                   window.positions, velocities, accelerations,
+                                   window.joint_names, frame_id)
 
 
 def walk_state_message(status: Any, stamp_ns: int, frame_id: str) -> WalkState:

@@ -201,7 +201,8 @@ class GaitWalkerNode(Node):
         if self._bag is not None and (decisions or window is not None):
             self._bag.start()
         for decision in decisions:
-            self._emit(self._decisions, '~/decisions', decision_message(decision, stamp), stamp)
+            self._emit(self._decisions, '~/decisions', decision_message(
+                decision, walker_stamp(self._epoch, decision.start)), stamp)
         if window is not None and not self._ends_too_soon(window, now):
             self._emit(self._trajectory, 'joint_trajectory', window_message(window, self._epoch),
                        stamp)

@@ -7,8 +7,9 @@ ahead is joined by the spline from the last command, dated by the tick that wrot
 arrival cut the corners at the jumps, windows stamped at their send time (first point on the
 100 Hz grid at or before arrival) are followed within 0.01 rad farther than 20 ms from a
 jump, for a synthetic walk (10 rad/s jumps) and for a planned walk (``walk_helpers``).
-Messages are built by :func:`~spejbl_gait_planner.ros.trajectory_window.window_message`; the
-validation is that of ``jtc_rules.py``. No ROS graph: the message classes only.
+Messages are built by
+:func:`~spejbl_gait_planner.ros.trajectory_window.joint_trajectory_window`; the validation
+is that of ``jtc_rules.py``. No ROS graph: the message classes only.
 """
 
 from __future__ import annotations
@@ -18,13 +19,18 @@ from jtc_rules import ControllerConfig
 import numpy as np
 import pytest
 from spejbl_gait_planner.robot.model import JOINT_NAMES
-from spejbl_gait_planner.ros.trajectory_window import window_message
+from spejbl_gait_planner.ros.trajectory_window import joint_trajectory_window
 
 #: ROS time of walker time 0 [s].
 EPOCH = 1000.0
 PERIOD = 0.01
 STREAMING = ControllerConfig(joints=tuple(JOINT_NAMES), command_interfaces=('position',),
                              allow_nonzero_velocity_at_trajectory_end=True)
+
+
+def _ns(seconds: float) -> int:
+    """Return ``seconds`` of ROS time in integer nanoseconds."""
+    return int(round(seconds * 1e9))
 
 
 def polynomial(coefficients: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -56,8 +62,8 @@ def hermite(t0: float, start: tuple, t1: float, end: tuple, t: np.ndarray) -> np
 
 def message(t0: float, times, q, dq, ddq=None):
     """Return a window message at ROS time ``EPOCH + t0`` (ddq None: no accelerations)."""
-    msg = window_message(EPOCH + t0, times, q, dq, np.zeros_like(q) if ddq is None else ddq,
-                         JOINT_NAMES)
+    msg = joint_trajectory_window(_ns(EPOCH + t0), times, q, dq,
+                                  np.zeros_like(q) if ddq is None else ddq, JOINT_NAMES)
     if ddq is None:
         for point in msg.points:
             point.accelerations = []
@@ -223,8 +229,8 @@ def stream(plan, stamp_of, send_phase: float = 0.0, horizon: float = 1.0,
     for s in np.arange(send_phase, t[-1] - 0.2, 1.0 / rate):
         t0 = round(stamp_of(s), 2)
         rows = points[(t[points] >= t0 - 1e-9) & (t[points] <= t0 + horizon + 1e-9)]
-        messages.append((EPOCH + s + latency, window_message(
-            EPOCH + t0, t[rows] - t0, q[rows], dq[rows], ddq[rows], JOINT_NAMES)))
+        messages.append((EPOCH + s + latency, joint_trajectory_window(
+            _ns(EPOCH + t0), t[rows] - t0, q[rows], dq[rows], ddq[rows], JOINT_NAMES)))
     emulator = JazzyJtcEmulator(JOINT_NAMES, PERIOD, initial_positions=q[0],
                                 config=STREAMING)
     ticks = EPOCH + phase + np.arange(0.0, t[-1] + 0.2, PERIOD)
@@ -272,11 +278,11 @@ def test_c_windows_stamped_at_send_time_follow_a_planned_walk():
 
 def test_window_message_stamps_the_first_point_and_checks_its_input():
     q = np.arange(24.0).reshape(2, 12)
-    msg = window_message(EPOCH + 0.123456789, [0.0, 0.01], q, -q, 2 * q, JOINT_NAMES)
+    msg = joint_trajectory_window(_ns(EPOCH + 0.123456789), [0.0, 0.01], q, -q, 2 * q, JOINT_NAMES)
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1000, 123456789)
     assert msg.points[1].time_from_start.nanosec == 10_000_000
     assert list(msg.points[1].accelerations) == (2 * q[1]).tolist()
-    with pytest.raises(ValueError, match='t0 > 0'):
-        window_message(0.0, [0.0, 0.01], q, q, q, JOINT_NAMES)
+    with pytest.raises(ValueError, match='stamp_ns > 0'):
+        joint_trajectory_window(0, [0.0, 0.01], q, q, q, JOINT_NAMES)
     with pytest.raises(ValueError, match=r'\(2, 12\)'):
-        window_message(1.0, [0.0, 0.01], q[:, :3], q, q, JOINT_NAMES)
+        joint_trajectory_window(_ns(1.0), [0.0, 0.01], q[:, :3], q, q, JOINT_NAMES)

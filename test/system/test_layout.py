@@ -143,3 +143,11 @@ def test_tests_mirror_the_subpackages() -> None:
     tests = REPO / 'test'
     assert {p.name for p in tests.iterdir() if p.is_dir() and p.name != '__pycache__'} >= (
         SUBPACKAGES | {'system'})
+
+
+def test_test_modules_have_unique_names() -> None:
+    """Test modules have one basename each: pytest imports them by it (no packages)."""
+    names: dict[str, list[str]] = {}
+    for path in sorted((REPO / 'test').rglob('test_*.py')):
+        names.setdefault(path.name, []).append(str(path.relative_to(REPO)))
+    assert {name: paths for name, paths in names.items() if len(paths) > 1} == {}
