@@ -34,7 +34,7 @@ from rclpy.context import Context
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from ros_helpers import FAST_GAIT_YAML, read_bag, REPO, ros_subprocess_env
+from ros_helpers import FAST_GAIT_YAML, read_bag, REPO, ros_subprocess_env, worker_slot
 from spejbl_gait_msgs.srv import PlanGait
 import yaml
 
@@ -49,8 +49,7 @@ PARTIAL_NAME = re.compile(r'\.plan_\d{8}_\d{6}_\d{4,9}\.[0-9a-f]{8}\.partial')
 #: interactive use) and the ids of the run's workers (conftest.py: ``make test``'s 57 and the
 #: three after it per worker, for test_node.py); under pytest-xdist each worker draws from
 #: its own residue class modulo the worker count.
-_WORKER_INDEX = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0')[2:] or 0)
-_WORKER_COUNT = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1') or 1)
+_WORKER_INDEX, _WORKER_COUNT = worker_slot()
 _FIRST_RUN_DOMAIN = int(os.environ.get('ROS_DOMAIN_ID', '57') or 57) - 4 * _WORKER_INDEX
 _DOMAINS = [d for d in range(2, 57)
             if d != 42 and d % _WORKER_COUNT == _WORKER_INDEX

@@ -23,6 +23,17 @@ from spejbl_gait_planner.solve.verification import verify
 REPO = Path(__file__).resolve().parent.parent
 MSG_DEFS = REPO / 'msg_defs'
 
+
+def worker_slot() -> tuple[int, int]:
+    """Return (index, count) of this pytest-xdist worker; (0, 1) without xdist.
+
+    Tests that draw DDS domain ids take those of their worker's residue class modulo the
+    count, so that two workers never start nodes on one domain.
+    """
+    count = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1') or 1)
+    return int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0')[2:] or 0) % count, count
+
+
 #: A coarse, short solve (a few seconds; it ends without a verified feasible gait, but with a
 #: solution). The gradient mode is explicit so that the test does not depend on the default.
 FAST_GAIT_YAML = """\

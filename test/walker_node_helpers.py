@@ -20,6 +20,7 @@ from geometry_msgs.msg import Twist, Vector3
 from hardening_helpers import NodeProcess, RosSide
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_helpers import worker_slot
 from spejbl_gait_msgs.msg import WalkDecision, WalkState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -28,9 +29,14 @@ WALKER_NODE = 'gait_walker'
 _USED: set[int] = set()
 
 
+#: Domain ids of the walker tests: 88-95; under pytest-xdist, those of this worker's residue
+#: class modulo the worker count (``ros_helpers.worker_slot``).
+_DOMAINS = [d for d in range(88, 96) if d % worker_slot()[1] == worker_slot()[0]]
+
+
 def walker_domain_id() -> int:
-    """Return a domain id in 88-95 this process has not used yet."""
-    free = [d for d in range(88, 96) if d not in _USED] or list(range(88, 96))
+    """Return a domain id of ``_DOMAINS`` this process has not used yet."""
+    free = [d for d in _DOMAINS if d not in _USED] or list(_DOMAINS)
     domain = random.SystemRandom().choice(free)
     _USED.add(domain)
     return domain

@@ -82,6 +82,12 @@ class GaitWalkerNode(Node):
             self.declare_parameter(name, default)
         p = {name: self.get_parameter(name).value for name in PARAMETERS}
         self._p = p
+        for name in ('cmd_vel_timeout', 'stream_rate', 'horizon', 'command_limit'):
+            if not 0.0 < float(p[name]) < float('inf'):
+                raise GaitPlannerError(f'parameter {name} must be finite and > 0, got {p[name]!r}')
+        if not 0.0 <= float(p['start_speed']) < float('inf'):
+            raise GaitPlannerError(f'parameter start_speed must be finite and >= 0 m/s, got '
+                                   f'{p["start_speed"]!r}')
         library = Path(os.path.expanduser(str(p['library']))).resolve()
         try:
             self._walker = factory(library, start_command=(float(p['start_speed']), 0.0, 0.0),

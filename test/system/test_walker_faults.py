@@ -31,6 +31,21 @@ def test_a_bad_library_stops_the_node_at_start_up_naming_the_file(tmp_path, faul
     assert 'Traceback' not in stderr
 
 
+@pytest.mark.parametrize('name, value', [('stream_rate', 0.0), ('horizon', -1.0),
+                                         ('cmd_vel_timeout', float('nan'))])
+def test_a_bad_parameter_stops_the_node_at_start_up_naming_it(tmp_path, name, value):
+    library = write_fake_library(tmp_path / 'library')
+    process = start_walker(tmp_path, {'library': str(library), name: value})
+    try:
+        code = process.process.wait(60.0)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        pytest.fail(f'the node kept running with {name} = {value}')
+    assert code == 1
+    assert f'gait_walker: error: parameter {name} must be finite and > 0' in process.stderr
+    assert 'Traceback' not in process.stderr
+
+
 def test_sigterm_mid_walk_ends_within_2_s_and_says_so(tmp_path):
     library = write_fake_library(tmp_path / 'library')
     bags = tmp_path / 'bags'
