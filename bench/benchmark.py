@@ -33,6 +33,9 @@ writes ``bench/results.json``. Figures:
   ``walker.benchmark.benchmark_walker``): a 2-minute scripted walk in walker time (no ROS) on
   the library just planned (or ``--walker-library DIR``): the decision (next gait and
   transition, its phases placed) p50 / p99, and the walker's startup (start and stop planned).
+* ``walker_command_to_window_s`` / ``walker_command_to_motion_s`` (issue 23 item 5,
+  ``walker_latency.py``): the real node in this process, a new ``cmd_vel`` -> the first
+  window planning its gait, and -> the planned start of that motion (median of 4 switches).
 * ``plan_peak_rss_mb``: peak resident memory of ``spejbl-gait plan --quiet`` (figures and bag
   included) run as a child process (``ru_maxrss`` of the children; measured first, before
   any other child process exists).
@@ -460,18 +463,21 @@ TARGETS.update({"walker_decision_p99_ms": ("<=", 5.0)})
 def measure_walker(directory: Path) -> dict[str, Any]:
     """Return the walker figures of a 2-minute scripted walk on the library ``directory``."""
     from spejbl_gait_planner.walker.benchmark import benchmark_walker
+    from walker_latency import measure_walker_latency
 
-    return benchmark_walker(directory, duration=120.0)
+    return {**benchmark_walker(directory, duration=120.0), **measure_walker_latency(directory)}
 
 
 def library_lines(results: dict[str, Any]) -> str:
     """Format the library figures (issue 22 item 5) with their targets."""
     lines = []
     for key, unit, scale in (("library_s", "s", 1.0), ("transition_plan_s", "s", 1.0),
-                             ("lookup_s", "us", 1e6), ("walker_decision_p99_ms", "ms", 1.0)):
+                             ("lookup_s", "us", 1e6), ("walker_decision_p99_ms", "ms", 1.0),
+                             ("walker_command_to_window_s", "s", 1.0),
+                             ("walker_command_to_motion_s", "s", 1.0)):
         if key in results:
-            lines.append(f"{key}: {results[key] * scale:.3f} {unit}, target "
-                         f"{_target(key, results)}")
+            target = f", target {_target(key, results)}" if key in TARGETS else ""
+            lines.append(f"{key}: {results[key] * scale:.3f} {unit}{target}")
     return "\n".join(lines)
 
 
