@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from geometry_msgs.msg import Twist, Vector3
+from geometry_msgs.msg import TransformStamped, Twist, Vector3
 from hardening_helpers import NodeProcess, RosSide
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -68,6 +68,7 @@ class WalkClient:
         self.states: list[WalkState] = []
         self.decisions: list[WalkDecision] = []
         self.odometry: list[Odometry] = []
+        self.poses: list[TransformStamped] = []
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         clock = node.get_clock()
@@ -86,6 +87,7 @@ class WalkClient:
         node.create_subscription(WalkState, f'{base}/walk_state', keep(self.states), latched)
         node.create_subscription(WalkDecision, f'{base}/decisions', keep(self.decisions), 100)
         node.create_subscription(Odometry, f'{process.namespace}/odom', keep(self.odometry), 100)
+        node.create_subscription(TransformStamped, f'{base}/base_pose', keep(self.poses), 100)
         self.cmd_vel = node.create_publisher(Twist, f'{process.namespace}/cmd_vel', 100)
         self.stop_service = f'{base}/stop'
 
@@ -123,7 +125,8 @@ class WalkClient:
     def clear(self) -> None:
         """Forget what was received so far (the next walk's records start empty)."""
         with self.lock:
-            del self.windows[:], self.states[:-1], self.decisions[:], self.odometry[:]
+            del self.windows[:], self.states[:-1], self.decisions[:]
+            del self.odometry[:], self.poses[:]
 
     def close(self) -> None:
         """Shut the client's context down."""

@@ -9,8 +9,9 @@ every decision happens in the stream timer (its own mutually exclusive callback 
 (``advance``) and publishes ``joint_trajectory`` (the planned walk from the grid time at or
 before now to now + ``horizon``, stamped at its first point), ``~/walk_state`` (latched, on
 change), ``~/decisions``, ``odom`` and ``/tf`` (odom -> base frame, the planned pelvis: open
-loop) and ``/joint_states`` (the planned joints). ``~/stop`` (``std_srvs/Trigger``) ends the
-walk with the termination phases. With ``record``, each walk is one bag (:mod:`.walk_bag`).
+loop; ``~/base_pose``, a ``geometry_msgs/TransformStamped``, without the tf2_msgs package)
+and ``/joint_states`` (the planned joints). ``~/stop`` (``std_srvs/Trigger``) ends the walk
+with the termination phases. With ``record``, each walk is one bag (:mod:`.walk_bag`).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import threading
 import time
 from typing import Any, Callable
 
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TransformStamped, Twist
 from nav_msgs.msg import Odometry
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
@@ -33,6 +34,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from spejbl_gait_planner.errors import GaitPlannerError
 from spejbl_gait_planner.ros.parameters import DEFAULT_BAG_DIRECTORY
+from spejbl_gait_planner.ros.messages import TFMessage
 from spejbl_gait_planner.ros.qos import LATCHED_QOS, SERVICE_QOS
 from spejbl_gait_planner.ros.recording import tf_message
 from spejbl_gait_planner.ros.spin import spin_until_signal
@@ -43,10 +45,6 @@ from spejbl_gait_planner.ros.walker_messages import (decision_message, joint_sta
                                                      walker_stamp, window_message)
 from spejbl_gait_planner.walker.commands import check_command, CommandError
 
-try:  # no tf2_msgs Python package in every environment: /tf is then recorded, not published
-    from tf2_msgs.msg import TFMessage
-except ImportError:  # pragma: no cover - depends on the installed ROS packages
-    TFMessage = None
 
 NODE_NAME = 'gait_walker'
 #: Parameters: name -> (default, description).
@@ -114,8 +112,8 @@ class GaitWalkerNode(Node):
         self._decisions = self.create_publisher(WalkDecision, '~/decisions', STREAM_QOS)
         self._odom = self.create_publisher(Odometry, 'odom', STREAM_QOS)
         self._joints = self.create_publisher(JointState, '/joint_states', STREAM_QOS)
-        self._tf = (self.create_publisher(TFMessage, '/tf', STREAM_QOS)
-                    if TFMessage is not None else None)
+        self._tf = (self.create_publisher(TFMessage, '/tf', STREAM_QOS) if TFMessage is not None
+                    else self.create_publisher(TransformStamped, '~/base_pose', STREAM_QOS))
         self._cmd_topic = self.resolve_topic_name('cmd_vel')
         self._names = {topic: self.resolve_topic_name(topic) for topic in (
             'joint_trajectory', '~/walk_state', '~/decisions', 'odom')}
@@ -130,7 +128,7 @@ class GaitWalkerNode(Node):
             f'ready: library {library}; cmd_vel on {self._cmd_topic}; windows on '
             f'{self._names["joint_trajectory"]} at {p["stream_rate"]:g} Hz, horizon '
             f'{p["horizon"]:g} s; /tf '
-            f'{"published" if self._tf else "not published (no tf2_msgs)"}')
+            f'{"published" if TFMessage else "not installed: the pose goes on ~/base_pose"}')
 
     def _now(self) -> float:
         return (self.get_clock().now().nanoseconds - self._epoch) * 1e-9
@@ -225,8 +223,7 @@ class GaitWalkerNode(Node):
         odom, transform = odometry_messages(odometry, stamp, self._p['odom_frame_id'],
                                             self._p['base_frame_id'])
         self._emit(self._odom, 'odom', odom, stamp)
-        if self._tf is not None:
-            self._tf.publish(TFMessage(transforms=[transform]))
+        self._tf.publish(transform if TFMessage is None else TFMessage(transforms=[transform]))
         if self._bag is not None and self._bag.active:
             self._bag.add(stamp, '/tf', tf_message([transform]))
         self._publish_state(now)

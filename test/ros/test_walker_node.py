@@ -66,7 +66,15 @@ def test_walks_from_rest_turns_and_stops_at_rest(walker):
     with client.lock:
         windows, states = list(client.windows), list(client.states)
         decisions, odometry = list(client.decisions), list(client.odometry)
+        poses = {_stamp(pose): pose for pose in client.poses}
     assert client.state_names() == ['standing', 'starting', 'walking', 'stopping', 'standing']
+    # the venv has no tf2_msgs: the odom -> pelvis transform goes on ~/base_pose, as odom's pose
+    matched = [(o, poses[_stamp(o)]) for o in odometry if _stamp(o) in poses]
+    assert len(matched) > 0.9 * len(odometry)
+    for odom, pose in matched:
+        assert (pose.header.frame_id, pose.child_frame_id) == ('odom', 'pelvis')
+        assert pose.transform.translation.x == odom.pose.pose.position.x
+        assert pose.transform.rotation.z == odom.pose.pose.orientation.z
     assert len(windows) > 20 and _max_gap(windows) < 0.5
     rolling = ControllerConfig.from_yaml(CONTROLLERS, 'leg_controller')
     for arrival, window in windows:
