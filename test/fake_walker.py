@@ -10,7 +10,6 @@ and a walk ends at rest. Its "library" is a directory holding ``fake_library.yam
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import math
 from pathlib import Path
 import time
@@ -21,54 +20,13 @@ import yaml
 from spejbl_gait_planner.errors import GaitPlannerError
 from spejbl_gait_planner.robot.model import JOINT_NAMES
 from spejbl_gait_planner.walker.commands import VelocityCommand
+from spejbl_gait_planner.walker.odometry import Odometry
+from spejbl_gait_planner.walker.walker import Decision, WalkState, WalkStatus, Window
 
 LIBRARY_FILE = 'fake_library.yaml'
 HALF_STEP, PHASE, RATE, AMPLITUDE, OMEGA = 0.4, 0.4, 100.0, 0.1, math.pi / 0.4
 LIMITS = (0.5, 0.1, 0.4)
 ZERO = VelocityCommand(0.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True)
-class Status:
-    state: str
-    command: VelocityCommand
-    applied: VelocityCommand
-    gait: str
-    phase: str
-    half_step_index: int
-    clamped: str
-
-
-@dataclass(frozen=True)
-class Window:
-    t0: float
-    times: np.ndarray
-    positions: np.ndarray
-    velocities: np.ndarray
-    accelerations: np.ndarray
-    joint_names: tuple
-    final: bool
-    plan_version: int
-
-
-@dataclass(frozen=True)
-class Odometry:
-    pose: np.ndarray
-    linear: np.ndarray
-    angular: np.ndarray
-
-
-@dataclass(frozen=True)
-class Decision:
-    index: int
-    start: float
-    duration: float
-    phase: str
-    gait: str
-    source: str
-    target: str
-    command: VelocityCommand
-    decision_s: float
 
 
 def write_fake_library(directory: Path) -> Path:
@@ -189,17 +147,19 @@ class FakeWalker:
     def _phase_at(self, now: float):
         return next((p for p in self._walk if p[0] <= now < p[0] + p[1]), None)
 
-    def status(self, now: float) -> Status:
+    def status(self, now: float) -> WalkStatus:
         phase = None if self._standing(now) else self._phase_at(now)
         if phase is None:
-            return Status('standing', self._command, ZERO, '', 'standing', 0, self._clamped)
+            return WalkStatus(WalkState.STANDING, self._command, ZERO, '', 'standing', 0,
+                              self._clamped)
         name = phase[2]
         state = {'weight_shift': 'starting', 'initiation': 'starting',
                  'termination': 'stopping', 'settle': 'stopping'}.get(name, 'walking')
         steps = sum(1 for p in self._walk if p[0] <= now and p[2] not in (
             'weight_shift', 'settle'))
         gait = name if state == 'walking' else ('start' if name == 'initiation' else '')
-        return Status(state, self._command, phase[3], gait, name, steps, self._clamped)
+        return WalkStatus(WalkState(state), self._command, phase[3], gait, name, steps,
+                          self._clamped)
 
     def _odometry_to(self, now: float) -> None:
         """Integrate the applied command of each phase from the last odometry time to now."""
