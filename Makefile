@@ -14,7 +14,8 @@ TESTS ?= test
 # DDS isolation for tests: a fixed domain id and discovery limited to this host.
 TEST_ROS_DOMAIN_ID ?= 57
 # pytest-xdist workers (one per core); a test file stays on one worker (--dist loadfile), so
-# module fixtures are built once. TEST_WORKERS=0 runs the suite in one process.
+# module fixtures are built once; files go out in collection order (test/conftest.py puts the
+# heaviest first), not reordered by test count. TEST_WORKERS=0 runs the suite in one process.
 TEST_WORKERS ?= 2
 ENV := scripts/venv-env.sh
 
@@ -26,7 +27,7 @@ setup:
 test: setup
 	ROS_DOMAIN_ID=$(TEST_ROS_DOMAIN_ID) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
 	ROS_LOG_DIR="$(CURDIR)/build/ros_log" \
-	$(ENV) $(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile $(TESTS) $(PYTEST_ARGS)
+	$(ENV) $(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder $(TESTS) $(PYTEST_ARGS)
 
 # The nominal SPEJBL plan (Ts = 0.58 s) and its MuJoCo walk, the hardware profile
 # (config/gait_robot.yaml) and its walk, then the speed sweep for the highest feasible speed.

@@ -22,12 +22,16 @@ if _WORKER.startswith('gw') and _WORKER[2:].isdigit():
     os.environ['ROS_DOMAIN_ID'] = str(int(os.environ['ROS_DOMAIN_ID']) + 4 * int(_WORKER[2:]))
 
 
-#: The test files that take longest (measured idle: the SQP-vs-SLSQP fixture, colcon, the signal
-#: tries, the hardening requests, the Dask studies); run first, so that with pytest-xdist no
-#: worker starts one of them when the others are done. Order only: every file still runs.
-HEAVY_FIRST = ('test/solve/test_sqp_robustness.py', 'test/ros/test_colcon_build.py',
-               'test/system/test_shutdown.py', 'test/system/test_request_hardening.py',
-               'test/studies/test_study_runner.py')
+#: The test files that take longest (measured idle, longest first: the SQP-vs-SLSQP fixture,
+#: the Dask studies, the hardening requests, the signal tries, the shared node, colcon, lint,
+#: the walker acceptance, MuJoCo walks, the library runner); run first, so that with
+#: pytest-xdist no worker starts one of them when the others are done (``make test`` keeps
+#: this order: --no-loadscope-reorder). Order only: every file still runs.
+HEAVY_FIRST = ('test/solve/test_sqp_robustness.py', 'test/studies/test_study_runner.py',
+               'test/system/test_request_hardening.py', 'test/system/test_shutdown.py',
+               'test/ros/test_node.py', 'test/ros/test_colcon_build.py',
+               'test/system/test_lint.py', 'test/ros/test_walker_acceptance.py',
+               'test/simulation/test_weight_shift_walk.py', 'test/library/test_runner.py')
 
 
 def pytest_collection_modifyitems(config, items):
