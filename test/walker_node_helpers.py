@@ -69,7 +69,9 @@ class WalkClient:
         self.decisions: list[WalkDecision] = []
         self.odometry: list[Odometry] = []
         self.poses: list[TransformStamped] = []
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        # latched (reliable, transient local) with a deep queue: a client that lags behind on
+        # a busy machine must not lose a state change (depth 1 keeps only the newest)
+        latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         clock = node.get_clock()
 
