@@ -5,9 +5,9 @@ SLSQP's by more than 1e-3 relative; every gait the SQP reports feasible (in part
 that SLSQP does not find; on this seed there is none) passes the dense verification again,
 rebuilt from its variables alone. Both run on the packaged 40-interval grid (on coarser grids
 both miss the clearance between samples at the verification); the limits are iterations,
-not wall time, so that the outcome does not depend on the machine's load. The 40 solves run
+not wall time, so that the outcome does not depend on the machine's load. The 28 solves run
 in two worker processes (spawned, one BLAS thread each, as the sweeps run them): about
-1.5 minutes on an idle machine with two cores (SLSQP takes most of it).
+a minute on an idle machine with two cores (SLSQP takes most of it).
 """
 
 from concurrent.futures import ProcessPoolExecutor
@@ -23,7 +23,9 @@ from spejbl_gait_planner.solve.verification import verify
 
 from helpers import spejbl
 
-REQUESTS = 20
+#: The first 14 requests of the seed (velocity free in 3, Ts bounds in 3): the 20 of
+#: docs/performance.md take 40 % more of the suite's time for the same kinds of request.
+REQUESTS = 14
 SEED = 2026
 RELATIVE_COST_SLACK = 1e-3
 #: The same iteration limit for both (SLSQP needs 105-200 on these requests, our SQP 64-109).
