@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from scipy.spatial import ConvexHull
 
 from spejbl_gait_planner.errors import GaitPlannerError, InverseKinematicsError, show_value
 from spejbl_gait_planner.options import ConstraintOptions
@@ -98,8 +99,6 @@ def support_polygon(robot: RobotModel, q: np.ndarray, data: pin.Data | None = No
     names = [f"{sole}_{corner}" for sole in ("r_sole", "l_sole") for corner in CORNER_NAMES]
     placements = frame_placements(robot, q, names, data)
     corners = np.array([placements[name][:2, 3] for name in names])
-    from scipy.spatial import ConvexHull  # about 0.6 s to import: only where a walk needs it
-
     hull = ConvexHull(corners)
     return corners[hull.vertices]  # scipy lists 2-D hull vertices counter-clockwise
 

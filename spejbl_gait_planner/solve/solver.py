@@ -13,6 +13,7 @@ import time
 from typing import Callable, Sequence
 
 import numpy as np
+from scipy.optimize import Bounds, minimize
 
 from spejbl_gait_planner.errors import GaitPlannerError, PlanningError
 from spejbl_gait_planner.gait.half_step import HalfStep
@@ -300,10 +301,6 @@ def _run_slsqp(problem: GaitProblem, x0: np.ndarray,
     if problem.has_equalities:
         constraints.append({"type": "eq", "fun": lambda z: problem.equalities(physical(z)),
                             "jac": lambda z: problem.jacobians(physical(z))[2] * scale})
-    # scipy.optimize takes about 1 s to import: only SLSQP solves (the reference) load it,
-    # not every process that plans (nodes, CLI runs, workers) with the default SQP
-    from scipy.optimize import Bounds, minimize
-
     result = None
     try:
         result = minimize(cost, x0 / scale, jac=cost_gradient, method="SLSQP",
