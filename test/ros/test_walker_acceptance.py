@@ -81,14 +81,17 @@ def _overlap_error(windows, joints) -> float:
 def test_the_acceptance_script_walks_turns_stops_and_simulates(tmp_path):
     library = walker_library_dir()
     bags = tmp_path / 'bags'
+    # cmd_vel_timeout 2 s, not 0.5: on a loaded machine this client can stall for more than
+    # 0.5 s between two commands, which ends the walk early (a timeout stop), as it should
     process = start_walker(tmp_path, {'library': str(library), 'record': True,
-                                      'bag_directory': str(bags)}, real=True)
+                                      'bag_directory': str(bags), 'cmd_vel_timeout': 2.0},
+                           real=True)
     client = WalkClient(process)
     try:
         client.wait_ready(timeout=120.0)
-        client.send(twist(0.3), 3.0, rate=10.0)
-        client.send(twist(0.3, 0.0, 0.3), 3.0, rate=10.0)
-        client.send(twist(0.5), 2.0, rate=10.0)
+        client.send(twist(0.3), 3.0, rate=20.0)
+        client.send(twist(0.3, 0.0, 0.3), 3.0, rate=20.0)
+        client.send(twist(0.5), 2.0, rate=20.0)
         client.wait_standing(timeout=60.0)
         time.sleep(0.3)
         with client.lock:

@@ -28,7 +28,8 @@ def walker(tmp_path_factory):
     root = tmp_path_factory.mktemp('walker_node')
     library = write_fake_library(root / 'library')
     process = start_walker(root, {'library': str(library), 'record': True,
-                                  'bag_directory': str(root / 'bags'), 'stream_rate': RATE})
+                                  'bag_directory': str(root / 'bags'), 'stream_rate': RATE,
+                                  'cmd_vel_timeout': 1.5})  # a loaded client may stall 0.5 s
     client = WalkClient(process)
     client.wait_ready()
     yield client, root
